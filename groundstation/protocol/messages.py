@@ -1,0 +1,269 @@
+"""Messages exchanged over Zenoh (DESIGN §4), one definition for every process.
+
+Leaf module: imports the standard library and msgspec only. Every message is a
+frozen msgspec Struct encoded as a JSON object with a ``type`` tag, the schema
+version, the sender's sequence number and a wall-clock timestamp. Every number is
+SI and the frame is ENU in the mission's local frame unless the field name says
+otherwise. The annotations carry the validation: decoding with ``codec.decode``
+rejects wrong types, missing fields, non-finite numbers and out-of-range values.
+Unknown fields are ignored, so a newer sender may add optional fields within the
+same schema version.
+"""
+
+import enum
+import math
+from typing import Annotated
+
+import msgspec
+
+SCHEMA_VERSION = 1
+"""Bumped on any incompatible change; also visible in the key space (``v1``)."""
+
+# Bounds for the wire, generous on purpose: they reject garbage (1e300, negative
+# counts), not unusual flights. Agents apply their own, tighter flight limits.
+Coordinate_m = Annotated[float, msgspec.Meta(ge=-1.0e5, le=1.0e5)]
+Speed_mps = Annotated[float, msgspec.Meta(ge=-100.0, le=100.0)]
+Height_m = Annotated[float, msgspec.Meta(ge=-1.0e3, le=1.0e4)]
+Angle_rad = Annotated[float, msgspec.Meta(ge=-4.0 * math.pi, le=4.0 * math.pi)]
+Stamp_s = Annotated[float, msgspec.Meta(ge=0.0, le=1.0e11)]
+Duration_s = Annotated[float, msgspec.Meta(gt=0.0, le=60.0)]
+Fraction = Annotated[float, msgspec.Meta(ge=0.0, le=1.0)]
+Count = Annotated[int, msgspec.Meta(ge=0, le=2**53)]
+Seq = Annotated[int, msgspec.Meta(ge=0, le=2**53)]
+Schema = Annotated[int, msgspec.Meta(ge=1, le=SCHEMA_VERSION)]
+VehicleId = Annotated[str, msgspec.Meta(pattern=r"^[A-Za-z0-9_-]{1,64}$")]
+Name = Annotated[str, msgspec.Meta(min_length=0, max_length=128)]
+Text = Annotated[str, msgspec.Meta(max_length=1024)]
+Real = Annotated[float, msgspec.Meta(ge=-1.0e9, le=1.0e9)]
+
+Vec2_m = tuple[Coordinate_m, Coordinate_m]
+Vec3_m = tuple[Coordinate_m, Coordinate_m, Height_m]
+Vec2_mps = tuple[Speed_mps, Speed_mps]
+Vec3_mps = tuple[Speed_mps, Speed_mps, Speed_mps]
+
+
+class FlightMode(enum.StrEnum):
+    """What the agent is doing with its vehicle."""
+
+    DISARMED = "disarmed"
+    LANDED = "landed"
+    TAKEOFF = "takeoff"
+    HOVER = "hover"
+    TRACKING = "tracking"
+    HOLD = "hold"
+    LANDING = "landing"
+    CRASHED = "crashed"
+
+
+class Failsafe(enum.StrEnum):
+    """Failsafes of DESIGN §6; the agent reports the one in force."""
+
+    SETPOINT_STALE = "setpoint_stale"
+    LINK_LOST = "link_lost"
+    PLANNER_LOST = "planner_lost"
+    GEOFENCE = "geofence"
+    BATTERY_LOW = "battery_low"
+    BATTERY_CRITICAL = "battery_critical"
+    AUTOPILOT_LINK_LOST = "autopilot_link_lost"
+    EMERGENCY = "emergency"
+
+
+class EventKind(enum.StrEnum):
+    FAILSAFE_ENTERED = "failsafe_entered"
+    FAILSAFE_LEFT = "failsafe_left"
+    MODE_CHANGED = "mode_changed"
+    SETPOINT_REJECTED = "setpoint_rejected"
+    CRASHED = "crashed"
+    BATTERY = "battery"
+    LINK = "link"
+
+
+class CommandKind(enum.StrEnum):
+    ARM = "arm"
+    DISARM = "disarm"
+    TAKEOFF = "takeoff"
+    LAND = "land"
+    HOLD = "hold"
+    KILL = "kill"
+    """Disarm in the air: the operator's last resort."""
+    RESET = "reset"
+    """Clear a latched land failsafe once the vehicle is on the ground."""
+
+
+class MissionPhase(enum.StrEnum):
+    IDLE = "idle"
+    PREFLIGHT = "preflight"
+    TAKEOFF = "takeoff"
+    RUNNING = "running"
+    LANDING = "landing"
+
+
+class _Message(msgspec.Struct, frozen=True, kw_only=True, tag_field="type"):
+    schema: Schema = SCHEMA_VERSION
+    seq: Seq
+    stamp_s: Stamp_s
+    """Sender wall clock, seconds since the Unix epoch."""
+
+    def __post_init__(self) -> None:
+        # msgspec range constraints already reject inf; this catches NaN in
+        # nested floats that Meta bounds do not see (NaN compares false).
+        _require_finite(self)
+
+
+def _require_finite(value: object) -> None:
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise ValueError("non-finite number")
+    elif isinstance(value, (tuple, list)):
+        for item in value:
+            _require_finite(item)
+    elif isinstance(value, dict):
+        for item in value.values():
+            _require_finite(item)
+    elif isinstance(value, msgspec.Struct):
+        for field in value.__struct_fields__:
+            _require_finite(getattr(value, field))
+
+
+class VehicleState(_Message, frozen=True, kw_only=True, tag="vehicle_state"):
+    """Put by each agent on ``Keys.state(vehicle_id)`` at 20-50 Hz."""
+
+    vehicle_id: VehicleId
+    position_m: Vec3_m
+    """ENU position in the mission frame; the third value is the height."""
+    velocity_mps: Vec3_mps
+    yaw_rad: Angle_rad
+    """Heading, ENU convention: 0 facing east, counter-clockwise positive."""
+    armed: bool
+    mode: FlightMode
+    failsafe: Failsafe | None = None
+    battery_fraction: Fraction = 1.0
+    setpoints_received: Count = 0
+    setpoints_rejected: Count = 0
+    target_height_m: Height_m | None = None
+
+
+class Setpoint(_Message, frozen=True, kw_only=True, tag="setpoint"):
+    """Put by the planner on ``Keys.setpoint(vehicle_id)`` at 15 Hz."""
+
+    vehicle_id: VehicleId
+    mission_id: Name
+    velocity_mps: Vec2_mps
+    """Target horizontal velocity (east, north)."""
+    height_m: Height_m
+    heading_rad: Angle_rad | None = None
+    ttl_s: Duration_s = 0.5
+    """After this long without a newer setpoint the agent holds position."""
+
+
+class Command(_Message, frozen=True, kw_only=True, tag="command"):
+    """Sent as the payload of a query to ``Keys.cmd(vehicle_id)``."""
+
+    vehicle_id: VehicleId
+    kind: CommandKind
+    height_m: Height_m | None = None
+    """Take-off height; required for ``takeoff``."""
+    mission_id: Name = ""
+
+
+class CommandReply(_Message, frozen=True, kw_only=True, tag="command_reply"):
+    """The agent's answer to a Command."""
+
+    vehicle_id: VehicleId
+    kind: CommandKind
+    accepted: bool
+    reason: Text = ""
+    mode: FlightMode
+
+
+class Event(_Message, frozen=True, kw_only=True, tag="event"):
+    """Put by the agent on ``Keys.event(vehicle_id)`` when something changes."""
+
+    vehicle_id: VehicleId
+    kind: EventKind
+    failsafe: Failsafe | None = None
+    mode: FlightMode | None = None
+    detail: Text = ""
+    position_m: Vec3_m | None = None
+
+
+class PlannerStats(_Message, frozen=True, kw_only=True, tag="planner_stats"):
+    """Put by the planner on ``Keys.planner_stats`` every tick."""
+
+    tick: Count
+    mission_id: Name
+    scenario: Name
+    vehicles: Count
+    replan_ms: Annotated[float, msgspec.Meta(ge=0.0, le=1.0e6)]
+    tick_interval_ms: Annotated[float, msgspec.Meta(ge=0.0, le=1.0e6)]
+    ess: Annotated[float, msgspec.Meta(ge=0.0, le=1.0e9)]
+    state_cost: Real
+    num_samples: Count
+    horizon_steps: Count
+    deadline_misses: Count
+    jitter_ms: Annotated[float, msgspec.Meta(ge=0.0, le=1.0e6)]
+
+
+class PlannedPath(msgspec.Struct, frozen=True, kw_only=True):
+    vehicle_id: VehicleId
+    positions_m: Annotated[list[Vec2_m], msgspec.Meta(max_length=1024)]
+    height_m: Height_m
+
+
+class Plan(_Message, frozen=True, kw_only=True, tag="plan"):
+    """Each vehicle's mean planned path, put on ``Keys.planner_plan``."""
+
+    tick: Count
+    mission_id: Name
+    dt_s: Duration_s
+    paths: Annotated[list[PlannedPath], msgspec.Meta(max_length=1024)]
+
+
+class MissionState(_Message, frozen=True, kw_only=True, tag="mission_state"):
+    """Put by mission control on ``Keys.mission`` on change and at 1 Hz."""
+
+    mission_id: Name
+    scenario: Name
+    phase: MissionPhase
+    parameters: Annotated[dict[Name, Real], msgspec.Meta(max_length=64)]
+    vehicles: Annotated[list[VehicleId], msgspec.Meta(max_length=1024)]
+    origin_lat_deg: Annotated[float, msgspec.Meta(ge=-90.0, le=90.0)] | None = None
+    origin_lon_deg: Annotated[float, msgspec.Meta(ge=-180.0, le=180.0)] | None = None
+    origin_alt_m: Height_m | None = None
+
+
+class Box(msgspec.Struct, frozen=True, kw_only=True):
+    """An axis-aligned obstacle, ENU metres."""
+
+    name: Name = ""
+    min_m: Vec3_m
+    max_m: Vec3_m
+
+
+class Geofence(msgspec.Struct, frozen=True, kw_only=True):
+    radius_m: Annotated[float, msgspec.Meta(gt=0.0, le=1.0e5)]
+    floor_m: Height_m
+    ceiling_m: Height_m
+
+
+class World(_Message, frozen=True, kw_only=True, tag="world"):
+    """The mission's geometry, put on ``Keys.world`` on change and at 1 Hz."""
+
+    mission_id: Name
+    obstacles: Annotated[list[Box], msgspec.Meta(max_length=256)] = []
+    target_m: Vec2_m | None = None
+    geofence: Geofence | None = None
+    mouse_id: VehicleId | None = None
+
+
+Message = (
+    VehicleState
+    | Setpoint
+    | Command
+    | CommandReply
+    | Event
+    | PlannerStats
+    | Plan
+    | MissionState
+    | World
+)
