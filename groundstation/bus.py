@@ -1,0 +1,215 @@
+"""The ground station's Zenoh session: the only ground-station module importing zenoh.
+
+``GroundstationBus`` is what mission control and the planner loop see of the
+network: the freshest VehicleState of each vehicle, the registry of live agents
+(from their liveliness tokens), the agents' events, publishers for setpoints,
+stats, plan, mission and world, the planner's own liveliness token and the command
+queries to agents. Every Zenoh callback here only decodes and stores; none blocks.
+``open_router`` runs a Zenoh router inside this process (the embedded default).
+"""
+
+import collections
+import logging
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import zenoh
+
+from groundstation.protocol import (
+    Command,
+    CommandReply,
+    DecodeError,
+    Event,
+    Keys,
+    Message,
+    VehicleState,
+    decode,
+    encode,
+)
+from groundstation.protocol.inbox import LatestByKey, Received
+from groundstation.protocol.transport import ZenohEndpoints
+
+_log = logging.getLogger(__name__)
+
+_EVENT_HISTORY = 10_000
+
+
+def zenoh_config(endpoints: ZenohEndpoints) -> Any:
+    """A ``zenoh.Config`` from a JSON5 file (if any) and the endpoint overrides."""
+    if endpoints.config_file is not None:
+        config = zenoh.Config.from_file(str(endpoints.config_file))
+    else:
+        config = zenoh.Config()
+    for path, value in endpoints.overrides():
+        config.insert_json5(path, value)
+    return config
+
+
+def open_router(endpoints: ZenohEndpoints) -> Any:
+    """Open a Zenoh session in router mode: the embedded router of the demo.
+
+    Raises:
+        ValueError: ``endpoints.mode`` is not ``router``.
+        zenoh.ZError: the listen endpoint cannot be bound (port in use, ...).
+    """
+    if endpoints.mode != "router":
+        raise ValueError("open_router needs endpoints with mode='router'")
+    session = zenoh.open(zenoh_config(endpoints))
+    _log.info("zenoh router listening on %s", ", ".join(endpoints.listen) or "default")
+    return session
+
+
+class CommandError(RuntimeError):
+    """A command could not be delivered or got no valid reply."""
+
+
+class GroundstationBus:
+    """Zenoh I/O of one ground station serving one namespace."""
+
+    def __init__(
+        self,
+        endpoints: ZenohEndpoints,
+        keys: Keys | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.keys = keys or Keys()
+        self._clock = clock
+        self._session = zenoh.open(zenoh_config(endpoints))
+        self._lock = threading.Lock()
+        self._alive: dict[str, float] = {}
+        self._lost: dict[str, float] = {}
+        self._events: collections.deque[Event] = collections.deque(
+            maxlen=_EVENT_HISTORY
+        )
+        self._event_listeners: list[Callable[[Event], None]] = []
+        self.states: LatestByKey[VehicleState] = LatestByKey(
+            VehicleState, clock=clock, key_of=self._state_key
+        )
+        self.events_rejected = 0
+        self._publishers: dict[str, Any] = {}
+        self._subscribers = [
+            self._session.declare_subscriber(self.keys.all_states, self._on_state),
+            self._session.declare_subscriber(self.keys.all_events, self._on_event),
+            self._session.liveliness().declare_subscriber(
+                self.keys.all_alive, self._on_alive, history=True
+            ),
+        ]
+        self._token: Any = None
+
+    # -- callbacks (Zenoh threads: decode, store, return) ------------------
+
+    def _state_key(self, key: str, message: VehicleState) -> str | None:
+        vehicle_id = self.keys.vehicle_id_of(key)
+        return vehicle_id if vehicle_id == message.vehicle_id else None
+
+    def _on_state(self, sample: Any) -> None:
+        self.states.offer(str(sample.key_expr), sample.payload.to_bytes())
+
+    def _on_event(self, sample: Any) -> None:
+        try:
+            event = decode(sample.payload.to_bytes(), Event)
+        except DecodeError as exc:
+            with self._lock:
+                self.events_rejected += 1
+            _log.warning("rejected event on %s: %s", sample.key_expr, exc)
+            return
+        with self._lock:
+            self._events.append(event)
+            listeners = list(self._event_listeners)
+        for listener in listeners:
+            listener(event)
+
+    def _on_alive(self, sample: Any) -> None:
+        vehicle_id = self.keys.vehicle_id_of(str(sample.key_expr))
+        if vehicle_id is None:
+            return
+        now = self._clock()
+        with self._lock:
+            if sample.kind == zenoh.SampleKind.PUT:
+                self._alive[vehicle_id] = now
+                self._lost.pop(vehicle_id, None)
+            else:
+                self._alive.pop(vehicle_id, None)
+                self._lost[vehicle_id] = now
+        _log.info(
+            "vehicle %s %s",
+            vehicle_id,
+            "joined" if sample.kind == zenoh.SampleKind.PUT else "left",
+        )
+
+    # -- registry ----------------------------------------------------------
+
+    def alive_vehicles(self) -> list[str]:
+        """Ids of agents whose liveliness token is present, sorted."""
+        with self._lock:
+            return sorted(self._alive)
+
+    def lost_vehicles(self) -> dict[str, float]:
+        """Agents whose token went away, with the monotonic time it did."""
+        with self._lock:
+            return dict(self._lost)
+
+    def latest_states(self) -> dict[str, Received[VehicleState]]:
+        return self.states.snapshot()
+
+    def events(self) -> list[Event]:
+        with self._lock:
+            return list(self._events)
+
+    def add_event_listener(self, listener: Callable[[Event], None]) -> None:
+        """Call ``listener(event)`` on Zenoh's thread for each event: keep it short."""
+        with self._lock:
+            self._event_listeners.append(listener)
+
+    # -- outputs -----------------------------------------------------------
+
+    def declare_planner_alive(self) -> None:
+        """Declare the planner's liveliness token (agents land without it)."""
+        if self._token is None:
+            self._token = self._session.liveliness().declare_token(
+                self.keys.planner_alive
+            )
+
+    def undeclare_planner_alive(self) -> None:
+        if self._token is not None:
+            self._token.undeclare()
+            self._token = None
+
+    def put(self, key: str, message: Message) -> None:
+        """Encode and put ``message`` on ``key`` through a cached publisher."""
+        publisher = self._publishers.get(key)
+        if publisher is None:
+            publisher = self._publishers[key] = self._session.declare_publisher(key)
+        publisher.put(encode(message))
+
+    def send_command(self, command: Command, timeout_s: float = 2.0) -> CommandReply:
+        """Query the agent's command queryable and return its validated reply.
+
+        Raises:
+            CommandError: no reply within ``timeout_s`` or an invalid reply.
+        """
+        key = self.keys.cmd(command.vehicle_id)
+        replies = self._session.get(key, payload=encode(command), timeout=timeout_s)
+        for reply in replies:
+            if reply.ok is None:
+                raise CommandError(f"{command.vehicle_id}: error reply {reply.err}")
+            try:
+                return decode(reply.ok.payload.to_bytes(), CommandReply)
+            except DecodeError as exc:
+                raise CommandError(
+                    f"{command.vehicle_id}: invalid reply: {exc}"
+                ) from None
+        raise CommandError(
+            f"{command.vehicle_id}: no reply to {command.kind} within {timeout_s:.1f} s"
+        )
+
+    def close(self) -> None:
+        self.undeclare_planner_alive()
+        for subscriber in self._subscribers:
+            subscriber.undeclare()
+        for publisher in self._publishers.values():
+            publisher.undeclare()
+        self._publishers.clear()
+        self._session.close()
