@@ -1,0 +1,5 @@
+"""The Viser operator UI (DESIGN §8).
+
+Imports ``groundstation.protocol`` and nothing else of the project: it watches the
+swarm over Zenoh and acts only through the ground station's REST API.
+"""

@@ -1,0 +1,166 @@
+"""The UI's only way to act: the ground station's REST API, over httpx.
+
+The page never publishes on Zenoh; starting and stopping missions goes through
+the API, the one place that validates operator commands (STYLE §1). Every call
+returns an ``ApiResult`` and never raises: Viser runs button callbacks on its own
+threads, and an exception there would only vanish into a log, while the operator
+needs to read what went wrong in the page's status line.
+
+The transport is injectable (``httpx.MockTransport`` in the unit tests).
+"""
+
+import logging
+from dataclasses import dataclass, field
+from typing import Any
+
+import httpx
+
+_log = logging.getLogger(__name__)
+
+DEFAULT_SCENARIOS: tuple[str, ...] = ("holding",)
+"""Offered when the API does not list its scenarios (yet)."""
+
+
+@dataclass(frozen=True)
+class ApiResult:
+    """What one request gave, in words the status line can show."""
+
+    ok: bool
+    message: str
+    status_code: int | None = None
+    """HTTP status, or None when no answer came (refused, timed out)."""
+    body: Any = field(default=None, compare=False)
+
+
+class ApiClient:
+    """Mission start/stop and scenario listing against ``{base_url}/api/v1``.
+
+    Args:
+        base_url: the API root, e.g. ``http://127.0.0.1:8000``.
+        token: bearer token for mutating endpoints; sent on every request when set.
+        timeout_s: per request; short, because an operator is waiting on it.
+        transport: an httpx transport, for tests.
+    """
+
+    def __init__(
+        self,
+        base_url: str,
+        token: str | None = None,
+        timeout_s: float = 5.0,
+        transport: httpx.BaseTransport | None = None,
+    ) -> None:
+        headers = {"Accept": "application/json"}
+        if token:
+            headers["Authorization"] = f"Bearer {token}"
+        self.base_url = base_url.rstrip("/")
+        self._client = httpx.Client(
+            base_url=self.base_url,
+            headers=headers,
+            timeout=timeout_s,
+            transport=transport,
+        )
+
+    def close(self) -> None:
+        self._client.close()
+
+    def __enter__(self) -> "ApiClient":
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
+
+    def scenarios(self) -> list[str] | None:
+        """Scenario names from ``GET /api/v1/scenarios``; None if it does not answer.
+
+        Accepts a list of names, a list of objects with a ``name``, or either of
+        those under a ``scenarios`` key, since the endpoint is still being built.
+        """
+        result = self._request("GET", "/api/v1/scenarios")
+        if not result.ok:
+            return None
+        names = _scenario_names(result.body)
+        return names or None
+
+    def start_mission(
+        self, scenario: str, parameters: dict[str, float] | None = None
+    ) -> ApiResult:
+        """``POST /api/v1/missions`` with ``{"scenario": ..., "parameters": ...}``."""
+        return self._request(
+            "POST",
+            "/api/v1/missions",
+            json={"scenario": scenario, "parameters": dict(parameters or {})},
+        )
+
+    def stop_mission(self) -> ApiResult:
+        """``POST /api/v1/missions/current/stop``."""
+        return self._request("POST", "/api/v1/missions/current/stop")
+
+    def _request(
+        self, method: str, path: str, json: dict[str, Any] | None = None
+    ) -> ApiResult:
+        try:
+            response = self._client.request(method, path, json=json)
+        except httpx.TimeoutException:
+            return ApiResult(False, f"{method} {path}: no answer from {self.base_url}")
+        except httpx.HTTPError as exc:
+            return ApiResult(
+                False, f"{method} {path}: cannot reach {self.base_url} ({exc})"
+            )
+        except Exception as exc:  # never into Viser's callback thread
+            _log.exception("%s %s failed", method, path)
+            return ApiResult(False, f"{method} {path}: {type(exc).__name__}: {exc}")
+        body = _json_or_none(response)
+        if response.is_success:
+            return ApiResult(
+                True,
+                f"{method} {path}: {response.status_code} {_summary(body)}".rstrip(),
+                response.status_code,
+                body,
+            )
+        return ApiResult(
+            False,
+            f"{method} {path}: {response.status_code} "
+            f"{_problem(body) or response.reason_phrase}",
+            response.status_code,
+            body,
+        )
+
+
+def _json_or_none(response: httpx.Response) -> Any:
+    try:
+        return response.json()
+    except ValueError:
+        return None
+
+
+def _problem(body: Any) -> str:
+    """The human part of an RFC 9457 problem (or FastAPI ``detail``) body."""
+    if not isinstance(body, dict):
+        return ""
+    parts = [
+        str(body[key]) for key in ("title", "detail") if body.get(key) not in (None, "")
+    ]
+    return ": ".join(parts)[:300]
+
+
+def _summary(body: Any) -> str:
+    if not isinstance(body, dict):
+        return ""
+    for key in ("mission_id", "id", "phase", "status"):
+        if key in body:
+            return f"({key} {body[key]})"
+    return ""
+
+
+def _scenario_names(body: Any) -> list[str]:
+    if isinstance(body, dict):
+        body = body.get("scenarios")
+    if not isinstance(body, list):
+        return []
+    names: list[str] = []
+    for item in body:
+        if isinstance(item, str):
+            names.append(item)
+        elif isinstance(item, dict) and isinstance(item.get("name"), str):
+            names.append(item["name"])
+    return names
