@@ -1,0 +1,316 @@
+"""``groundstation demo``: the whole system on one machine, the embedded default.
+
+One process holds the Zenoh router, the ground-station service (mission control,
+the 15 Hz planner loop) and the REST API; the operator UI and the simulated vehicle
+agents run as separate processes connected to that router, exactly as they would
+on separate machines. The demo waits for the vehicles, starts the mission, shows
+one live status line, and at the end (or on Ctrl-C) lands everyone, writes the
+report and stops every process by PID.
+"""
+
+import json
+import logging
+import secrets
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import uvicorn
+
+from groundstation.api.app import create_app
+from groundstation.bus import open_router
+from groundstation.mission.report import build_report
+from groundstation.planner.scenarios import takeoff_layout_m
+from groundstation.processes import Child, spawn, stop_all
+from groundstation.protocol import FlightMode, MissionPhase
+from groundstation.protocol.transport import ZenohEndpoints
+from groundstation.service import GroundstationService
+from groundstation.settings import GroundstationSettings
+
+_log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class DemoOptions:
+    vehicles: int = 10
+    scenario: str = "holding"
+    duration_s: float | None = None
+    """Seconds of running mission before landing; None runs until Ctrl-C."""
+    headless: bool = False
+    report: Path | None = None
+    namespace: str = "swarm"
+    router_port: int = 7447
+    api_port: int = 8000
+    web_port: int = 8080
+    host: str = "127.0.0.1"
+    seed: int = 0
+    swarm_process: bool = False
+    """Run all simulated agents in one process (``vehicle-agent --swarm N``)."""
+    log_dir: Path | None = None
+
+
+class _ApiServer:
+    def __init__(self, app: Any, host: str, port: int) -> None:
+        self._server = uvicorn.Server(
+            uvicorn.Config(
+                app, host=host, port=port, log_level="warning", access_log=False
+            )
+        )
+        self._thread = threading.Thread(
+            target=self._server.run, name="api", daemon=True
+        )
+
+    def start(self, timeout_s: float = 10.0) -> None:
+        self._thread.start()
+        deadline = time.monotonic() + timeout_s
+        while not self._server.started:
+            if not self._thread.is_alive() or time.monotonic() > deadline:
+                raise RuntimeError("the REST API did not start (is the port free?)")
+            time.sleep(0.05)
+
+    def stop(self) -> None:
+        self._server.should_exit = True
+        self._thread.join(5.0)
+
+
+def _agent_commands(opts: DemoOptions, router: str) -> list[tuple[str, list[str]]]:
+    layout = takeoff_layout_m(opts.vehicles)
+    common = [
+        "--backend",
+        "sim",
+        "--namespace",
+        opts.namespace,
+        "--mode",
+        "peer",
+        "--connect",
+        router,
+    ]
+    exe = [sys.executable, "-m", "vehicle_agent"]
+    if opts.swarm_process:
+        starts: list[str] = []
+        for east, north in layout:
+            starts += ["--start-enu", f"{east:.3f},{north:.3f}"]
+        return [
+            (
+                "agents",
+                [
+                    *exe,
+                    "--swarm",
+                    str(opts.vehicles),
+                    *common,
+                    *starts,
+                    "--seed",
+                    str(opts.seed),
+                ],
+            )
+        ]
+    return [
+        (
+            f"agent-uav-{i + 1:02d}",
+            [
+                *exe,
+                "--id",
+                f"uav-{i + 1:02d}",
+                *common,
+                "--start-enu",
+                f"{east:.3f},{north:.3f}",
+                "--seed",
+                str(opts.seed + i),
+            ],
+        )
+        for i, (east, north) in enumerate(layout)
+    ]
+
+
+def _status_line(service: GroundstationService, started_s: float) -> str:
+    mission = service.control.current()
+    phase = mission.phase if mission else MissionPhase.IDLE
+    report = service.control.last_report
+    states = [e.message for e in service.bus.latest_states().values()]
+    tracking = sum(s.mode == FlightMode.TRACKING for s in states)
+    flying = [
+        s
+        for s in states
+        if s.mode in (FlightMode.TRACKING, FlightMode.HOLD, FlightMode.HOVER)
+    ]
+    min_sep = float("nan")
+    if len(flying) >= 2:
+        p = np.array([s.position_m[:2] for s in flying])
+        d = np.hypot(*(p[:, None, :] - p[None, :, :]).transpose(2, 0, 1))
+        min_sep = float(np.min(d[np.triu_indices(len(flying), 1)]))
+    loop = service.loop.stats()
+    text = f"[{time.monotonic() - started_s:6.1f} s] {phase:<9}"
+    if report is not None:
+        text += (
+            f" tick {loop.running_ticks:5d}  replan {report.replan_ms:5.1f} ms"
+            f"  ESS {report.ess:7.1f}"
+        )
+    text += (
+        f"  tracking {tracking}/{len(states)}  min sep {min_sep:5.2f} m"
+        f"  misses {loop.deadline_misses}"
+    )
+    return text
+
+
+def run_demo(opts: DemoOptions) -> int:
+    """Run the demo; returns the process exit code."""
+    log_dir = opts.log_dir or Path(tempfile.mkdtemp(prefix="pi-swarm-demo-"))
+    router_locator = f"tcp/{opts.host}:{opts.router_port}"
+    token = secrets.token_urlsafe(16)
+    children: list[Child] = []
+    router = open_router(ZenohEndpoints(mode="router", listen=(router_locator,)))
+    service: GroundstationService | None = None
+    api: _ApiServer | None = None
+    exit_code = 0
+    try:
+        for name, argv in _agent_commands(opts, router_locator):
+            children.append(spawn(name, argv, log_dir))
+        settings = GroundstationSettings(
+            namespace=opts.namespace,
+            connect=[router_locator],
+            api_host=opts.host,
+            api_port=opts.api_port,
+            api_token=token,
+        )
+        service = GroundstationService(settings)
+        print("warming up the planner kernels ...", flush=True)
+        service.start()
+        api = _ApiServer(create_app(service, token), opts.host, opts.api_port)
+        api.start()
+        api_url = f"http://{opts.host}:{opts.api_port}"
+        if not opts.headless:
+            children.append(
+                spawn(
+                    "web",
+                    [
+                        sys.executable,
+                        "-m",
+                        "web",
+                        "--host",
+                        opts.host,
+                        "--port",
+                        str(opts.web_port),
+                        "--api",
+                        api_url,
+                        "--api-token",
+                        token,
+                        "--namespace",
+                        opts.namespace,
+                        "--mode",
+                        "peer",
+                        "--connect",
+                        router_locator,
+                    ],
+                    log_dir,
+                )
+            )
+        print(f"zenoh router   {router_locator}")
+        print(f"REST API       {api_url}/api/v1/health   (OpenAPI: {api_url}/docs)")
+        print(f"API token      {token}")
+        if not opts.headless:
+            print(f"operator UI    http://{opts.host}:{opts.web_port}")
+        print(f"process logs   {log_dir}", flush=True)
+        exit_code = _fly(opts, service, children)
+    except KeyboardInterrupt:
+        print("\ninterrupted: landing and stopping", flush=True)
+        if service is not None:
+            _land(service)
+    finally:
+        if service is not None and opts.report is not None:
+            _write_report(opts, service)
+        stop_all(children)
+        if api is not None:
+            api.stop()
+        if service is not None:
+            service.close()
+        router.close()
+    return exit_code
+
+
+def _fly(
+    opts: DemoOptions, service: GroundstationService, children: list[Child]
+) -> int:
+    started_s = time.monotonic()
+    deadline = started_s + 120.0
+    while len(service.bus.alive_vehicles()) < opts.vehicles:
+        dead = [c.name for c in children if not c.alive]
+        if dead or time.monotonic() > deadline:
+            print(
+                f"vehicles did not come up (exited: {dead}); "
+                f"alive: {service.bus.alive_vehicles()}",
+                flush=True,
+            )
+            return 1
+        time.sleep(0.2)
+    time.sleep(0.5)  # first states in
+    mission = service.control.start(opts.scenario, {}, None, time.monotonic())
+    print(
+        f"mission {mission.mission_id}: {opts.scenario} with "
+        f"{len(mission.vehicles)} vehicles",
+        flush=True,
+    )
+    running_since: float | None = None
+    last_print = 0.0
+    tty = sys.stdout.isatty()
+    while True:
+        now = time.monotonic()
+        current = service.control.current()
+        if current is None:
+            print("\nmission ended", flush=True)
+            return 1
+        if current.phase == MissionPhase.RUNNING and running_since is None:
+            running_since = now
+        if current.phase == MissionPhase.LANDING:
+            print(f"\nmission is landing: {current.reason or 'stopped'}", flush=True)
+            _land(service)
+            return 1
+        if (
+            opts.duration_s is not None
+            and running_since is not None
+            and now - running_since >= opts.duration_s
+        ):
+            break
+        if now - last_print >= (0.5 if tty else 5.0):
+            line = _status_line(service, started_s)
+            print(("\r" + line) if tty else line, end="" if tty else "\n", flush=True)
+            last_print = now
+        time.sleep(0.1)
+    print("\nduration reached: landing", flush=True)
+    _land(service)
+    return 0
+
+
+def _land(service: GroundstationService, timeout_s: float = 30.0) -> None:
+    mission = service.control.current()
+    if mission is None:
+        return
+    if mission.phase != MissionPhase.LANDING:
+        service.control.stop(time.monotonic(), "demo finished")
+    deadline = time.monotonic() + timeout_s
+    while service.control.current() is not None and time.monotonic() < deadline:
+        time.sleep(0.2)
+
+
+def _write_report(opts: DemoOptions, service: GroundstationService) -> None:
+    assert opts.report is not None
+    last_states = {k: e.message for k, e in service.bus.latest_states().items()}
+    report = build_report(
+        service.control.recorder.snapshot(),
+        service.loop.stats(),
+        last_states,
+        service.bus.events(),
+        extra={
+            "scenario": opts.scenario,
+            "num_vehicles": opts.vehicles,
+            "seed": opts.seed,
+            "duration_s": opts.duration_s,
+        },
+    )
+    opts.report.parent.mkdir(parents=True, exist_ok=True)
+    opts.report.write_text(json.dumps(report, indent=2))
+    print(f"report written to {opts.report}", flush=True)

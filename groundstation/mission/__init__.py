@@ -1,0 +1,1 @@
+"""Mission control: the mission lifecycle and the 15 Hz planner loop."""

@@ -1,0 +1,571 @@
+"""Mission lifecycle (DESIGN §7): idle → preflight → takeoff → running → landing → idle.
+
+``MissionControl`` is driven by the planner loop's ``tick``: every phase change is
+decided there, on the loop's clock, so lifecycle logic is testable with a manual
+clock and a fake bus. Commands to agents go out on a small thread pool so a slow or
+dead agent never stalls the 15 Hz loop. While running, each tick takes the freshest
+state of every mission vehicle, compensates for its age, plans and publishes the
+setpoints, the planner stats and the plan.
+"""
+
+import concurrent.futures
+import logging
+import threading
+import time
+import uuid
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from groundstation.mission.recorder import MissionRecorder
+from groundstation.mission.scenarios import MissionScenario, get_scenario
+from groundstation.planner.mppi import PathIntegralPlanner
+from groundstation.protocol import (
+    Command,
+    CommandKind,
+    CommandReply,
+    Event,
+    FlightMode,
+    Keys,
+    Message,
+    MissionPhase,
+    MissionState,
+    Plan,
+    PlannedPath,
+    PlannerStats,
+    Setpoint,
+    VehicleState,
+    World,
+)
+from groundstation.protocol.inbox import Received
+
+_log = logging.getLogger(__name__)
+
+_FLYING = frozenset({FlightMode.HOVER, FlightMode.TRACKING, FlightMode.HOLD})
+_ON_GROUND = frozenset({FlightMode.LANDED, FlightMode.DISARMED})
+
+
+class MissionBus(Protocol):
+    """What mission control needs of the network (``GroundstationBus`` or a fake)."""
+
+    keys: Keys
+
+    def alive_vehicles(self) -> list[str]: ...
+
+    def latest_states(self) -> dict[str, Received[VehicleState]]: ...
+
+    def put(self, key: str, message: Message) -> None: ...
+
+    def send_command(
+        self, command: Command, timeout_s: float = ...
+    ) -> CommandReply: ...
+
+    def events(self) -> list[Event]: ...
+
+
+class MissionError(RuntimeError):
+    """A mission request that cannot be carried out now (maps to HTTP 409)."""
+
+
+@dataclass(frozen=True)
+class MissionTimeouts:
+    state_fresh_s: float = 1.0
+    """A vehicle state older than this is not used for planning [s]."""
+    preflight_s: float = 10.0
+    """Vehicles must be alive, fresh and on the ground within this [s]."""
+    takeoff_s: float = 40.0
+    """All vehicles must hover at their heights within this [s]."""
+    landing_s: float = 40.0
+    """After this, the mission is idle even if some vehicle did not report landed."""
+    height_tolerance_m: float = 0.35
+    command_s: float = 2.0
+    """Timeout of one command query to an agent [s]."""
+
+
+@dataclass
+class Mission:
+    mission_id: str
+    scenario: MissionScenario
+    params: Any
+    vehicles: list[str]
+    heights_m: dict[str, float]
+    phase: MissionPhase = MissionPhase.PREFLIGHT
+    phase_since_s: float = 0.0
+    started_wall_s: float = field(default_factory=time.time)
+    reason: str = ""
+    """Why the mission ended early (empty for a normal stop)."""
+
+
+@dataclass(frozen=True)
+class TickReport:
+    """What one running tick did (for stats and the loop's accounting)."""
+
+    replan_ms: float
+    ess: float
+    state_cost: float
+    num_samples: int
+    horizon_steps: int
+    vehicles: int
+
+
+PlannerFactory = Callable[[MissionScenario, Any, int], PathIntegralPlanner]
+
+
+def default_planner_factory(
+    scenario: MissionScenario, params: Any, num_vehicles: int
+) -> PathIntegralPlanner:
+    planner = PathIntegralPlanner(
+        scenario.planner_config(num_vehicles), num_vehicles=num_vehicles, cost=params
+    )
+    planner.warm_up()
+    return planner
+
+
+class MissionControl:
+    """One mission at a time over one namespace."""
+
+    def __init__(
+        self,
+        bus: MissionBus,
+        period_s: float,
+        timeouts: MissionTimeouts | None = None,
+        planner_factory: PlannerFactory = default_planner_factory,
+        setpoint_ttl_s: float = 0.5,
+        latency_s: float = 0.0,
+    ) -> None:
+        self._bus = bus
+        self._keys = bus.keys
+        self._period_s = period_s
+        self._timeouts = timeouts or MissionTimeouts()
+        self._planner_factory = planner_factory
+        self._ttl_s = setpoint_ttl_s
+        self._latency_s = latency_s
+        self._lock = threading.Lock()
+        self._mission: Mission | None = None
+        self._last: Mission | None = None
+        self._planner: PathIntegralPlanner | None = None
+        self._planner_members: tuple[str, ...] = ()
+        self._pool = concurrent.futures.ThreadPoolExecutor(
+            max_workers=8, thread_name_prefix="mission-cmd"
+        )
+        self._pending: list[concurrent.futures.Future[CommandReply]] = []
+        self._seq = 0
+        self._tick = 0
+        self._last_broadcast_s = -1.0e9
+        self.recorder = MissionRecorder()
+        self.last_report: TickReport | None = None
+        """The latest running tick's report (read by status displays)."""
+
+    # -- requests (any thread) --------------------------------------------
+
+    def start(
+        self,
+        scenario_name: str,
+        parameters: Mapping[str, Any],
+        vehicles: list[str] | None,
+        now_s: float,
+    ) -> Mission:
+        """Begin a mission: validate, pick vehicles, enter preflight.
+
+        Raises:
+            KeyError: unknown scenario.
+            ValueError: invalid parameters or unknown vehicles.
+            MissionError: a mission is already active, or no vehicle is available.
+        """
+        scenario = get_scenario(scenario_name)
+        params = scenario.parse_parameters(parameters)
+        alive = self._bus.alive_vehicles()
+        if vehicles is None:
+            chosen = alive
+        else:
+            missing = sorted(set(vehicles) - set(alive))
+            if missing:
+                raise ValueError(f"vehicles not alive: {missing}")
+            chosen = sorted(set(vehicles))
+        if not chosen:
+            raise MissionError("no vehicle is alive in this namespace")
+        with self._lock:
+            if self._mission is not None:
+                raise MissionError(
+                    f"mission {self._mission.mission_id} is {self._mission.phase}; "
+                    "stop it first"
+                )
+            heights = scenario.heights_m(len(chosen))
+            mission = Mission(
+                mission_id=f"m-{uuid.uuid4().hex[:10]}",
+                scenario=scenario,
+                params=params,
+                vehicles=chosen,
+                heights_m=dict(zip(chosen, heights, strict=True)),
+                phase_since_s=now_s,
+            )
+            self._mission = mission
+            self._last_broadcast_s = -1.0e9
+        self.recorder.begin(mission.mission_id, chosen)
+        _log.info(
+            "mission %s start scenario=%s vehicles=%d",
+            mission.mission_id,
+            scenario.name,
+            len(chosen),
+        )
+        return mission
+
+    def stop(self, now_s: float, reason: str = "") -> Mission:
+        """Land every vehicle of the current mission.
+
+        Raises:
+            MissionError: no mission is active.
+        """
+        with self._lock:
+            mission = self._mission
+            if mission is None:
+                raise MissionError("no mission is active")
+            if mission.phase != MissionPhase.LANDING:
+                self._enter(mission, MissionPhase.LANDING, now_s, reason)
+                self._command_all(mission, CommandKind.LAND)
+        return mission
+
+    def update_parameters(self, parameters: Mapping[str, Any]) -> Mission:
+        """Change the running scenario's parameters; effective at the next tick.
+
+        Raises:
+            MissionError: no mission is active.
+            ValueError: invalid parameters.
+        """
+        with self._lock:
+            mission = self._mission
+            if mission is None:
+                raise MissionError("no mission is active")
+            merged = {
+                **{
+                    k: getattr(mission.params, k)
+                    for k in mission.scenario.parameter_schema()
+                },
+                **parameters,
+            }
+            mission.params = mission.scenario.parse_parameters(merged)
+            self._planner_members = ()  # rebuild with the new cost at next tick
+            self._last_broadcast_s = -1.0e9
+            return mission
+
+    def current(self) -> Mission | None:
+        with self._lock:
+            return self._mission
+
+    def last(self) -> Mission | None:
+        """The current mission, or else the one that ended last."""
+        with self._lock:
+            return self._mission or self._last
+
+    def warm_up(self) -> None:
+        """Compile the planner kernels before the loop starts."""
+        scenario = get_scenario("holding")
+        self._planner_factory(scenario, scenario.params_type(), 3)
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
+
+    # -- the loop (planner thread) ----------------------------------------
+
+    def tick(self, now_s: float) -> TickReport | None:
+        """Advance the lifecycle; plan and publish when running."""
+        with self._lock:
+            mission = self._mission
+            if mission is None:
+                return None
+            states = self._bus.latest_states()
+            report: TickReport | None = None
+            phase = mission.phase
+            if phase == MissionPhase.PREFLIGHT:
+                self._preflight(mission, states, now_s)
+            elif phase == MissionPhase.TAKEOFF:
+                self._takeoff(mission, states, now_s)
+            elif phase == MissionPhase.RUNNING:
+                report = self._run(mission, states, now_s)
+            elif phase == MissionPhase.LANDING:
+                self._landing(mission, states, now_s)
+            if report is not None:
+                self.last_report = report
+            self._reap_commands()
+            if now_s - self._last_broadcast_s >= 1.0:
+                self._broadcast(mission)
+                self._last_broadcast_s = now_s
+        return report
+
+    def publish_stats(
+        self,
+        report: TickReport,
+        tick_interval_ms: float,
+        deadline_misses: int,
+        jitter_ms: float,
+    ) -> None:
+        mission = self.current()
+        if mission is None:
+            return
+        self._bus.put(
+            self._keys.planner_stats,
+            PlannerStats(
+                seq=self._next_seq(),
+                stamp_s=time.time(),
+                tick=self._tick,
+                mission_id=mission.mission_id,
+                scenario=mission.scenario.name,
+                vehicles=report.vehicles,
+                replan_ms=report.replan_ms,
+                tick_interval_ms=tick_interval_ms,
+                ess=report.ess,
+                state_cost=float(np.clip(report.state_cost, -1e9, 1e9)),
+                num_samples=report.num_samples,
+                horizon_steps=report.horizon_steps,
+                deadline_misses=deadline_misses,
+                jitter_ms=jitter_ms,
+            ),
+        )
+
+    # -- phases -----------------------------------------------------------
+
+    def _fresh(
+        self, states: dict[str, Received[VehicleState]], vehicle_id: str, now_s: float
+    ) -> VehicleState | None:
+        entry = states.get(vehicle_id)
+        if (
+            entry is None
+            or now_s - entry.received_monotonic_s > self._timeouts.state_fresh_s
+        ):
+            return None
+        return entry.message
+
+    def _preflight(
+        self, mission: Mission, states: dict[str, Received[VehicleState]], now_s: float
+    ) -> None:
+        waiting = []
+        for vehicle_id in mission.vehicles:
+            state = self._fresh(states, vehicle_id, now_s)
+            if state is None or state.mode not in _ON_GROUND | _FLYING:
+                waiting.append(vehicle_id)
+        if not waiting:
+            self._enter(mission, MissionPhase.TAKEOFF, now_s)
+            for vehicle_id in mission.vehicles:
+                self._command(
+                    vehicle_id,
+                    CommandKind.TAKEOFF,
+                    mission,
+                    mission.heights_m[vehicle_id],
+                )
+        elif now_s - mission.phase_since_s > self._timeouts.preflight_s:
+            self._abort(mission, now_s, f"preflight failed: not ready {waiting}")
+
+    def _takeoff(
+        self, mission: Mission, states: dict[str, Received[VehicleState]], now_s: float
+    ) -> None:
+        climbing = []
+        for vehicle_id in mission.vehicles:
+            state = self._fresh(states, vehicle_id, now_s)
+            target = mission.heights_m[vehicle_id]
+            if (
+                state is None
+                or state.mode not in _FLYING
+                or abs(state.position_m[2] - target) > self._timeouts.height_tolerance_m
+            ):
+                climbing.append(vehicle_id)
+        if not climbing:
+            self._enter(mission, MissionPhase.RUNNING, now_s)
+            self.recorder.running(now_s)
+        elif now_s - mission.phase_since_s > self._timeouts.takeoff_s:
+            self._abort(mission, now_s, f"take-off timed out: {climbing}")
+
+    def _landing(
+        self, mission: Mission, states: dict[str, Received[VehicleState]], now_s: float
+    ) -> None:
+        airborne = [
+            v
+            for v in mission.vehicles
+            if (s := self._fresh(states, v, now_s)) is not None
+            and s.mode not in _ON_GROUND | {FlightMode.CRASHED}
+        ]
+        timed_out = now_s - mission.phase_since_s > self._timeouts.landing_s
+        if not airborne or timed_out:
+            if airborne:
+                _log.warning(
+                    "mission %s: still airborne at idle: %s",
+                    mission.mission_id,
+                    airborne,
+                )
+            self._enter(mission, MissionPhase.IDLE, now_s)
+            self._broadcast(mission)
+            self.recorder.end(now_s)
+            self._last = mission
+            self._mission = None
+            self._planner = None
+            self._planner_members = ()
+
+    def _run(
+        self, mission: Mission, states: dict[str, Received[VehicleState]], now_s: float
+    ) -> TickReport | None:
+        members: list[str] = []
+        vehicle_states: list[VehicleState] = []
+        ages_s: list[float] = []
+        wall_s = time.time()
+        for vehicle_id in mission.vehicles:
+            state = self._fresh(states, vehicle_id, now_s)
+            if state is not None and state.mode in _FLYING:
+                members.append(vehicle_id)
+                vehicle_states.append(state)
+                ages_s.append(min(max(wall_s - state.stamp_s, 0.0), 0.3))
+        if not members:
+            return None
+        if tuple(members) != self._planner_members or self._planner is None:
+            self._planner = self._planner_factory(
+                mission.scenario, mission.params, len(members)
+            )
+            self._planner_members = tuple(members)
+        positions = np.array([s.position_m[:2] for s in vehicle_states], dtype=float)
+        velocities = np.array([s.velocity_mps[:2] for s in vehicle_states], dtype=float)
+        # Latency compensation, part one: each state is propagated over its own
+        # age (plus ``latency_s``); the planner config predicts the rest, up to
+        # the time the setpoint applies.
+        lead_s = np.asarray(ages_s)[:, None] + self._latency_s
+        positions = positions + velocities * lead_s
+        started = time.perf_counter()
+        out = self._planner.plan(positions, velocities)
+        replan_ms = (time.perf_counter() - started) * 1e3
+        self._tick += 1
+        commands = np.asarray(out.velocity_command_mps)
+        stamp = time.time()
+        for i, vehicle_id in enumerate(members):
+            command = commands[i]
+            if not np.all(np.isfinite(command)):
+                _log.error("planner produced a non-finite command for %s", vehicle_id)
+                continue
+            self._bus.put(
+                self._keys.setpoint(vehicle_id),
+                Setpoint(
+                    seq=self._next_seq(),
+                    stamp_s=stamp,
+                    vehicle_id=vehicle_id,
+                    mission_id=mission.mission_id,
+                    velocity_mps=(float(command[0]), float(command[1])),
+                    height_m=mission.heights_m[vehicle_id],
+                    ttl_s=self._ttl_s,
+                ),
+            )
+        paths = np.asarray(out.mean_path_m)
+        self._bus.put(
+            self._keys.planner_plan,
+            Plan(
+                seq=self._next_seq(),
+                stamp_s=stamp,
+                tick=self._tick,
+                mission_id=mission.mission_id,
+                dt_s=self._period_s,
+                paths=[
+                    PlannedPath(
+                        vehicle_id=vehicle_id,
+                        positions_m=[(float(p[0]), float(p[1])) for p in paths[i]],
+                        height_m=mission.heights_m[vehicle_id],
+                    )
+                    for i, vehicle_id in enumerate(members)
+                ],
+            ),
+        )
+        self.recorder.sample(now_s, members, positions, replan_ms)
+        return TickReport(
+            replan_ms=replan_ms,
+            ess=float(out.ess),
+            state_cost=float(out.state_cost),
+            num_samples=int(out.num_samples),
+            horizon_steps=int(out.horizon_steps),
+            vehicles=len(members),
+        )
+
+    # -- helpers ------------------------------------------------------------
+
+    def _enter(
+        self, mission: Mission, phase: MissionPhase, now_s: float, reason: str = ""
+    ) -> None:
+        _log.info(
+            "mission %s phase %s -> %s%s",
+            mission.mission_id,
+            mission.phase,
+            phase,
+            f" ({reason})" if reason else "",
+        )
+        mission.phase = phase
+        mission.phase_since_s = now_s
+        if reason:
+            mission.reason = reason
+        self._last_broadcast_s = -1.0e9
+
+    def _abort(self, mission: Mission, now_s: float, reason: str) -> None:
+        _log.error("mission %s aborted: %s", mission.mission_id, reason)
+        self._enter(mission, MissionPhase.LANDING, now_s, reason)
+        self._command_all(mission, CommandKind.LAND)
+
+    def _command_all(self, mission: Mission, kind: CommandKind) -> None:
+        for vehicle_id in mission.vehicles:
+            self._command(vehicle_id, kind, mission)
+
+    def _command(
+        self,
+        vehicle_id: str,
+        kind: CommandKind,
+        mission: Mission,
+        height_m: float | None = None,
+    ) -> None:
+        command = Command(
+            seq=self._next_seq(),
+            stamp_s=time.time(),
+            vehicle_id=vehicle_id,
+            kind=kind,
+            height_m=height_m,
+            mission_id=mission.mission_id,
+        )
+        self._pending.append(
+            self._pool.submit(self._bus.send_command, command, self._timeouts.command_s)
+        )
+
+    def _reap_commands(self) -> None:
+        still = []
+        for future in self._pending:
+            if not future.done():
+                still.append(future)
+                continue
+            exc = future.exception()
+            if exc is not None:
+                _log.warning("command failed: %s", exc)
+                continue
+            reply = future.result()
+            if not reply.accepted:
+                _log.warning(
+                    "%s refused %s: %s", reply.vehicle_id, reply.kind, reply.reason
+                )
+        self._pending = still
+
+    def _broadcast(self, mission: Mission) -> None:
+        stamp = time.time()
+        params = {
+            k: float(getattr(mission.params, k))
+            for k in mission.scenario.parameter_schema()
+        }
+        self._bus.put(
+            self._keys.mission,
+            MissionState(
+                seq=self._next_seq(),
+                stamp_s=stamp,
+                mission_id=mission.mission_id,
+                scenario=mission.scenario.name,
+                phase=mission.phase,
+                parameters=params,
+                vehicles=mission.vehicles,
+            ),
+        )
+        self._bus.put(
+            self._keys.world,
+            World(seq=self._next_seq(), stamp_s=stamp, mission_id=mission.mission_id),
+        )
+
+    def _next_seq(self) -> int:
+        self._seq += 1
+        return self._seq

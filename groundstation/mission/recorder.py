@@ -1,0 +1,82 @@
+"""What a mission did, kept for its report: positions while running, replan times.
+
+Samples are taken by the planner loop at each running tick from the same
+latency-compensated states the planner saw. Memory is bounded (one hour at 15 Hz).
+"""
+
+import threading
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+_MAX_SAMPLES = 15 * 3600
+
+
+@dataclass(frozen=True)
+class RecordedRun:
+    mission_id: str
+    vehicles: list[str]
+    times_s: np.ndarray
+    """(T,) loop-clock time of each complete sample."""
+    positions_m: np.ndarray
+    """(T, M, 2) horizontal positions of the mission vehicles, ``vehicles`` order."""
+    replan_ms: np.ndarray
+    """(R,) every replan's duration, including ticks with fewer vehicles."""
+    running_since_s: float | None
+
+
+class MissionRecorder:
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._mission_id = ""
+        self._vehicles: list[str] = []
+        self._times: deque[float] = deque(maxlen=_MAX_SAMPLES)
+        self._positions: deque[np.ndarray] = deque(maxlen=_MAX_SAMPLES)
+        self._replan_ms: deque[float] = deque(maxlen=_MAX_SAMPLES)
+        self._running_since_s: float | None = None
+
+    def begin(self, mission_id: str, vehicles: list[str]) -> None:
+        with self._lock:
+            self._mission_id = mission_id
+            self._vehicles = list(vehicles)
+            self._times.clear()
+            self._positions.clear()
+            self._replan_ms.clear()
+            self._running_since_s = None
+
+    def running(self, now_s: float) -> None:
+        with self._lock:
+            self._running_since_s = now_s
+
+    def sample(
+        self,
+        now_s: float,
+        members: list[str],
+        positions_m: np.ndarray,
+        replan_ms: float,
+    ) -> None:
+        with self._lock:
+            self._replan_ms.append(replan_ms)
+            if members != self._vehicles:
+                return
+            self._times.append(now_s)
+            self._positions.append(np.array(positions_m, dtype=float, copy=True))
+
+    def end(self, now_s: float) -> None:
+        """Nothing to flush: kept so the run stays readable after the mission."""
+
+    def snapshot(self) -> RecordedRun:
+        with self._lock:
+            count = len(self._times)
+            m = len(self._vehicles)
+            return RecordedRun(
+                mission_id=self._mission_id,
+                vehicles=list(self._vehicles),
+                times_s=np.array(self._times, dtype=float),
+                positions_m=(
+                    np.stack(list(self._positions)) if count else np.zeros((0, m, 2))
+                ),
+                replan_ms=np.array(self._replan_ms, dtype=float),
+                running_since_s=self._running_since_s,
+            )

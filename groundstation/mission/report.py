@@ -1,0 +1,79 @@
+"""The JSON report of a mission run (``groundstation demo --report FILE``)."""
+
+from typing import Any
+
+import numpy as np
+
+from groundstation import metrics
+from groundstation.mission.recorder import RecordedRun
+from groundstation.mission.runner import LoopStats
+from groundstation.protocol import Event, EventKind, VehicleState
+
+REPORT_WINDOW_S = 20.0
+"""The ring metrics are taken over the last this-many seconds of the run."""
+
+
+def build_report(
+    run: RecordedRun,
+    loop: LoopStats,
+    last_states: dict[str, VehicleState],
+    events: list[Event],
+    extra: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Ring metrics, timing and per-vehicle counters of one run.
+
+    ``radius_*`` and ``angular_gap_cv`` use the last ``REPORT_WINDOW_S`` seconds of
+    samples in which every mission vehicle was flying; ``min_separation_m`` uses
+    every such sample after take-off (horizontal distance).
+    """
+    report: dict[str, Any] = dict(extra or {})
+    report["mission_id"] = run.mission_id
+    report["vehicles"] = run.vehicles
+    report["samples"] = int(run.times_s.size)
+    ring: dict[str, float | None]
+    if run.times_s.size >= 2:
+        window = run.times_s >= run.times_s[-1] - REPORT_WINDOW_S
+        ring = dict(metrics.ring_metrics(run.positions_m[window]))
+        ring["min_separation_m"] = metrics.min_separation_m(run.positions_m)
+        report["running_s"] = float(run.times_s[-1] - run.times_s[0])
+    else:
+        ring = {
+            k: None
+            for k in (
+                "radius_mean_m",
+                "radius_std_m",
+                "angular_gap_cv",
+                "min_separation_m",
+            )
+        }
+        report["running_s"] = 0.0
+    report.update(ring)
+    replan = run.replan_ms if run.replan_ms.size else np.zeros(1)
+    report["replan_ms_p50"] = float(np.percentile(replan, 50))
+    report["replan_ms_p99"] = float(np.percentile(replan, 99))
+    report["ticks"] = loop.ticks
+    report["deadline_misses"] = loop.deadline_misses
+    report["deadline_miss_ratio"] = loop.deadline_miss_ratio
+    report["jitter_ms_p50"] = loop.jitter_ms_p50
+    report["jitter_ms_p99"] = loop.jitter_ms_p99
+    report["setpoints_received"] = {
+        v: (last_states[v].setpoints_received if v in last_states else 0)
+        for v in run.vehicles
+    }
+    report["setpoints_rejected"] = {
+        v: (last_states[v].setpoints_rejected if v in last_states else 0)
+        for v in run.vehicles
+    }
+    report["failsafe_events"] = [
+        {
+            "vehicle_id": e.vehicle_id,
+            "kind": e.kind.value,
+            "failsafe": e.failsafe.value if e.failsafe else None,
+            "detail": e.detail,
+            "stamp_s": e.stamp_s,
+        }
+        for e in events
+        if e.kind
+        in (EventKind.FAILSAFE_ENTERED, EventKind.FAILSAFE_LEFT, EventKind.CRASHED)
+    ]
+    return report
