@@ -1,0 +1,63 @@
+# The two commands of the quick start: `make demo` and `make test`.
+# Everything they need is installed here, from the package registries only.
+
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+export OMP_WAIT_POLICY ?= passive
+export PYTHONDONTWRITEBYTECODE :=
+
+.PHONY: help setup demo test test-fast lint bench browser-deps clean
+
+help:
+	@echo "make demo    set up and run the ground station with 10 simulated vehicles"
+	@echo "make test    set up and run lint, type checks and the whole test suite"
+	@echo "make bench   planner and simulator benchmarks (tables + JSON in artifacts/)"
+	@echo "make lint    ruff, mypy --strict and the import contracts"
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+$(STAMP): pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e '.[all,dev]'
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+# Debian's Chromium for the browser test (Playwright's own download cannot work
+# here). Installed only when missing and when we are root; otherwise the browser
+# test skips with its reason.
+browser-deps:
+	@if ! command -v chromium >/dev/null 2>&1; then \
+	  if [ "$$(id -u)" = "0" ]; then \
+	    echo "installing Debian's chromium for the browser test"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
+	  else \
+	    echo "chromium missing and not root: the browser test will be skipped"; \
+	  fi; \
+	fi
+
+demo: setup
+	$(BIN)/groundstation demo --vehicles 10 --scenario holding
+
+lint: setup
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/mypy
+	$(BIN)/lint-imports
+
+test: setup browser-deps lint
+	$(BIN)/pytest -q
+
+test-fast: setup
+	$(BIN)/pytest -q -m "not integration and not browser and not slow"
+
+bench: setup
+	mkdir -p artifacts
+	$(BIN)/groundstation bench planner --json artifacts/bench-planner.json
+	$(BIN)/simulator bench --vehicles 100 --rate 200 --duration 10 --json artifacts/bench-simulator.json
+
+clean:
+	rm -rf $(VENV) build *.egg-info .mypy_cache .ruff_cache .pytest_cache artifacts
