@@ -1,0 +1,12 @@
+"""Numba kernels of the simulator: functions of arrays and scalars only.
+
+No classes, no globals other than constants, no I/O or logging. Every kernel is
+compiled with ``cache=True, nogil=True`` and is a deterministic function of its
+inputs, random numbers included (they come from per-vehicle counter streams in
+:mod:`simulator.kernels.rng`, never from a global generator). The Python side
+(:mod:`simulator.dynamics`) packs parameters into arrays, owns every buffer and
+calls :func:`simulator.kernels.swarm.step_swarm`.
+
+Dimension legend, valid inside the kernels only: ``N`` vehicles, ``S`` state values
+(13, see :mod:`simulator.kernels.layout`), ``B`` obstacle boxes, ``E`` event slots.
+"""

@@ -1,0 +1,115 @@
+"""Determinism for a seed, and the compiled kernels equal their Python originals."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from simulator import AttitudeCommand, PelicanParams, PelicanSwarm
+from simulator.kernels import rigid_body, rng
+from simulator.kernels import swarm as swarm_kernels
+
+PARAMS = PelicanParams()
+
+
+def _fly(seed: int, chunks: int) -> np.ndarray:
+    swarm = PelicanSwarm(num_vehicles=3, seed=seed, process_noise=True)
+    for i in range(3):
+        swarm.reset_vehicle(i, position_enu_m=(5.0 * i, 0.0, 10.0))
+        swarm.set_command(
+            i, AttitudeCommand(pitch_rad=-0.05 * i, throttle=0.6, yaw_rate_rad_s=0.1)
+        )
+    for _ in range(chunks):
+        swarm.step(2.0 / chunks)
+    return swarm.state_ned()
+
+
+def test_same_seed_same_flight_whatever_the_chunking() -> None:
+    a = _fly(seed=7, chunks=1)
+    np.testing.assert_array_equal(a, _fly(seed=7, chunks=1))
+    np.testing.assert_array_equal(a, _fly(seed=7, chunks=100))
+
+
+def test_different_seed_different_flight() -> None:
+    assert not np.array_equal(_fly(seed=7, chunks=1), _fly(seed=8, chunks=1))
+
+
+def test_vehicle_stream_does_not_depend_on_fleet_size() -> None:
+    small = PelicanSwarm(num_vehicles=1, seed=5)
+    large = PelicanSwarm(num_vehicles=4, seed=5)
+    small.reset_vehicle(0, position_enu_m=(0.0, 0.0, 10.0))
+    large.reset_vehicle(0, position_enu_m=(0.0, 0.0, 10.0))
+    small.step(1.0)
+    large.step(1.0)
+    np.testing.assert_array_equal(small.state_ned()[0], large.state_ned()[0])
+
+
+def test_rng_kernel_equals_py_func() -> None:
+    a = np.array([1, 2**63 + 5], dtype=np.uint64)
+    b = a.copy()
+    with np.errstate(over="ignore"):
+        for _ in range(5):
+            assert rng.next_uint64(a, 1) == rng.next_uint64.py_func(b, 1)
+            assert rng.normal(a, 0) == rng.normal.py_func(b, 0)
+    np.testing.assert_array_equal(a, b)
+
+
+def test_rng_normal_moments() -> None:
+    streams = np.array([42], dtype=np.uint64)
+    draws = np.array([rng.normal(streams, 0) for _ in range(20000)])
+    assert abs(draws.mean()) < 0.03
+    assert abs(draws.std() - 1.0) < 0.02
+
+
+def test_derivatives_kernel_equals_py_func() -> None:
+    prm = PARAMS.pack()
+    x = np.array([1.0, -2.0, -3.0, 0.1, -0.2, 2.0, 1.0, 0.5, -0.3, 0.4, -3.0, 0.2])
+    air = np.array([1.0, -0.5, 0.2])
+    noise = np.array([0.1, -0.1, 0.05, 0.0, 0.2, -0.2])
+    out_jit = np.empty(12)
+    out_py = np.empty(12)
+    args = (x, 17.0, 100.0, -50.0, 30.0, air, noise, prm)
+    rigid_body.derivatives(*args, out_jit)
+    rigid_body.derivatives.py_func(*args, out_py)
+    np.testing.assert_allclose(out_jit, out_py, rtol=1e-13, atol=1e-13)
+    for throttle in (0.02, 0.6, 1.0):
+        assert rigid_body.update_thrust(
+            10.0, throttle, 30.0, prm, 0.005
+        ) == rigid_body.update_thrust.py_func(10.0, throttle, 30.0, prm, 0.005)
+
+
+def test_step_swarm_kernel_equals_py_func() -> None:
+    prm = PARAMS.pack()
+
+    def run(fn: object) -> list[np.ndarray]:
+        state = np.zeros((2, 13))
+        state[0, 2] = -5.0
+        state[0, 12] = PARAMS.weight_n
+        state[0, 5] = 0.3
+        cmd = np.array([[-0.1, 0.2, 0.62, 0.5], [0.0, 0.0, 0.8, 0.0]])
+        air = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+        battery = np.array([12.0, 11.0])
+        on_ground = np.array([False, True])
+        streams = np.array([3, 4], dtype=np.uint64)
+        force = np.zeros((2, 3))
+        with np.errstate(over="ignore"):
+            fn(  # type: ignore[operator]
+                30,
+                0.005,
+                prm,
+                state,
+                cmd,
+                air,
+                battery,
+                on_ground,
+                0.3,
+                streams,
+                np.zeros((6, 12)),
+                np.zeros(12),
+                force,
+            )
+        return [state, on_ground, streams, force]
+
+    jit = run(swarm_kernels.step_swarm)
+    py = run(swarm_kernels.step_swarm.py_func)
+    for a, b in zip(jit, py, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
