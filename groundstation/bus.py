@@ -179,10 +179,13 @@ class GroundstationBus:
 
     def put(self, key: str, message: Message) -> None:
         """Encode and put ``message`` on ``key`` through a cached publisher."""
-        publisher = self._publishers.get(key)
-        if publisher is None:
-            publisher = self._publishers[key] = self._session.declare_publisher(key)
-        publisher.put(encode(message))
+        payload = encode(message)
+        with self._lock:
+            publisher = self._publishers.get(key)
+            if publisher is None:
+                publisher = self._session.declare_publisher(key)
+                self._publishers[key] = publisher
+        publisher.put(payload)
 
     def send_command(self, command: Command, timeout_s: float = 2.0) -> CommandReply:
         """Query the agent's command queryable and return its validated reply.

@@ -202,7 +202,8 @@ class MissionControl:
                 phase_since_s=now_s,
             )
             self._mission = mission
-            self._last_broadcast_s = -1.0e9
+            self._broadcast(mission)
+            self._last_broadcast_s = now_s
         self.recorder.begin(mission.mission_id, chosen)
         _log.info(
             "mission %s start scenario=%s vehicles=%d",

@@ -1,0 +1,155 @@
+"""REST API through FastAPI's TestClient over real mission control and a fake bus."""
+
+import time
+from types import SimpleNamespace
+
+import pytest
+from fastapi.testclient import TestClient
+
+from groundstation.api.app import create_app
+from groundstation.mission.clock import ManualClock
+from groundstation.mission.control import MissionControl
+from groundstation.mission.runner import PlannerLoop
+from tests.unit.mission.fakes import FakeBus
+from tests.unit.mission.test_control import small_planner
+
+TOKEN = "test-token-123"
+AUTH = {"Authorization": f"Bearer {TOKEN}"}
+
+
+@pytest.fixture
+def client():
+    clock = ManualClock()
+    bus = FakeBus(["uav-01", "uav-02"], clock)
+    control = MissionControl(bus, 1 / 15, planner_factory=small_planner)
+    service = SimpleNamespace(
+        bus=bus,
+        control=control,
+        loop=PlannerLoop(control),
+        running=True,
+        started_wall_s=time.time(),
+    )
+    with TestClient(create_app(service, TOKEN)) as c:
+        c.service = service
+        yield c
+    control.close()
+
+
+def assert_problem(response, status: int, text: str = "") -> None:
+    assert response.status_code == status, response.text
+    assert response.headers["content-type"].startswith("application/problem+json")
+    body = response.json()
+    assert body["status"] == status
+    assert text in body["detail"]
+
+
+def test_health_vehicles_scenarios(client):
+    health = client.get("/api/v1/health").json()
+    assert health["status"] == "ok" and health["vehicles_alive"] == 2
+    assert health["mission_phase"] == "idle"
+    vehicles = client.get("/api/v1/vehicles").json()
+    assert [v["vehicle_id"] for v in vehicles] == ["uav-01", "uav-02"]
+    assert vehicles[0]["mode"] == "landed"
+    scenarios = client.get("/api/v1/scenarios").json()
+    holding = next(s for s in scenarios if s["name"] == "holding")
+    assert holding["parameters"]["radius_m"]["default"] == 7.0
+
+
+def test_mission_start_get_update_stop(client):
+    assert_problem(client.get("/api/v1/missions/current"), 404)
+    r = client.post(
+        "/api/v1/missions",
+        json={"scenario": "holding", "parameters": {"radius_m": 8}},
+        headers=AUTH,
+    )
+    assert r.status_code == 201, r.text
+    mission = r.json()
+    assert mission["phase"] == "preflight"
+    assert mission["parameters"]["radius_m"] == 8.0
+    assert sorted(mission["vehicles"]) == ["uav-01", "uav-02"]
+    assert (
+        client.get("/api/v1/missions/current").json()["mission_id"]
+        == (mission["mission_id"])
+    )
+    assert_problem(
+        client.post("/api/v1/missions", json={"scenario": "holding"}, headers=AUTH),
+        409,
+        "stop it first",
+    )
+    r = client.patch(
+        "/api/v1/missions/current", json={"parameters": {"radius_m": 9}}, headers=AUTH
+    )
+    assert r.json()["parameters"]["radius_m"] == 9.0
+    r = client.post("/api/v1/missions/current/stop", headers=AUTH)
+    assert r.status_code == 202 and r.json()["phase"] == "landing"
+
+
+def test_mutations_need_the_token(client):
+    body = {"scenario": "holding"}
+    assert_problem(client.post("/api/v1/missions", json=body), 401)
+    assert_problem(
+        client.post(
+            "/api/v1/missions", json=body, headers={"Authorization": "Bearer wrong"}
+        ),
+        401,
+    )
+    assert_problem(client.post("/api/v1/missions/current/stop"), 401)
+    assert_problem(client.post("/api/v1/emergency/land-all"), 401)
+    assert client.get("/api/v1/missions/current").status_code == 404
+
+
+@pytest.mark.parametrize(
+    ("body", "status", "text"),
+    [
+        ({"scenario": "nope"}, 404, "unknown scenario"),
+        ({"scenario": "holding", "parameters": {"bogus": 1}}, 422, "unknown"),
+        ({"scenario": "holding", "parameters": {"radius_m": "x"}}, 422, "radius_m"),
+        ({"scenario": "holding", "parameters": {"radius_m": -1}}, 422, "radius_m"),
+        ({"scenario": "holding", "extra": 1}, 422, "extra"),
+        ({}, 422, "scenario"),
+        ({"scenario": "holding", "vehicles": ["a/b"]}, 422, "invalid vehicle id"),
+        ({"scenario": "holding", "vehicles": ["uav-77"]}, 422, "not alive"),
+    ],
+)
+def test_bad_mission_requests_get_problem_details(client, body, status, text):
+    assert_problem(
+        client.post("/api/v1/missions", json=body, headers=AUTH), status, text
+    )
+
+
+def test_malformed_json_body(client):
+    r = client.post(
+        "/api/v1/missions",
+        content=b"{not json",
+        headers={**AUTH, "content-type": "application/json"},
+    )
+    assert_problem(r, 422)
+
+
+def test_vehicle_commands_and_land_all(client):
+    r = client.post(
+        "/api/v1/vehicles/uav-01/commands",
+        json={"kind": "takeoff", "height_m": 3.0},
+        headers=AUTH,
+    )
+    assert r.status_code == 200 and r.json()["accepted"] is True
+    assert_problem(
+        client.post(
+            "/api/v1/vehicles/uav-99/commands", json={"kind": "land"}, headers=AUTH
+        ),
+        404,
+    )
+    assert_problem(
+        client.post(
+            "/api/v1/vehicles/uav-01/commands", json={"kind": "explode"}, headers=AUTH
+        ),
+        422,
+    )
+    r = client.post("/api/v1/emergency/land-all", headers=AUTH)
+    assert {v["vehicle_id"] for v in r.json()} == {"uav-01", "uav-02"}
+
+
+def test_openapi_is_served(client):
+    spec = client.get("/openapi.json").json()
+    assert "/api/v1/missions" in spec["paths"]
+    assert client.get("/docs").status_code == 200

@@ -1,0 +1,86 @@
+"""An in-memory MissionBus: agents that obey commands instantly, for unit tests."""
+
+import threading
+import time
+
+from groundstation.protocol import (
+    Command,
+    CommandKind,
+    CommandReply,
+    Event,
+    FlightMode,
+    Keys,
+    Message,
+    VehicleState,
+)
+from groundstation.protocol.inbox import Received
+
+
+class FakeBus:
+    def __init__(self, vehicles: list[str], clock) -> None:
+        self.keys = Keys()
+        self._clock = clock
+        self.alive = list(vehicles)
+        self.positions = {v: [3.0 * i, 0.0, 0.0] for i, v in enumerate(vehicles)}
+        self.modes = dict.fromkeys(vehicles, FlightMode.LANDED)
+        self.heights: dict[str, float] = {}
+        self.published: list[tuple[str, Message]] = []
+        self.commands: list[Command] = []
+        self.refuse: set[str] = set()
+        self._lock = threading.Lock()
+
+    def alive_vehicles(self) -> list[str]:
+        return sorted(self.alive)
+
+    def latest_states(self) -> dict[str, Received[VehicleState]]:
+        now = self._clock.now_s()
+        out = {}
+        for v in self.alive:
+            p = self.positions[v]
+            out[v] = Received(
+                VehicleState(
+                    seq=1,
+                    stamp_s=time.time(),
+                    vehicle_id=v,
+                    position_m=(p[0], p[1], p[2]),
+                    velocity_mps=(0.0, 0.0, 0.0),
+                    yaw_rad=0.0,
+                    armed=self.modes[v] != FlightMode.LANDED,
+                    mode=self.modes[v],
+                ),
+                now,
+            )
+        return out
+
+    def put(self, key: str, message: Message) -> None:
+        with self._lock:
+            self.published.append((key, message))
+
+    def send_command(self, command: Command, timeout_s: float = 2.0) -> CommandReply:
+        with self._lock:
+            self.commands.append(command)
+        v = command.vehicle_id
+        accepted = v not in self.refuse
+        if accepted and command.kind == CommandKind.TAKEOFF:
+            assert command.height_m is not None
+            self.positions[v][2] = command.height_m
+            self.modes[v] = FlightMode.HOVER
+        elif accepted and command.kind == CommandKind.LAND:
+            self.positions[v][2] = 0.0
+            self.modes[v] = FlightMode.LANDED
+        return CommandReply(
+            seq=1,
+            stamp_s=time.time(),
+            vehicle_id=v,
+            kind=command.kind,
+            accepted=accepted,
+            reason="" if accepted else "refused",
+            mode=self.modes[v],
+        )
+
+    def events(self) -> list[Event]:
+        return []
+
+    def keys_published(self, prefix: str) -> list[Message]:
+        with self._lock:
+            return [m for k, m in self.published if k.startswith(prefix)]

@@ -1,0 +1,147 @@
+"""Mission lifecycle on a manual clock against an in-memory bus and the real planner."""
+
+import time
+
+import pytest
+
+from groundstation.mission.clock import ManualClock
+from groundstation.mission.control import (
+    MissionControl,
+    MissionError,
+    MissionTimeouts,
+)
+from groundstation.mission.scenarios import MissionScenario
+from groundstation.planner.mppi import PathIntegralPlanner, PlannerConfig
+from groundstation.protocol import (
+    CommandKind,
+    MissionPhase,
+    MissionState,
+    Plan,
+    Setpoint,
+)
+from tests.unit.mission.fakes import FakeBus
+
+PERIOD_S = 1.0 / 15.0
+
+
+def small_planner(scenario: MissionScenario, params, num_vehicles: int):
+    return PathIntegralPlanner(
+        PlannerConfig(num_samples=64, horizon_steps=5), num_vehicles, cost=params
+    )
+
+
+def wait_commands(
+    control: MissionControl, clock: ManualClock, bus: FakeBus, ticks: int = 5
+) -> None:
+    """Let the command pool finish, ticking the loop meanwhile."""
+    for _ in range(ticks):
+        time.sleep(0.02)
+        clock.advance(PERIOD_S)
+        control.tick(clock.now_s())
+
+
+@pytest.fixture
+def setup():
+    clock = ManualClock(100.0)
+    bus = FakeBus(["uav-01", "uav-02", "uav-03"], clock)
+    control = MissionControl(
+        bus,
+        PERIOD_S,
+        planner_factory=small_planner,
+        timeouts=MissionTimeouts(takeoff_s=5.0),
+    )
+    yield clock, bus, control
+    control.close()
+
+
+def test_full_lifecycle_takes_off_runs_and_lands(setup):
+    clock, bus, control = setup
+    mission = control.start("holding", {}, None, clock.now_s())
+    assert mission.phase == MissionPhase.PREFLIGHT
+    heights = sorted(mission.heights_m.values())
+    assert len(set(heights)) == 3, "each vehicle gets its own height"
+
+    wait_commands(control, clock, bus)
+    takeoffs = [c for c in bus.commands if c.kind == CommandKind.TAKEOFF]
+    assert sorted(c.vehicle_id for c in takeoffs) == mission.vehicles
+    assert control.current().phase == MissionPhase.RUNNING
+
+    report = control.tick(clock.now_s())
+    assert report is not None and report.vehicles == 3
+    setpoints = bus.keys_published("swarm/v1/vehicle/")
+    assert {s.vehicle_id for s in setpoints if isinstance(s, Setpoint)} == set(
+        mission.vehicles
+    )
+    for s in setpoints:
+        assert s.height_m == mission.heights_m[s.vehicle_id]
+        assert s.mission_id == mission.mission_id
+    assert any(isinstance(m, Plan) for m in bus.keys_published("swarm/v1/planner/plan"))
+
+    control.stop(clock.now_s())
+    wait_commands(control, clock, bus)
+    assert control.current() is None
+    assert control.last().phase == MissionPhase.IDLE
+    assert all(c.kind != CommandKind.TAKEOFF for c in bus.commands[3:])
+    phases = [
+        m.phase
+        for m in bus.keys_published("swarm/v1/mission")
+        if isinstance(m, MissionState)
+    ]
+    assert phases[0] == MissionPhase.PREFLIGHT
+    assert phases[-1] == MissionPhase.IDLE
+
+
+def test_second_start_conflicts_and_bad_input_is_rejected(setup):
+    clock, _bus, control = setup
+    with pytest.raises(KeyError, match="unknown scenario"):
+        control.start("nope", {}, None, clock.now_s())
+    with pytest.raises(ValueError, match="unknown parameter"):
+        control.start("holding", {"bogus": 1.0}, None, clock.now_s())
+    with pytest.raises(ValueError, match="finite"):
+        control.start("holding", {"radius_m": float("nan")}, None, clock.now_s())
+    with pytest.raises(ValueError, match="not alive"):
+        control.start("holding", {}, ["uav-09"], clock.now_s())
+    control.start("holding", {"radius_m": 8.0}, ["uav-01"], clock.now_s())
+    with pytest.raises(MissionError, match="stop it first"):
+        control.start("holding", {}, None, clock.now_s())
+
+
+def test_stop_without_mission_is_an_error(setup):
+    clock, _bus, control = setup
+    with pytest.raises(MissionError):
+        control.stop(clock.now_s())
+
+
+def test_takeoff_timeout_aborts_and_lands_everyone(setup):
+    clock, bus, control = setup
+    bus.refuse.add("uav-02")
+    control.start("holding", {}, None, clock.now_s())
+    wait_commands(control, clock, bus)
+    clock.advance(6.0)
+    control.tick(clock.now_s())
+    mission = control.current()
+    assert mission is not None and mission.phase == MissionPhase.LANDING
+    assert "uav-02" in mission.reason
+    wait_commands(control, clock, bus)
+    lands = {c.vehicle_id for c in bus.commands if c.kind == CommandKind.LAND}
+    assert lands == {"uav-01", "uav-02", "uav-03"}
+
+
+def test_vehicle_dropping_out_is_replanned_without_it(setup):
+    clock, bus, control = setup
+    control.start("holding", {}, None, clock.now_s())
+    wait_commands(control, clock, bus)
+    assert control.tick(clock.now_s()).vehicles == 3
+    bus.alive.remove("uav-03")
+    assert control.tick(clock.now_s()).vehicles == 2
+
+
+def test_parameter_update_applies_to_the_running_mission(setup):
+    clock, bus, control = setup
+    control.start("holding", {}, None, clock.now_s())
+    wait_commands(control, clock, bus)
+    control.update_parameters({"radius_m": 9.0})
+    assert control.current().params.radius_m == 9.0
+    assert control.tick(clock.now_s()) is not None
+    with pytest.raises(ValueError, match="unknown parameter"):
+        control.update_parameters({"nope": 1.0})
