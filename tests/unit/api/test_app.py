@@ -45,7 +45,8 @@ def assert_problem(response, status: int, text: str = "") -> None:
 
 def test_health_vehicles_scenarios(client):
     health = client.get("/api/v1/health").json()
-    assert health["status"] == "ok" and health["vehicles_alive"] == 2
+    assert health["status"] == "ok"
+    assert health["vehicles_alive"] == 2
     assert health["mission_phase"] == "idle"
     vehicles = client.get("/api/v1/vehicles").json()
     assert [v["vehicle_id"] for v in vehicles] == ["uav-01", "uav-02"]
@@ -81,7 +82,8 @@ def test_mission_start_get_update_stop(client):
     )
     assert r.json()["parameters"]["radius_m"] == 9.0
     r = client.post("/api/v1/missions/current/stop", headers=AUTH)
-    assert r.status_code == 202 and r.json()["phase"] == "landing"
+    assert r.status_code == 202
+    assert r.json()["phase"] == "landing"
 
 
 def test_mutations_need_the_token(client):
@@ -132,7 +134,8 @@ def test_vehicle_commands_and_land_all(client):
         json={"kind": "takeoff", "height_m": 3.0},
         headers=AUTH,
     )
-    assert r.status_code == 200 and r.json()["accepted"] is True
+    assert r.status_code == 200
+    assert r.json()["accepted"] is True
     assert_problem(
         client.post(
             "/api/v1/vehicles/uav-99/commands", json={"kind": "land"}, headers=AUTH

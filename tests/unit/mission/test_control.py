@@ -67,7 +67,8 @@ def test_full_lifecycle_takes_off_runs_and_lands(setup):
     assert control.current().phase == MissionPhase.RUNNING
 
     report = control.tick(clock.now_s())
-    assert report is not None and report.vehicles == 3
+    assert report is not None
+    assert report.vehicles == 3
     setpoints = bus.keys_published("swarm/v1/vehicle/")
     assert {s.vehicle_id for s in setpoints if isinstance(s, Setpoint)} == set(
         mission.vehicles
@@ -120,7 +121,8 @@ def test_takeoff_timeout_aborts_and_lands_everyone(setup):
     clock.advance(6.0)
     control.tick(clock.now_s())
     mission = control.current()
-    assert mission is not None and mission.phase == MissionPhase.LANDING
+    assert mission is not None
+    assert mission.phase == MissionPhase.LANDING
     assert "uav-02" in mission.reason
     wait_commands(control, clock, bus)
     lands = {c.vehicle_id for c in bus.commands if c.kind == CommandKind.LAND}
