@@ -31,7 +31,7 @@ STATS_STALE_AFTER_S = 2.0
 
 # Camera for a ring of 7 m radius at 2-5 m height: from the south, above, looking
 # at the origin, so that the whole ring and the heights read at once.
-CAMERA_POSITION_M = (0.0, -14.0, 10.0)
+CAMERA_POSITION_M = (0.0, -12.5, 8.5)
 CAMERA_LOOK_AT_M = (0.0, 0.0, 1.0)
 
 _MARKDOWN_SPECIAL = re.compile(r"([\\`*_{}\[\]<>()#+!|~])")
@@ -101,7 +101,7 @@ def vehicles_markdown(snapshot: FleetSnapshot) -> str:
     if not snapshot.vehicles:
         return "_No vehicles heard yet._"
     rows = [
-        "| id | mode | failsafe | battery | height | speed | link |",
+        "| id | mode | failsafe | batt. | h (m) | v (m/s) | age (s) |",
         "|---|---|---|---|---|---|---|",
     ]
     for vehicle_id, view in snapshot.vehicles.items():
@@ -110,9 +110,9 @@ def vehicles_markdown(snapshot: FleetSnapshot) -> str:
         failsafe = state.failsafe.value if state.failsafe is not None else "–"
         rows.append(
             f"| {vehicle_id} | {state.mode.value} | {failsafe} "
-            f"| {state.battery_fraction * 100:.0f} % "
-            f"| {state.position_m[2]:.2f} m | {speed_mps:.1f} m/s "
-            f"| {snapshot.age_s(vehicle_id):.1f} s |"
+            f"| {state.battery_fraction * 100:.0f}% "
+            f"| {state.position_m[2]:.2f} | {speed_mps:.1f} "
+            f"| {snapshot.age_s(vehicle_id):.1f} |"
         )
     return "\n".join(rows)
 
@@ -140,7 +140,7 @@ class OperatorUi:
         _set_content(self.vehicles, vehicles_markdown(snapshot))
 
     def show_result(self, result: ApiResult) -> None:
-        mark = "✅" if result.ok else "⚠️"
+        mark = "**OK**" if result.ok else "**Error**"
         _set_content(self.status, f"{mark} {markdown_escape(result.message)}")
 
     def set_scenarios(self, names: list[str]) -> None:
@@ -182,7 +182,7 @@ def build_ui(
     Returns:
         The UI, whose ``refresh`` the render loop calls.
     """
-    server.gui.configure_theme(control_width="large")
+    server.gui.configure_theme(control_layout="fixed", control_width="large")
     server.initial_camera.position = CAMERA_POSITION_M
     server.initial_camera.look_at = CAMERA_LOOK_AT_M
     scene = FleetScene(server.scene)

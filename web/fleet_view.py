@@ -93,7 +93,7 @@ class FleetView:
 
     Args:
         trail_length: points kept per trail (a bounded deque); with the default
-            period that is 15 s of flight, most of a lap of the 7 m ring.
+            period that is 10 s of flight, under half a lap of the 7 m ring.
         trail_period_s: minimum time between two trail points, so that a 50 Hz
             agent does not make the trail (and the page's traffic) 50 Hz.
         clock: monotonic seconds; injected for tests.
@@ -101,7 +101,7 @@ class FleetView:
 
     def __init__(
         self,
-        trail_length: int = 75,
+        trail_length: int = 50,
         trail_period_s: float = 0.2,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:

@@ -40,7 +40,7 @@ class WebSettings(BaseSettings):
     """How often the scene and panel are refreshed from the fleet view."""
     vehicle_timeout_s: float = Field(default=10.0, gt=0.0)
     """A vehicle silent for longer is removed from the page."""
-    trail_length: int = Field(default=75, ge=2, le=10_000)
+    trail_length: int = Field(default=50, ge=2, le=10_000)
     """Points per trail."""
     trail_period_s: float = Field(default=0.2, ge=0.0)
     """Seconds between trail points."""

@@ -1,0 +1,144 @@
+"""ApiClient against httpx.MockTransport: requests sent, answers and errors shown."""
+
+import json
+
+import httpx
+import pytest
+
+from web.api_client import ApiClient
+
+
+class Recorder:
+    def __init__(self, handler) -> None:
+        self.requests: list[httpx.Request] = []
+        self._handler = handler
+
+    def __call__(self, request: httpx.Request) -> httpx.Response:
+        self.requests.append(request)
+        return self._handler(request)
+
+
+def client_with(handler, token: str | None = None) -> tuple[ApiClient, Recorder]:
+    recorder = Recorder(handler)
+    client = ApiClient(
+        "http://gs.test:8000/", token=token, transport=httpx.MockTransport(recorder)
+    )
+    return client, recorder
+
+
+def test_start_mission_posts_scenario_and_parameters_with_the_token() -> None:
+    client, recorder = client_with(
+        lambda _: httpx.Response(201, json={"mission_id": "m-7", "phase": "preflight"}),
+        token="s3cret",
+    )
+
+    result = client.start_mission("holding", {"radius_m": 7.0})
+
+    assert result.ok
+    assert result.status_code == 201
+    assert "m-7" in result.message
+    (request,) = recorder.requests
+    assert request.method == "POST"
+    assert str(request.url) == "http://gs.test:8000/api/v1/missions"
+    assert request.headers["Authorization"] == "Bearer s3cret"
+    assert json.loads(request.content) == {
+        "scenario": "holding",
+        "parameters": {"radius_m": 7.0},
+    }
+
+
+def test_start_mission_defaults_to_empty_parameters_and_no_token() -> None:
+    client, recorder = client_with(lambda _: httpx.Response(201, json={}))
+
+    client.start_mission("holding")
+
+    (request,) = recorder.requests
+    assert "Authorization" not in request.headers
+    assert json.loads(request.content) == {"scenario": "holding", "parameters": {}}
+
+
+def test_stop_mission_posts_to_current_stop() -> None:
+    client, recorder = client_with(lambda _: httpx.Response(202, json={}))
+
+    assert client.stop_mission().ok
+
+    (request,) = recorder.requests
+    assert request.method == "POST"
+    assert request.url.path == "/api/v1/missions/current/stop"
+
+
+def test_problem_details_become_the_message() -> None:
+    client, _ = client_with(
+        lambda _: httpx.Response(
+            409,
+            json={"title": "Conflict", "detail": "a mission is already running"},
+            headers={"content-type": "application/problem+json"},
+        )
+    )
+
+    result = client.start_mission("holding")
+
+    assert not result.ok
+    assert result.status_code == 409
+    assert "a mission is already running" in result.message
+
+
+def test_an_unreachable_api_is_a_result_not_an_exception() -> None:
+    def refuse(request: httpx.Request) -> httpx.Response:
+        raise httpx.ConnectError("connection refused", request=request)
+
+    client, _ = client_with(refuse)
+
+    result = client.stop_mission()
+
+    assert not result.ok
+    assert result.status_code is None
+    assert "cannot reach" in result.message
+
+
+def test_a_timeout_is_a_result_not_an_exception() -> None:
+    def slow(request: httpx.Request) -> httpx.Response:
+        raise httpx.ReadTimeout("too slow", request=request)
+
+    client, _ = client_with(slow)
+
+    assert "no answer" in client.start_mission("holding").message
+
+
+def test_an_unexpected_error_is_a_result_not_an_exception() -> None:
+    def broken(_: httpx.Request) -> httpx.Response:
+        raise RuntimeError("boom")
+
+    client, _ = client_with(broken)
+
+    result = client.start_mission("holding")
+
+    assert not result.ok
+    assert "boom" in result.message
+
+
+@pytest.mark.parametrize(
+    "body",
+    [
+        ["holding", "cat_and_mouse"],
+        [{"name": "holding"}, {"name": "cat_and_mouse", "parameters": {}}],
+        {"scenarios": [{"name": "holding"}, "cat_and_mouse"]},
+    ],
+)
+def test_scenarios_accepts_the_shapes_the_api_may_take(body: object) -> None:
+    client, recorder = client_with(lambda _: httpx.Response(200, json=body))
+
+    assert client.scenarios() == ["holding", "cat_and_mouse"]
+    assert recorder.requests[0].url.path == "/api/v1/scenarios"
+
+
+@pytest.mark.parametrize(
+    "response",
+    [httpx.Response(404, json={"detail": "Not Found"}), httpx.Response(200, json={})],
+)
+def test_scenarios_is_none_when_the_api_does_not_list_them(
+    response: httpx.Response,
+) -> None:
+    client, _ = client_with(lambda _: response)
+
+    assert client.scenarios() is None

@@ -1,0 +1,107 @@
+"""The panel's texts and parameter parsing, without a Viser server."""
+
+import math
+
+import pytest
+
+from groundstation.protocol import Failsafe, FlightMode, PlannerStats, VehicleState
+from web.app import markdown_escape, parse_parameters, stats_markdown, vehicles_markdown
+from web.fleet_view import FleetView
+from web.scene import COLOR_FAILSAFE, COLOR_STALE, body_color, polyline_segments
+
+
+def make_state(**overrides: object) -> VehicleState:
+    fields: dict[str, object] = {
+        "vehicle_id": "uav-01",
+        "seq": 1,
+        "stamp_s": 1.0e9,
+        "position_m": (7.0, 0.0, 2.5),
+        "velocity_mps": (0.0, 2.0, 0.0),
+        "yaw_rad": 0.0,
+        "armed": True,
+        "mode": FlightMode.TRACKING,
+        "battery_fraction": 0.87,
+    }
+    fields.update(overrides)
+    return VehicleState(**fields)  # type: ignore[arg-type]
+
+
+def test_parameters_parse_numbers_only() -> None:
+    assert parse_parameters("") == {}
+    assert parse_parameters(' {"radius_m": 7, "vmax": 3.5} ') == {
+        "radius_m": 7.0,
+        "vmax": 3.5,
+    }
+    with pytest.raises(ValueError, match="not JSON"):
+        parse_parameters("{radius: 7}")
+    with pytest.raises(ValueError, match="object"):
+        parse_parameters("[1, 2]")
+    with pytest.raises(ValueError, match="number"):
+        parse_parameters('{"radius_m": "seven"}')
+    with pytest.raises(ValueError, match="number"):
+        parse_parameters('{"armed": true}')
+    with pytest.raises(ValueError, match="finite"):
+        parse_parameters('{"radius_m": NaN}')
+
+
+def test_vehicle_table_has_a_row_per_vehicle() -> None:
+    fleet = FleetView(clock=lambda: 5.0)
+    fleet.update_state(make_state())
+    fleet.update_state(make_state(vehicle_id="uav-02", failsafe=Failsafe.GEOFENCE))
+
+    table = vehicles_markdown(fleet.snapshot())
+
+    lines = table.splitlines()
+    assert len(lines) == 4
+    assert "| uav-01 | tracking | – | 87% | 2.50 | 2.0 | 0.0 |" in lines
+    assert "geofence" in lines[3]
+
+
+def test_stats_text_shows_tick_replan_and_ess() -> None:
+    fleet = FleetView(clock=lambda: 5.0)
+    assert "Waiting" in stats_markdown(fleet.snapshot())
+    fleet.update_stats(
+        PlannerStats(
+            seq=1,
+            stamp_s=1.0e9,
+            tick=321,
+            mission_id="m-1",
+            scenario="holding",
+            vehicles=10,
+            replan_ms=3.25,
+            tick_interval_ms=66.7,
+            ess=154.0,
+            state_cost=12.0,
+            num_samples=10_000,
+            horizon_steps=15,
+            deadline_misses=2,
+            jitter_ms=0.4,
+        )
+    )
+
+    text = stats_markdown(fleet.snapshot())
+
+    assert "**Tick** 321" in text
+    assert "3.25 ms" in text
+    assert "**ESS** 154.0 of 10000" in text
+    assert "**Deadline misses** 2" in text
+
+
+def test_markdown_escape() -> None:
+    assert markdown_escape("POST /api/v1/missions: 409 *busy_now*") == (
+        r"POST /api/v1/missions: 409 \*busy\_now\*"
+    )
+
+
+def test_body_color_puts_link_then_failsafe_first() -> None:
+    assert body_color(make_state(failsafe=Failsafe.GEOFENCE), 0.0, 2.0) == (
+        COLOR_FAILSAFE
+    )
+    assert body_color(make_state(failsafe=Failsafe.GEOFENCE), 3.0, 2.0) == COLOR_STALE
+
+
+def test_polyline_segments_shapes() -> None:
+    assert polyline_segments([(0, 0, 0)]).shape == (1, 2, 3)
+    segments = polyline_segments([(0, 0, 0), (1, 0, 0), (1, 1, 0)])
+    assert segments.shape == (2, 2, 3)
+    assert math.isclose(float(segments[1, 1, 1]), 1.0)
