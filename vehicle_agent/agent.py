@@ -1,0 +1,635 @@
+"""VehicleAgent: one vehicle's loop, from the planner's setpoints to its backend.
+
+Each ``tick`` (50 Hz) reads the backend, takes the newest setpoint from the link
+and validates it against the flight limits, runs the failsafe decisions
+(``safety.decide``), moves the flight mode, runs the velocity-height PID and sends
+the attitude command, then publishes the vehicle's state (at ``state_rate_hz``) and
+any events. Modes::
+
+    DISARMED ─ARM→ LANDED ─TAKEOFF→ TAKEOFF → HOVER → TRACKING ⇄ HOLD
+                                                   ↘     ↓     ↙
+                                                     LANDING → LANDED (disarmed)
+    KILL: → DISARMED from anywhere (motors off).
+
+Operator commands arrive on Zenoh's threads through ``handle_command_payload``;
+the agent's state is guarded by one lock that ``tick`` and the command handler take
+for microseconds, so a reply never waits for a tick. Events raised by a command are
+queued and published by the next tick, never from a Zenoh callback.
+
+The agent talks to the network only through an ``AgentLink`` (``bus.AgentBus`` or a
+fake) and to the vehicle only through a ``VehicleBackend``; time comes from an
+injected ``Clock``. It does not import zenoh or the simulator.
+"""
+
+import logging
+import math
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import ClassVar, Protocol
+
+from groundstation.protocol import (
+    Command,
+    CommandKind,
+    CommandReply,
+    DecodeError,
+    Event,
+    EventKind,
+    Failsafe,
+    FlightMode,
+    Setpoint,
+    VehicleState,
+    decode,
+    encode,
+)
+from groundstation.protocol.inbox import Received
+from vehicle_agent import safety
+from vehicle_agent.backends.base import VehicleBackend
+from vehicle_agent.clock import Clock
+from vehicle_agent.control import (
+    ControlTarget,
+    PidGains,
+    VelocityHeightPid,
+    position_hold_velocity,
+    wrap_angle_rad,
+)
+from vehicle_agent.safety import FailsafeAction, FailsafeLimits, SafetyState
+from vehicle_agent.vehicle import MOTORS_OFF, AttitudeCommand, VehicleReading
+
+_log = logging.getLogger(__name__)
+
+ON_GROUND = frozenset({FlightMode.DISARMED, FlightMode.LANDED, FlightMode.CRASHED})
+FLYING = frozenset({FlightMode.HOVER, FlightMode.TRACKING, FlightMode.HOLD})
+"""Modes in which the planner's failsafes (stale, link, planner, fence) apply."""
+AIRBORNE = FLYING | {FlightMode.TAKEOFF, FlightMode.LANDING}
+
+
+class AgentLink(Protocol):
+    """The agent's view of the network (``bus.AgentBus``, or a fake in tests)."""
+
+    def latest_setpoint(self) -> Received[Setpoint] | None:
+        """The newest decoded setpoint for this vehicle, with its arrival time."""
+        ...
+
+    def setpoint_decode_rejections(self) -> int:
+        """Setpoint payloads the codec rejected so far."""
+        ...
+
+    def planner_lost_since_s(self) -> float | None:
+        """When the planner's liveliness went away; None while present or unseen."""
+        ...
+
+    def publish_state(self, state: VehicleState) -> None: ...
+
+    def publish_event(self, event: Event) -> None: ...
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """Rates and manoeuvre speeds of the agent loop."""
+
+    rate_hz: float = 50.0
+    """Control loop rate [Hz] (DESIGN §6)."""
+    state_rate_hz: float = 25.0
+    """VehicleState publication rate [Hz]; at most ``rate_hz``."""
+    takeoff_climb_mps: float = 1.0
+    """Climb rate of the take-off height ramp [m/s]."""
+    landing_descent_mps: float = 0.7
+    """Descent rate of the landing height ramp [m/s]."""
+    max_climb_mps: float = 1.5
+    """Slew limit of the reference height while flying [m/s]."""
+    takeoff_tolerance_m: float = 0.25
+    """Take-off is complete within this height of the target [m]."""
+    touchdown_height_m: float = 0.05
+    """Landing: below this height with the reference at the ground is touchdown."""
+    rejection_event_interval_s: float = 1.0
+    """At most one SETPOINT_REJECTED event per this interval [s]."""
+
+    def __post_init__(self) -> None:
+        if not self.rate_hz > 0.0:
+            raise ValueError("rate_hz must be > 0")
+        if not 0.0 < self.state_rate_hz <= self.rate_hz:
+            raise ValueError("state_rate_hz must be in (0, rate_hz]")
+        for name in ("takeoff_climb_mps", "landing_descent_mps", "max_climb_mps"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name} must be > 0")
+
+
+class VehicleAgent:
+    """Flies one vehicle for the planner; see the module docstring."""
+
+    def __init__(
+        self,
+        vehicle_id: str,
+        backend: VehicleBackend,
+        link: AgentLink,
+        clock: Clock,
+        *,
+        gains: PidGains | None = None,
+        limits: FailsafeLimits | None = None,
+        config: AgentConfig | None = None,
+    ) -> None:
+        self.vehicle_id = vehicle_id
+        self._backend = backend
+        self._link = link
+        self._clock = clock
+        self.limits = limits if limits is not None else FailsafeLimits()
+        self.config = config if config is not None else AgentConfig()
+        self._pid = VelocityHeightPid(gains)
+        self._lock = threading.Lock()
+
+        self._mode = FlightMode.DISARMED
+        self._armed = False
+        self._safety = SafetyState()
+        self._reported_failsafe: Failsafe | None = None
+        self._reading: VehicleReading | None = None
+        self._last_tick_s: float | None = None
+        self._ticks = 0
+
+        self._setpoint: Setpoint | None = None
+        self._setpoint_s: float | None = None
+        self._last_entry: Received[Setpoint] | None = None
+        self._setpoints_received = 0
+        self._setpoints_rejected = 0
+        self._last_rejection_event_s = -math.inf
+
+        self._flying_since_s = 0.0
+        self._hold_enu_m = (0.0, 0.0)
+        self._height_goal_m = 0.0
+        self._height_ref_m = 0.0
+        self._yaw_ref_rad = 0.0
+        self._operator_hold = False
+
+        self._state_seq = 0
+        self._event_seq = 0
+        self._reply_seq = 0
+        self._pending_events: list[Event] = []
+        self._state_every = max(
+            1, round(self.config.rate_hz / self.config.state_rate_hz)
+        )
+
+    # ------------------------------------------------------------------ queries
+
+    @property
+    def mode(self) -> FlightMode:
+        with self._lock:
+            return self._mode
+
+    @property
+    def armed(self) -> bool:
+        with self._lock:
+            return self._armed
+
+    @property
+    def failsafe(self) -> Failsafe | None:
+        with self._lock:
+            return self._safety.primary
+
+    @property
+    def setpoints_received(self) -> int:
+        with self._lock:
+            return self._setpoints_received
+
+    @property
+    def setpoints_rejected(self) -> int:
+        """Codec rejections plus flight-limit rejections."""
+        with self._lock:
+            return self._setpoints_rejected + self._link.setpoint_decode_rejections()
+
+    # --------------------------------------------------------------------- loop
+
+    def tick(self) -> None:
+        """One control step: read, decide, command, publish."""
+        with self._lock:
+            now_s = self._clock.monotonic_s()
+            nominal_dt_s = 1.0 / self.config.rate_hz
+            if self._last_tick_s is None:
+                dt_s = nominal_dt_s
+            else:
+                dt_s = min(max(now_s - self._last_tick_s, 0.0), 5.0 * nominal_dt_s)
+            self._last_tick_s = now_s
+            reading = self._backend.read()
+            self._reading = reading
+            self._poll_setpoint(now_s)
+            self._automatic_transitions(reading, now_s)
+            decision = safety.decide(
+                self._safety, self._safety_inputs(now_s), self.limits
+            )
+            self._set_safety(decision.state)
+            self._apply(decision, reading, now_s)
+            command = self._control(reading, dt_s)
+            publish_state = self._ticks % self._state_every == 0
+            self._ticks += 1
+            state = self._vehicle_state(reading) if publish_state else None
+            events, self._pending_events = self._pending_events, []
+        self._backend.send(command)
+        for event in events:
+            self._link.publish_event(event)
+        if state is not None:
+            self._link.publish_state(state)
+
+    def _poll_setpoint(self, now_s: float) -> None:
+        entry = self._link.latest_setpoint()
+        if entry is None or entry is self._last_entry:
+            return
+        self._last_entry = entry
+        reason = safety.setpoint_rejection(entry.message, self.vehicle_id, self.limits)
+        if reason is not None:
+            self._setpoints_rejected += 1
+            if (
+                now_s - self._last_rejection_event_s
+                >= self.config.rejection_event_interval_s
+            ):
+                self._last_rejection_event_s = now_s
+                total = (
+                    self._setpoints_rejected + self._link.setpoint_decode_rejections()
+                )
+                _log.warning("%s: setpoint rejected: %s", self.vehicle_id, reason)
+                self._queue_event(
+                    EventKind.SETPOINT_REJECTED,
+                    detail=f"{reason} ({total} rejected so far)",
+                )
+            return
+        self._setpoints_received += 1
+        self._setpoint = entry.message
+        self._setpoint_s = min(entry.received_monotonic_s, now_s)
+
+    def _fresh_setpoint_s(self) -> float | None:
+        """Arrival of the newest valid setpoint received since the vehicle flew."""
+        if self._setpoint_s is None or self._setpoint_s < self._flying_since_s:
+            return None
+        return self._setpoint_s
+
+    def _safety_inputs(self, now_s: float) -> safety.SafetyInputs:
+        reading = self._reading
+        position = reading.position_enu_m if reading is not None else (0.0, 0.0, 0.0)
+        return safety.SafetyInputs(
+            now_s=now_s,
+            flying=self._mode in FLYING,
+            flying_since_s=self._flying_since_s,
+            last_setpoint_s=self._fresh_setpoint_s(),
+            setpoint_ttl_s=self._setpoint.ttl_s if self._setpoint is not None else 0.5,
+            planner_lost_since_s=self._link.planner_lost_since_s(),
+            position_enu_m=position,
+        )
+
+    def _is_fresh(self, now_s: float) -> bool:
+        arrival_s = self._fresh_setpoint_s()
+        if arrival_s is None or self._setpoint is None:
+            return False
+        ttl_s = min(self._setpoint.ttl_s, self.limits.max_setpoint_ttl_s)
+        return now_s - arrival_s <= ttl_s
+
+    def _automatic_transitions(self, reading: VehicleReading, now_s: float) -> None:
+        if self._mode is FlightMode.TAKEOFF:
+            reached = abs(reading.height_m - self._height_goal_m)
+            ramp_done = self._height_ref_m == self._height_goal_m
+            if ramp_done and reached <= self.config.takeoff_tolerance_m:
+                self._flying_since_s = now_s
+                self._set_mode(FlightMode.HOVER, "take-off complete")
+        elif self._mode is FlightMode.LANDING:
+            at_ground = self._height_ref_m <= self.config.touchdown_height_m
+            if at_ground and (
+                reading.on_ground or reading.height_m <= self.config.touchdown_height_m
+            ):
+                self._armed = False
+                self._set_mode(FlightMode.LANDED, "touchdown, disarmed")
+
+    def _apply(
+        self, decision: safety.SafetyDecision, reading: VehicleReading, now_s: float
+    ) -> None:
+        mode = self._mode
+        action = decision.action
+        if action is FailsafeAction.LAND:
+            if mode in AIRBORNE and mode is not FlightMode.LANDING:
+                self._start_landing(reading, f"failsafe {decision.failsafe}")
+            return
+        if mode not in FLYING:
+            return
+        if action is FailsafeAction.RETURN:
+            if mode is not FlightMode.HOLD or Failsafe.GEOFENCE in decision.entered:
+                inside = safety.inside_geofence_point(
+                    reading.position_enu_m, self.limits
+                )
+                self._start_hold(inside[:2], inside[2], "geofence: returning inside")
+        elif action is FailsafeAction.HOLD:
+            if mode is FlightMode.TRACKING:
+                self._start_hold(
+                    reading.position_enu_m[:2], self._height_goal_m, "setpoint stale"
+                )
+        elif (
+            mode in (FlightMode.HOVER, FlightMode.HOLD)
+            and not self._operator_hold
+            and self._is_fresh(now_s)
+        ):
+            self._set_mode(FlightMode.TRACKING, "fresh setpoints")
+
+    def _start_hold(
+        self, point_enu_m: tuple[float, ...], height_m: float, why: str
+    ) -> None:
+        self._hold_enu_m = (point_enu_m[0], point_enu_m[1])
+        self._height_goal_m = max(height_m, self.limits.min_height_m)
+        self._set_mode(FlightMode.HOLD, why)
+
+    def _start_landing(self, reading: VehicleReading, why: str) -> None:
+        self._operator_hold = False
+        self._hold_enu_m = (reading.position_enu_m[0], reading.position_enu_m[1])
+        self._height_ref_m = min(self._height_ref_m, reading.height_m)
+        self._height_goal_m = -1.0
+        self._set_mode(FlightMode.LANDING, why)
+
+    def _control(self, reading: VehicleReading, dt_s: float) -> AttitudeCommand:
+        mode = self._mode
+        if mode in ON_GROUND or not self._armed:
+            self._pid.reset()
+            self._height_ref_m = reading.height_m
+            return MOTORS_OFF
+        if mode is FlightMode.TRACKING and self._setpoint is not None:
+            velocity = safety.fence_velocity(
+                self._setpoint.velocity_mps, reading.position_enu_m, self.limits
+            )
+            self._height_goal_m = self._setpoint.height_m
+            if self._setpoint.heading_rad is not None:
+                self._yaw_ref_rad = self._setpoint.heading_rad
+            # Hovering where tracking stops, should the setpoints go stale.
+            self._hold_enu_m = (reading.position_enu_m[0], reading.position_enu_m[1])
+        else:
+            position = (reading.position_enu_m[0], reading.position_enu_m[1])
+            velocity = position_hold_velocity(
+                self._pid.gains, position, self._hold_enu_m
+            )
+        if mode is FlightMode.TAKEOFF:
+            climb_limit_mps = self.config.takeoff_climb_mps
+        elif mode is FlightMode.LANDING:
+            climb_limit_mps = self.config.landing_descent_mps
+        else:
+            climb_limit_mps = self.config.max_climb_mps
+        max_step_m = climb_limit_mps * dt_s
+        step_m = min(
+            max(self._height_goal_m - self._height_ref_m, -max_step_m), max_step_m
+        )
+        self._height_ref_m += step_m
+        if mode is FlightMode.LANDING:
+            self._height_ref_m = max(self._height_ref_m, -1.0)
+        climb_rate = step_m / dt_s if dt_s > 0.0 else 0.0
+        target = ControlTarget(
+            velocity_enu_mps=velocity,
+            height_m=self._height_ref_m,
+            yaw_enu_rad=self._yaw_ref_rad,
+            climb_rate_mps=climb_rate,
+        )
+        return self._pid.step(reading, target, dt_s)
+
+    # ------------------------------------------------------------------ commands
+
+    def handle_command_payload(self, payload: bytes | None) -> bytes:
+        """Decode a command query's payload, execute it, encode the reply.
+
+        Never raises: an empty or malformed payload gets a rejected reply.
+        """
+        if payload is None or len(payload) == 0:
+            return encode(self._reply(CommandKind.HOLD, False, "empty command payload"))
+        try:
+            command = decode(payload, Command)
+        except DecodeError as exc:
+            _log.warning("%s: malformed command: %s", self.vehicle_id, exc)
+            return encode(
+                self._reply(
+                    _guess_kind(payload), False, f"malformed command: {exc}"[:1000]
+                )
+            )
+        return encode(self.handle_command(command))
+
+    def handle_command(self, command: Command) -> CommandReply:
+        """Execute an operator command; thread-safe, returns at once."""
+        if command.vehicle_id != self.vehicle_id:
+            return self._reply(
+                command.kind, False, f"command for {command.vehicle_id!r}"
+            )
+        with self._lock:
+            handler = self._HANDLERS[command.kind]
+            accepted, reason = handler(self, command)
+        level = logging.INFO if accepted else logging.WARNING
+        _log.log(
+            level,
+            "%s: %s %s: %s",
+            self.vehicle_id,
+            command.kind.value,
+            "accepted" if accepted else "refused",
+            reason,
+        )
+        return self._reply(command.kind, accepted, reason)
+
+    def _reply(self, kind: CommandKind, accepted: bool, reason: str) -> CommandReply:
+        with self._lock:
+            self._reply_seq += 1
+            return CommandReply(
+                seq=self._reply_seq,
+                stamp_s=self._clock.wall_s(),
+                vehicle_id=self.vehicle_id,
+                kind=kind,
+                accepted=accepted,
+                reason=reason,
+                mode=self._mode,
+            )
+
+    def _on_ground(self) -> bool:
+        return self._mode in ON_GROUND
+
+    def _cmd_arm(self, command: Command) -> tuple[bool, str]:
+        if not self._on_ground():
+            return False, f"in flight (mode {self._mode.value})"
+        self._operator_reset()
+        self._armed = True
+        self._set_mode(FlightMode.LANDED, "armed by operator")
+        return True, "armed"
+
+    def _cmd_disarm(self, command: Command) -> tuple[bool, str]:
+        if not self._on_ground():
+            return False, "in flight: LAND first, or KILL to cut the motors"
+        self._armed = False
+        self._set_mode(FlightMode.DISARMED, "disarmed by operator")
+        return True, "disarmed"
+
+    def _cmd_takeoff(self, command: Command) -> tuple[bool, str]:
+        if not self._on_ground():
+            return False, f"not on the ground (mode {self._mode.value})"
+        height_m = command.height_m
+        if height_m is None:
+            return False, "takeoff needs height_m"
+        low, high = self.limits.min_height_m, self.limits.max_height_m
+        if not low <= height_m <= high:
+            return False, f"height {height_m} m outside [{low}, {high}] m"
+        reading = self._reading
+        if reading is None:
+            return False, "no vehicle state yet"
+        self._operator_reset()
+        self._armed = True
+        self._pid.reset()
+        self._hold_enu_m = (reading.position_enu_m[0], reading.position_enu_m[1])
+        self._yaw_ref_rad = reading.yaw_enu_rad
+        self._height_ref_m = reading.height_m
+        self._height_goal_m = height_m
+        self._set_mode(FlightMode.TAKEOFF, f"take-off to {height_m:.2f} m")
+        return True, f"taking off to {height_m:.2f} m"
+
+    def _cmd_land(self, command: Command) -> tuple[bool, str]:
+        if self._on_ground():
+            return True, "already on the ground"
+        if self._mode is FlightMode.LANDING:
+            return True, "already landing"
+        assert self._reading is not None
+        self._start_landing(self._reading, "land by operator")
+        return True, "landing"
+
+    def _cmd_hold(self, command: Command) -> tuple[bool, str]:
+        if self._on_ground():
+            return False, "on the ground"
+        if self._safety.latched is not None:
+            return (
+                False,
+                f"failsafe {self._safety.latched.value} is landing the vehicle",
+            )
+        assert self._reading is not None
+        self._operator_hold = True
+        self._hold_enu_m = (
+            self._reading.position_enu_m[0],
+            self._reading.position_enu_m[1],
+        )
+        if self._mode in (FlightMode.LANDING, FlightMode.TAKEOFF):
+            self._height_goal_m = max(self._reading.height_m, self.limits.min_height_m)
+        if self._mode is FlightMode.TAKEOFF:
+            self._flying_since_s = self._clock.monotonic_s()
+        self._set_mode(FlightMode.HOLD, "hold by operator")
+        return True, "holding; RESET resumes tracking"
+
+    def _cmd_kill(self, command: Command) -> tuple[bool, str]:
+        self._armed = False
+        self._operator_hold = False
+        self._set_safety(safety.latch(self._safety, Failsafe.EMERGENCY))
+        self._set_mode(FlightMode.DISARMED, "killed by operator")
+        return True, "motors off"
+
+    def _cmd_reset(self, command: Command) -> tuple[bool, str]:
+        if self._on_ground():
+            self._operator_reset()
+            return True, "failsafes cleared"
+        if self._safety.latched is not None:
+            return False, f"failsafe {self._safety.latched.value} latched: land first"
+        if self._operator_hold:
+            self._operator_hold = False
+            return True, "operator hold released: tracking on fresh setpoints"
+        return True, "nothing to reset"
+
+    _HANDLERS: ClassVar[
+        dict[CommandKind, Callable[["VehicleAgent", Command], tuple[bool, str]]]
+    ] = {
+        CommandKind.ARM: _cmd_arm,
+        CommandKind.DISARM: _cmd_disarm,
+        CommandKind.TAKEOFF: _cmd_takeoff,
+        CommandKind.LAND: _cmd_land,
+        CommandKind.HOLD: _cmd_hold,
+        CommandKind.KILL: _cmd_kill,
+        CommandKind.RESET: _cmd_reset,
+    }
+
+    def _operator_reset(self) -> None:
+        self._operator_hold = False
+        self._set_safety(safety.reset(self._safety))
+
+    # ------------------------------------------------------------ state & events
+
+    def _set_mode(self, mode: FlightMode, why: str) -> None:
+        if mode is self._mode:
+            return
+        _log.info(
+            "%s: mode %s -> %s (%s)", self.vehicle_id, self._mode.value, mode.value, why
+        )
+        self._mode = mode
+        self._queue_event(EventKind.MODE_CHANGED, mode=mode, detail=why)
+
+    def _set_safety(self, new_state: SafetyState) -> None:
+        old = self._safety
+        self._safety = new_state
+        for failsafe in sorted(new_state.active - old.active):
+            _log.warning("%s: failsafe entered: %s", self.vehicle_id, failsafe.value)
+            self._queue_event(EventKind.FAILSAFE_ENTERED, failsafe=failsafe)
+        for failsafe in sorted(old.active - new_state.active):
+            _log.info("%s: failsafe left: %s", self.vehicle_id, failsafe.value)
+            self._queue_event(EventKind.FAILSAFE_LEFT, failsafe=failsafe)
+
+    def _queue_event(
+        self,
+        kind: EventKind,
+        *,
+        failsafe: Failsafe | None = None,
+        mode: FlightMode | None = None,
+        detail: str = "",
+    ) -> None:
+        self._event_seq += 1
+        reading = self._reading
+        position = _finite_vec(reading.position_enu_m) if reading is not None else None
+        self._pending_events.append(
+            Event(
+                seq=self._event_seq,
+                stamp_s=self._clock.wall_s(),
+                vehicle_id=self.vehicle_id,
+                kind=kind,
+                failsafe=failsafe,
+                mode=mode if mode is not None else self._mode,
+                detail=detail[:1000],
+                position_m=position,
+            )
+        )
+
+    def _vehicle_state(self, reading: VehicleReading) -> VehicleState | None:
+        self._state_seq += 1
+        position = _finite_vec(reading.position_enu_m)
+        velocity = _finite_vec(reading.velocity_enu_mps)
+        if (
+            position is None
+            or velocity is None
+            or not math.isfinite(reading.yaw_enu_rad)
+        ):
+            _log.error("%s: non-finite vehicle state, not published", self.vehicle_id)
+            return None
+        return VehicleState(
+            seq=self._state_seq,
+            stamp_s=self._clock.wall_s(),
+            vehicle_id=self.vehicle_id,
+            position_m=position,
+            velocity_mps=velocity,
+            yaw_rad=wrap_angle_rad(reading.yaw_enu_rad),
+            armed=self._armed,
+            mode=self._mode,
+            failsafe=self._safety.primary,
+            setpoints_received=self._setpoints_received,
+            setpoints_rejected=self._setpoints_rejected
+            + self._link.setpoint_decode_rejections(),
+            target_height_m=None
+            if self._mode in ON_GROUND
+            else self._target_height_m(),
+        )
+
+    def _target_height_m(self) -> float:
+        return max(self._height_goal_m, 0.0)
+
+
+def _finite_vec(
+    vector: tuple[float, float, float],
+) -> tuple[float, float, float] | None:
+    if not all(math.isfinite(x) for x in vector):
+        return None
+    return (float(vector[0]), float(vector[1]), float(vector[2]))
+
+
+def _guess_kind(payload: bytes) -> CommandKind:
+    """The command kind named in a malformed payload, for the reply (HOLD if none)."""
+    try:
+        raw = payload.decode("utf-8", errors="replace")
+    except Exception:  # pragma: no cover - bytes always decode with replace
+        return CommandKind.HOLD
+    for kind in CommandKind:
+        if f'"kind":"{kind.value}"' in raw.replace(" ", ""):
+            return kind
+    return CommandKind.HOLD

@@ -1,0 +1,105 @@
+"""AgentSettings: the process settings of ``vehicle-agent`` (env prefix ``AGENT_``).
+
+Read once in ``__main__`` (command-line flags override the environment) and passed
+down; tests build them directly. Physics and control tunables are not here: they are
+the frozen ``PidGains`` and ``FailsafeLimits``.
+"""
+
+import math
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field, field_validator, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from groundstation.protocol import DEFAULT_NAMESPACE, Keys, validate_vehicle_id
+from groundstation.protocol.transport import ZenohEndpoints
+
+
+class AgentSettings(BaseSettings):
+    """Settings of one agent process (one vehicle, or a swarm of N)."""
+
+    model_config = SettingsConfigDict(env_prefix="AGENT_", extra="forbid")
+
+    vehicle_id: str = "uav-01"
+    """The vehicle's id (single-vehicle mode)."""
+    backend: Literal["sim", "mavlink"] = "sim"
+    namespace: str = DEFAULT_NAMESPACE
+    mode: Literal["peer", "client"] = "peer"
+    """Zenoh session mode."""
+    connect: list[str] = Field(default_factory=list)
+    listen: list[str] = Field(default_factory=list)
+    zenoh_config: Path | None = None
+    """A Zenoh JSON5 config loaded first; mode/connect/listen override it."""
+    start_enu: list[tuple[float, float]] = Field(default_factory=list)
+    """Start (east, north) [m]: one for --id, N (or none, for a grid) for --swarm."""
+    yaw_deg: float = 0.0
+    """Start heading [deg], counter-clockwise from east."""
+    seed: int = 0
+    swarm: int | None = Field(default=None, ge=1, le=1000)
+    """Run this many agents in one process, ids ``{id_prefix}-01`` and on."""
+    id_prefix: str = "uav"
+    spacing_m: float = Field(default=3.0, gt=0.0)
+    """Grid spacing of the swarm's default start positions [m]."""
+    rate_hz: float = Field(default=50.0, gt=0.0, le=500.0)
+    state_rate_hz: float = Field(default=25.0, gt=0.0, le=500.0)
+    time_scale: float = Field(default=1.0, gt=0.0, le=100.0)
+    """Simulated seconds per real second (sim backend)."""
+    process_noise: bool = True
+    idle_hover_s: float = Field(default=60.0, gt=0.0)
+    """Hover after take-off without any setpoint for this long, then land [s]."""
+    log_level: str = "INFO"
+
+    @field_validator("vehicle_id", "id_prefix")
+    @classmethod
+    def _chunk(cls, value: str) -> str:
+        return validate_vehicle_id(value)
+
+    @field_validator("namespace")
+    @classmethod
+    def _namespace(cls, value: str) -> str:
+        Keys(value)
+        return value
+
+    @model_validator(mode="after")
+    def _starts(self) -> "AgentSettings":
+        count = self.swarm if self.swarm is not None else 1
+        if self.start_enu and len(self.start_enu) != count:
+            raise ValueError(
+                f"{len(self.start_enu)} start positions for {count} vehicle(s)"
+            )
+        for east, north in self.start_enu:
+            if not (math.isfinite(east) and math.isfinite(north)):
+                raise ValueError("start positions must be finite")
+        self.endpoints()  # validates the locators
+        return self
+
+    def endpoints(self) -> ZenohEndpoints:
+        return ZenohEndpoints(
+            mode=self.mode,
+            connect=tuple(self.connect),
+            listen=tuple(self.listen),
+            config_file=self.zenoh_config,
+        )
+
+    def vehicle_ids(self) -> list[str]:
+        if self.swarm is None:
+            return [self.vehicle_id]
+        return [f"{self.id_prefix}-{i:02d}" for i in range(1, self.swarm + 1)]
+
+    def starts(self) -> list[tuple[float, float]]:
+        """Each vehicle's start (east, north): as given, else a centred grid."""
+        if self.start_enu:
+            return list(self.start_enu)
+        count = len(self.vehicle_ids())
+        columns = math.ceil(math.sqrt(count))
+        rows = math.ceil(count / columns)
+        east0 = -0.5 * (columns - 1) * self.spacing_m
+        north0 = -0.5 * (rows - 1) * self.spacing_m
+        return [
+            (
+                east0 + (i % columns) * self.spacing_m,
+                north0 + (i // columns) * self.spacing_m,
+            )
+            for i in range(count)
+        ]
