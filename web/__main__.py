@@ -139,16 +139,16 @@ def run(settings: WebSettings, stop: threading.Event) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    settings = parse_args(argv)
     stop = threading.Event()
 
     def on_signal(signum: int, _frame: FrameType | None) -> None:
         _log.info("%s: stopping", signal.Signals(signum).name)
         stop.set()
 
+    # First, so that a stop asked for during start-up is not lost.
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    run(settings, stop)
+    run(parse_args(argv), stop)
 
 
 if __name__ == "__main__":

@@ -33,7 +33,7 @@ class ApiResult:
 
 
 class ApiClient:
-    """Mission start/stop and scenario listing against ``{base_url}/api/v1``.
+    """Mission start/stop, land-all and scenario listing against ``{base_url}/api/v1``.
 
     Args:
         base_url: the API root, e.g. ``http://127.0.0.1:8000``.
@@ -95,6 +95,10 @@ class ApiClient:
         """``POST /api/v1/missions/current/stop``."""
         return self._request("POST", "/api/v1/missions/current/stop")
 
+    def land_all(self) -> ApiResult:
+        """``POST /api/v1/emergency/land-all``: stop the mission, land every vehicle."""
+        return self._request("POST", "/api/v1/emergency/land-all")
+
     def _request(
         self, method: str, path: str, json: dict[str, Any] | None = None
     ) -> ApiResult:
@@ -144,6 +148,8 @@ def _problem(body: Any) -> str:
 
 
 def _summary(body: Any) -> str:
+    if isinstance(body, list):
+        return f"({len(body)} vehicles)"
     if not isinstance(body, dict):
         return ""
     for key in ("mission_id", "id", "phase", "status"):

@@ -131,6 +131,7 @@ class OperatorUi:
     parameters: viser.GuiTextHandle
     start: viser.GuiButtonHandle
     stop: viser.GuiButtonHandle
+    land: viser.GuiButtonHandle
     status: viser.GuiMarkdownHandle
 
     def refresh(self, snapshot: FleetSnapshot) -> None:
@@ -160,6 +161,11 @@ class OperatorUi:
 
     def stop_mission(self) -> ApiResult:
         result = self.api_client.stop_mission()
+        self.show_result(result)
+        return result
+
+    def land_all(self) -> ApiResult:
+        result = self.api_client.land_all()
         self.show_result(result)
         return result
 
@@ -199,7 +205,10 @@ def build_ui(
             hint='JSON object of numbers, e.g. {"radius_m": 7}',
         )
         start = server.gui.add_button("Start mission", color="green")
-        stop = server.gui.add_button("Stop mission", color="red")
+        stop = server.gui.add_button("Stop mission", color="orange")
+        land_all = server.gui.add_button(
+            "Land all", color="red", hint="Emergency: stop the mission, land everyone"
+        )
         status = server.gui.add_markdown(f"API: {markdown_escape(api_client.base_url)}")
     with server.gui.add_folder("Vehicles"):
         vehicles = server.gui.add_markdown("_No vehicles heard yet._")
@@ -215,10 +224,12 @@ def build_ui(
         parameters=parameters,
         start=start,
         stop=stop,
+        land=land_all,
         status=status,
     )
     start.on_click(_busy(start, ui.start_mission))
     stop.on_click(_busy(stop, ui.stop_mission))
+    land_all.on_click(_busy(land_all, ui.land_all))
     return ui
 
 

@@ -275,6 +275,7 @@ def stop_process(process: subprocess.Popen[bytes]) -> int:
 
 @pytest.mark.timeout(120)
 def test_page_shows_the_swarm_and_starts_a_mission() -> None:
+    from playwright.sync_api import Error as PlaywrightError
     from playwright.sync_api import expect, sync_playwright
 
     zenoh_port = free_port()
@@ -342,9 +343,20 @@ def test_page_shows_the_swarm_and_starts_a_mission() -> None:
                         "scenario": "holding",
                         "parameters": {},
                     }
-                    expect(page.get_by_text(re.compile("201"))).to_be_visible()
+                    expect(
+                        page.get_by_text(re.compile("missions: 201"))
+                    ).to_be_visible()
 
-                    time.sleep(4.0)  # let the trails grow for the picture
+                    page.get_by_role("button", name="Stop mission").click()
+                    expect(page.get_by_text(re.compile("stop: 202"))).to_be_visible()
+                    assert api.posted("/api/v1/missions/current/stop") == [None]
+
+                    # The software-WebGL notice would hide part of the picture.
+                    with contextlib.suppress(PlaywrightError):
+                        page.locator(".mantine-Notification-closeButton").first.click(
+                            timeout=2_000
+                        )
+                    time.sleep(3.0)  # let the trails grow for the picture
                     page.screenshot(path=str(ARTIFACTS / "ui.png"))
                 finally:
                     browser.close()

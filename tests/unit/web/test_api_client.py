@@ -67,6 +67,18 @@ def test_stop_mission_posts_to_current_stop() -> None:
     assert request.url.path == "/api/v1/missions/current/stop"
 
 
+def test_land_all_posts_to_the_emergency_endpoint() -> None:
+    client, recorder = client_with(
+        lambda _: httpx.Response(200, json=[{"vehicle_id": "uav-01"}] * 3)
+    )
+
+    result = client.land_all()
+
+    assert result.ok
+    assert "3 vehicles" in result.message
+    assert recorder.requests[0].url.path == "/api/v1/emergency/land-all"
+
+
 def test_problem_details_become_the_message() -> None:
     client, _ = client_with(
         lambda _: httpx.Response(
