@@ -13,13 +13,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from types import FrameType
 
-import viser
-
-from groundstation.protocol import Keys
-from web.api_client import ApiClient
-from web.app import RenderLoop, ScenarioLoader, build_ui
-from web.bus import WebBus
-from web.fleet_view import FleetView
 from web.settings import WebSettings
 
 _log = logging.getLogger("web")
@@ -98,6 +91,16 @@ def parse_args(argv: Sequence[str] | None = None) -> WebSettings:
 
 def run(settings: WebSettings, stop: threading.Event) -> None:
     """Serve the page until ``stop`` is set."""
+    # Imported here, not at the top, so that the signal handlers are in place
+    # before the second or so that Viser and Zenoh take to load.
+    import viser
+
+    from groundstation.protocol import Keys
+    from web.api_client import ApiClient
+    from web.app import RenderLoop, ScenarioLoader, build_ui
+    from web.bus import WebBus
+    from web.fleet_view import FleetView
+
     keys = Keys(settings.namespace)
     fleet_view = FleetView(
         trail_length=settings.trail_length, trail_period_s=settings.trail_period_s
