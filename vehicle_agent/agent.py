@@ -100,6 +100,10 @@ class AgentConfig:
     """Slew limit of the reference height while flying [m/s]."""
     takeoff_tolerance_m: float = 0.25
     """Take-off is complete within this height of the target [m]."""
+    height_ref_decel_mps2: float = 0.5
+    """Deceleration of the reference height as it reaches its goal [m/s²]."""
+    takeoff_lead_m: float = 0.3
+    """The take-off ramp never leads the measured height by more than this [m]."""
     touchdown_height_m: float = 0.05
     """Landing: below this height with the reference at the ground is touchdown."""
     rejection_event_interval_s: float = 1.0
@@ -364,11 +368,22 @@ class VehicleAgent:
             climb_limit_mps = self.config.landing_descent_mps
         else:
             climb_limit_mps = self.config.max_climb_mps
-        max_step_m = climb_limit_mps * dt_s
+        # Slow down on the way in (a trapezoidal profile), so that the vehicle,
+        # lagging the ramp, does not overshoot where the ramp stops.
+        remaining_m = abs(self._height_goal_m - self._height_ref_m)
+        braking_mps = math.sqrt(2.0 * self.config.height_ref_decel_mps2 * remaining_m)
+        max_step_m = min(climb_limit_mps, braking_mps) * dt_s
         step_m = min(
             max(self._height_goal_m - self._height_ref_m, -max_step_m), max_step_m
         )
         self._height_ref_m += step_m
+        if mode is FlightMode.TAKEOFF:
+            # Lift-off lags the thrust slew: let the ramp lead the vehicle by no
+            # more than takeoff_lead_m, or the lag winds up into an overshoot.
+            lead_limit_m = reading.height_m + self.config.takeoff_lead_m
+            if self._height_ref_m > lead_limit_m:
+                step_m -= self._height_ref_m - lead_limit_m
+                self._height_ref_m = lead_limit_m
         if mode is FlightMode.LANDING:
             self._height_ref_m = max(self._height_ref_m, -1.0)
         climb_rate = step_m / dt_s if dt_s > 0.0 else 0.0

@@ -12,7 +12,9 @@ with three changes that the tests on the simulator justify:
 - a small, clamped integral on the velocity error, in the world frame so that it
   does not spin with the heading, to cancel what the feed-forward misses (wind);
 - tilt compensation of the throttle (divide by ``cos(roll) cos(pitch)``), so that
-  leaning to accelerate does not cost height.
+  leaning to accelerate does not cost height, a climb-rate feed-forward that
+  balances the vertical drag, and stiffer height gains (Kpz 0.15 instead of 0.03:
+  with the reference gains a 4 m/s velocity step costs 0.3 m of height).
 
 Everything else is the reference: the target velocity rotated into the body frame
 and clamped, pitch and roll clamped to ±0.34 rad, a proportional yaw-rate law
@@ -56,15 +58,18 @@ class PidGains:
     """Yaw-rate command clamp [rad/s] (reference)."""
     hover_throttle: float = 0.59
     """Throttle that balances the weight (pelican-model.md: th ≈ 0.59)."""
-    height_p_per_m: float = 0.06
+    height_p_per_m: float = 0.15
     """Kpz: throttle per metre of height error (reference: 0.03)."""
-    height_i_per_m_s: float = 0.03
+    height_i_per_m_s: float = 0.01
     """Kiz: throttle per metre-second of integrated height error (reference:
     0.0008, likely per 50 Hz sample rather than per second)."""
     height_d_s_per_m: float = 0.06
     """Kdz: throttle per m/s of climb-rate error (reference: 0.04)."""
     height_integral_limit: float = 0.1
     """Largest throttle the height integrator may contribute."""
+    climb_ff_per_mps: float = 0.045
+    """Throttle per m/s of reference climb rate: balances the vertical drag,
+    m |kw| / (dF/dth) at hover = 1.68 · 1.353 / 50.5 (pelican-model.md)."""
     tilt_compensation: bool = True
     """Divide the throttle by cos(roll) cos(pitch) so leaning keeps height."""
     min_tilt_cosine: float = 0.8
@@ -86,6 +91,7 @@ class PidGains:
             "height_i_per_m_s",
             "height_d_s_per_m",
             "height_integral_limit",
+            "climb_ff_per_mps",
             "position_p_per_s",
         ):
             if not getattr(self, name) >= 0.0:
@@ -244,9 +250,12 @@ def step(
         gains.hover_throttle
         + gains.height_p_per_m * height_error
         + gains.height_d_s_per_m * climb_error
+        + gains.climb_ff_per_mps * _finite(target.climb_rate_mps)
     )
     hz = memory.height_integral_m_s
-    if gains.height_i_per_m_s > 0.0:
+    if reading.on_ground:
+        pass  # resting on the ground: the error is not the controller's to integrate
+    elif gains.height_i_per_m_s > 0.0:
         candidate = hz + height_error * dt
         limit_ms = gains.height_integral_limit / gains.height_i_per_m_s
         candidate = _clamp(candidate, -limit_ms, limit_ms)
