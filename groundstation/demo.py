@@ -94,7 +94,7 @@ def _agent_commands(opts: DemoOptions, router: str) -> list[tuple[str, list[str]
     if opts.swarm_process:
         starts: list[str] = []
         for east, north in layout:
-            starts += ["--start-enu", f"{east:.3f},{north:.3f}"]
+            starts.append(f"--start-enu={east:.3f},{north:.3f}")
         return [
             (
                 "agents",

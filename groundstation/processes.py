@@ -1,8 +1,8 @@
 """Child processes of the demo: started in their own session, stopped by PID.
 
 Each child's output goes to its own log file so that a failing agent can be read
-after the run; ``stop`` sends SIGINT (a clean shutdown: agents undeclare their
-tokens), then SIGKILL after a grace period.
+after the run; ``stop`` sends SIGTERM (a clean shutdown: agents undeclare their
+tokens; SIGINT may be ignored by children of a background job), then SIGKILL after a grace period.
 """
 
 import contextlib
@@ -46,11 +46,11 @@ def spawn(
 
 
 def stop_all(children: list[Child], grace_s: float = 5.0) -> None:
-    """SIGINT every child, wait up to ``grace_s``, SIGKILL what is left."""
+    """SIGTERM every child, wait up to ``grace_s``, SIGKILL what is left."""
     for child in children:
         if child.alive:
             with contextlib.suppress(ProcessLookupError):
-                os.killpg(child.process.pid, signal.SIGINT)
+                os.killpg(child.process.pid, signal.SIGTERM)
     for child in children:
         try:
             child.process.wait(timeout=grace_s)

@@ -73,7 +73,7 @@ class Processes:
         for _, proc in self.children:
             if proc.poll() is None:
                 with contextlib.suppress(ProcessLookupError):
-                    os.killpg(proc.pid, signal.SIGINT)
+                    os.killpg(proc.pid, signal.SIGTERM)
         for _, proc in self.children:
             try:
                 proc.wait(5)

@@ -41,13 +41,25 @@ _decoders: dict[type[Any], msgspec.json.Decoder[Any]] = {}
 
 
 def encode(message: messages.Message) -> bytes:
-    """Encode a message as compact JSON bytes.
+    """Encode a message as compact JSON bytes, checked as every receiver will.
+
+    The bytes are decoded once more before they are returned (microseconds for
+    these messages), so a sender bug such as an out-of-range height fails loudly
+    at the sender instead of being dropped silently by every receiver.
 
     Raises:
-        ValueError: the message holds a non-finite number (it would not decode).
+        ValueError: the message would not decode (non-finite or out-of-range
+            number, oversized payload); the message says which field.
     """
     messages._require_finite(message)
-    return _encoder.encode(message)
+    payload = _encoder.encode(message)
+    try:
+        decode(payload, type(message))
+    except DecodeError as exc:
+        raise ValueError(
+            f"refusing to send an invalid {type(message).__name__}: {exc}"
+        ) from None
+    return payload
 
 
 def decode(payload: bytes | bytearray | memoryview, message_type: type[T]) -> T:
@@ -68,9 +80,11 @@ def decode(payload: bytes | bytearray | memoryview, message_type: type[T]) -> T:
         return decoder.decode(payload)  # type: ignore[no-any-return]
     except msgspec.ValidationError as exc:
         text = str(exc)
+        at_root = " - at `" not in text
         failure = (
             DecodeFailure.MALFORMED
-            if text.startswith("Expected `object`") or "$.type" in text
+            if (at_root and text.startswith("Expected `object`"))
+            or text.endswith(" - at `$.type`")
             else DecodeFailure.INVALID
         )
         raise DecodeError(failure, text) from None

@@ -59,7 +59,11 @@ class LatestByKey(Generic[T]):
         except DecodeError as exc:
             self._reject(key, exc.failure.value, exc.detail)
             return None
-        store_key = key if self._key_of is None else self._key_of(key, message)
+        try:
+            store_key = key if self._key_of is None else self._key_of(key, message)
+        except Exception as exc:
+            self._reject(key, "mismatched_key", f"key_of raised {exc!r}")
+            return None
         if store_key is None:
             self._reject(key, "mismatched_key", "payload does not belong to key")
             return None

@@ -22,7 +22,7 @@ def validate_vehicle_id(vehicle_id: str) -> str:
     A vehicle id is 1 to 64 characters of letters, digits, ``-`` and ``_``: no
     ``/``, ``*``, ``$`` or ``?`` that would change the meaning of a key expression.
     """
-    if not isinstance(vehicle_id, str) or not _CHUNK.match(vehicle_id):
+    if not isinstance(vehicle_id, str) or not _CHUNK.fullmatch(vehicle_id):
         raise ValueError(
             f"invalid vehicle id {vehicle_id!r}: use 1-64 letters, digits, '-' or '_'"
         )
@@ -40,7 +40,7 @@ class Keys:
     """First chunk(s) of every key; one ground station serves one namespace."""
 
     def __post_init__(self) -> None:
-        if not _NAMESPACE.match(self.namespace):
+        if not _NAMESPACE.fullmatch(self.namespace):
             raise ValueError(
                 f"invalid namespace {self.namespace!r}: use 1-4 chunks of letters, "
                 "digits, '-' or '_' separated by '/'"
@@ -116,6 +116,6 @@ class Keys:
         if not key.startswith(prefix):
             return None
         rest = key[len(prefix) :].split("/", 1)
-        if len(rest) != 2 or not _CHUNK.match(rest[0]):
+        if len(rest) != 2 or not _CHUNK.fullmatch(rest[0]):
             return None
         return rest[0]

@@ -227,12 +227,6 @@ def test_wrong_type_in_a_nested_optional_object_is_invalid() -> None:
     assert _failure(_with(base, geofence=5), World) is DecodeFailure.INVALID
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="codec bug: a non-object where a nested object is expected is classed "
-    "MALFORMED (the check matches any 'Expected `object`' message, not only the "
-    "root); it is a wrong-typed field, INVALID",
-)
 @pytest.mark.parametrize(("tag", "field"), [("plan", "paths"), ("world", "obstacles")])
 def test_wrong_type_inside_a_list_of_objects_is_invalid(tag: str, field: str) -> None:
     base = json.loads(encode(SAMPLES[tag]))
@@ -341,11 +335,6 @@ def test_bad_vehicle_id_is_invalid(vehicle_id: str) -> None:
     assert _failure(payload) is DecodeFailure.INVALID
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="messages bug: the VehicleId pattern ends in '$', which in Python re "
-    "also matches before a trailing newline, so 'uav-01\\n' is accepted",
-)
 def test_vehicle_id_with_trailing_newline_is_invalid() -> None:
     payload = _with(SETPOINT_JSON, vehicle_id="uav-01\n")
     assert _failure(payload) is DecodeFailure.INVALID

@@ -105,11 +105,6 @@ def test_key_of_mismatch_is_rejected_and_counted() -> None:
     assert entry.message.seq == 1
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="inbox bug: an exception raised by key_of escapes offer(), which is "
-    "documented to never raise (it runs in Zenoh callbacks)",
-)
 def test_offer_never_raises_even_if_key_of_does() -> None:
     def broken(key: str, message: VehicleState) -> str | None:
         raise KeyError(key)

@@ -84,11 +84,6 @@ def test_invalid_namespaces_are_rejected(namespace: str) -> None:
         Keys(namespace)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="keys bug: _NAMESPACE.match with a '$' anchor accepts a trailing "
-    "newline ('swarm\\n'); use fullmatch",
-)
 def test_namespace_with_trailing_newline_is_rejected() -> None:
     with pytest.raises(ValueError, match="invalid namespace"):
         Keys("swarm\n")
@@ -118,11 +113,6 @@ def test_non_string_vehicle_ids_are_rejected(vehicle_id: object) -> None:
         validate_vehicle_id(vehicle_id)  # type: ignore[arg-type]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="keys bug: _CHUNK.match with a '$' anchor accepts a trailing newline, "
-    "so 'uav-01\\n' builds the key 'swarm/v1/vehicle/uav-01\\n/state'; use fullmatch",
-)
 def test_vehicle_id_with_trailing_newline_is_rejected() -> None:
     with pytest.raises(ValueError, match="invalid vehicle id"):
         validate_vehicle_id("uav-01\n")
