@@ -1,8 +1,9 @@
 """Child processes of the demo: started in their own session, stopped by PID.
 
 Each child's output goes to its own log file so that a failing agent can be read
-after the run; ``stop`` sends SIGTERM (a clean shutdown: agents undeclare their
-tokens; SIGINT may be ignored by children of a background job), then SIGKILL after a grace period.
+after the run; ``stop_all`` sends SIGTERM (a clean shutdown: agents undeclare their
+tokens; SIGINT may be ignored by the children of a background job), then SIGKILL
+after a grace period.
 """
 
 import contextlib

@@ -87,8 +87,7 @@ def test_ring_then_planner_killed(router_locator, processes):
             "sim",
             "--connect",
             router_locator,
-            "--start-enu",
-            f"{layout[i][0]:.2f},{layout[i][1]:.2f}",
+            f"--start-enu={layout[i][0]:.2f},{layout[i][1]:.2f}",
             "--seed",
             str(i),
         )
