@@ -1,0 +1,327 @@
+"""PathIntegralPlanner: Algorithm 1 of Gomez et al. (AAAI 2016), MPC with importance
+sampling.
+
+The orchestrator of the planner: validates the configuration once, packs the cost,
+pre-allocates every buffer, keeps the importance-control sequence between replans and
+calls the kernels of ``kernels.py``. No I/O, no threads, no numba here; it must not
+import the simulator, zenoh or fastapi.
+
+One replan (``plan``), for the joint state of M vehicles:
+
+1. predict the state to the time the setpoint will apply (``latency_s``);
+2. sample K noise sequences, roll out and cost them, weigh them by
+   ``w_k = exp(-(S_k - min S)/lambda) / sum`` (``kernels.sample_and_weigh``);
+3. ``u*_s = u_s + (1/dt) sum_k w_k dxi_{k,s}``, ESS ``= 1 / sum w^2``;
+4. command ``v_ref + u*_0 * command_lead_s`` (paper: ``v_t' = v_t + (t'-t) u*_t``);
+5. keep ``u*`` shifted by one replan period as the next importance control.
+
+Vehicle count: ``set_num_vehicles(m)`` re-allocates the buffers and clears the
+importance control (the kernels do not recompile: they depend on array types, not
+shapes). Scenario parameters: ``set_cost(params)`` takes effect at the next tick.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from groundstation.planner import kernels
+from groundstation.planner.costs import CostParams, HoldingPatternParams
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Tunables of the path-integral planner (defaults: docs/planner-tuning.md)."""
+
+    num_samples: int = 10_000
+    """N (K in the kernels), sampled noise sequences per replan (paper: 10^4)."""
+    horizon_steps: int = 15
+    """T, rollout steps of dt_s each; H = T dt_s (paper: H = 1 s)."""
+    dt_s: float = 1.0 / 15.0
+    """Rollout step [s]."""
+    noise_variance: float = 0.1
+    """sigma_u^2, variance rate of the control noise [m^2/s^3] (paper: 0.1)."""
+    temperature: float = 0.1
+    """lambda; R = lambda / sigma_u^2. Lower is greedier (fewer effective samples)."""
+    gamma: float = 0.0
+    """Weight of the importance-sampling term gamma u'R dxi in S (1: unbiased)."""
+    seed: int = 0
+    """Seed of the counter-based noise; with the tick number it fixes every draw."""
+    replan_period_s: float = 1.0 / 15.0
+    """Time between replans [s]; the importance control shifts by this much a tick."""
+    shift_fill: Literal["repeat", "zero"] = "repeat"
+    """What fills the tail of the shifted importance control."""
+    latency_s: float = 0.0
+    """State-to-actuation delay to predict over before planning [s] (0: none)."""
+    velocity_reference: Literal["measured", "commanded"] = "measured"
+    """v_t, the velocity the rollouts start from and the command adds u*_0 lead to:
+    the measured velocity, or the last command sent (the planner's own velocity
+    state; positions are always measured). See docs/planner-tuning.md."""
+    command_lead_s: float | None = None
+    """t' - t in the command v_t + u*_0 (t' - t) [s]; None: replan_period_s."""
+    num_chunks: int = 64
+    """Fixed chunks of samples (the unit of parallel work) [count]."""
+
+    def __post_init__(self) -> None:
+        checks = [
+            (self.num_samples >= 1, "num_samples must be >= 1"),
+            (self.horizon_steps >= 1, "horizon_steps must be >= 1"),
+            (math.isfinite(self.dt_s) and self.dt_s > 0, "dt_s must be > 0"),
+            (
+                math.isfinite(self.noise_variance) and self.noise_variance > 0,
+                "noise_variance must be > 0",
+            ),
+            (
+                math.isfinite(self.temperature) and self.temperature > 0,
+                "temperature must be > 0",
+            ),
+            (0.0 <= self.gamma <= 1.0, "gamma must be in [0, 1]"),
+            (0 <= self.seed < 2**63, "seed must be in [0, 2^63)"),
+            (
+                math.isfinite(self.replan_period_s) and self.replan_period_s > 0,
+                "replan_period_s must be > 0",
+            ),
+            (self.shift_fill in ("repeat", "zero"), "shift_fill: 'repeat' or 'zero'"),
+            (
+                math.isfinite(self.latency_s) and self.latency_s >= 0,
+                "latency_s must be >= 0",
+            ),
+            (
+                self.velocity_reference in ("measured", "commanded"),
+                "velocity_reference: 'measured' or 'commanded'",
+            ),
+            (
+                self.command_lead_s is None
+                or (math.isfinite(self.command_lead_s) and self.command_lead_s > 0),
+                "command_lead_s must be > 0 or None",
+            ),
+            (self.num_chunks >= 1, "num_chunks must be >= 1"),
+        ]
+        for ok, message in checks:
+            if not ok:
+                raise ValueError(message)
+
+    @property
+    def horizon_s(self) -> float:
+        """H = T dt [s]."""
+        return self.horizon_steps * self.dt_s
+
+    @property
+    def shift_steps(self) -> float:
+        """Rollout steps the importance control moves per replan (period / dt)."""
+        return self.replan_period_s / self.dt_s
+
+
+@dataclass(frozen=True)
+class PlanOutput:
+    """One replan. The arrays are copies owned by this object."""
+
+    velocity_command_mps: FloatArray
+    """(M, 2) target velocity (east, north) for each vehicle [m/s]."""
+    mean_path_m: FloatArray
+    """(M, T + 1, 2) each vehicle's planned path under u* [m]."""
+    first_control_mps2: FloatArray
+    """(M, 2) u*_0, the estimated optimal first control [m/s^2]."""
+    ess: float
+    """Effective sample size 1 / sum w^2, in [1, N] (0 if every sample was killed)."""
+    cost_min: float
+    """min_k S_k of this replan."""
+    state_cost: float
+    """r(x) of the (latency-predicted) current state."""
+    num_samples: int
+    horizon_steps: int
+    tick: int
+    """Replans since construction or the last reset (0-based)."""
+    compute_time_s: float = field(default=0.0)
+    """Wall time of this replan [s]."""
+
+
+class PathIntegralPlanner:
+    """Receding-horizon PI controller for M point-mass vehicles (Algorithm 1)."""
+
+    def __init__(
+        self,
+        config: PlannerConfig,
+        num_vehicles: int,
+        cost: CostParams | None = None,
+    ) -> None:
+        """Validate, pack and allocate; no compilation (see warm_up).
+
+        Args:
+            config: planner tunables.
+            num_vehicles: M >= 1.
+            cost: state-cost parameters; default HoldingPatternParams().
+        """
+        self._config = config
+        self._cost: CostParams = cost if cost is not None else HoldingPatternParams()
+        self._kind, self._params = self._cost.pack()
+        self._key_seed = config.seed
+        self._repeat_last = config.shift_fill == "repeat"
+        self._lead_s = (
+            config.command_lead_s
+            if config.command_lead_s is not None
+            else config.replan_period_s
+        )
+        self._shift = min(config.shift_steps, float(config.horizon_steps))
+        self._chunks = min(config.num_chunks, config.num_samples)
+        self._allocate(num_vehicles)
+
+    def _allocate(self, num_vehicles: int) -> None:
+        if num_vehicles < 1:
+            raise ValueError("num_vehicles must be >= 1")
+        cfg = self._config
+        m, t, c, k = num_vehicles, cfg.horizon_steps, self._chunks, cfg.num_samples
+        self._m = m
+        self._p0 = np.zeros((m, 2))
+        self._v0 = np.zeros((m, 2))
+        self._u = np.zeros((t, m, 2))
+        self._ustar = np.zeros((t, m, 2))
+        lanes = kernels.LANES
+        self._scratch_state = np.zeros((c, 4, m, lanes), dtype=np.float32)
+        self._scratch_xi = np.zeros((c, t, m, 2, lanes), dtype=np.float32)
+        self._scratch_lane = np.zeros((c, lanes), dtype=np.float32)
+        self._scratch_cost = np.zeros((c, 2, lanes))
+        self._costs = np.zeros(k)
+        self._acc = np.zeros((c, t, m, 2))
+        self._stats = np.zeros((c, 3))
+        self._path = np.zeros((m, t + 1, 2))
+        self._command = np.zeros((m, 2))
+        self._last_command = np.zeros((m, 2))
+        self._plan_from_command = cfg.velocity_reference == "commanded"
+        self._vref = self._v0
+        self._tick = 0
+        self._has_command = False
+
+    @property
+    def config(self) -> PlannerConfig:
+        return self._config
+
+    @property
+    def num_vehicles(self) -> int:
+        return self._m
+
+    @property
+    def cost(self) -> CostParams:
+        return self._cost
+
+    @property
+    def importance_control(self) -> FloatArray:
+        """(T, M, 2) copy of the importance control the next replan samples around."""
+        return self._u.copy()
+
+    @property
+    def sample_costs(self) -> FloatArray:
+        """(N,) copy of the path costs S_k of the last replan."""
+        return self._costs.copy()
+
+    def set_importance_control(self, u: npt.ArrayLike) -> None:
+        """Replace the importance control, (T, M, 2) [m/s^2] (tests, warm starts)."""
+        arr = np.asarray(u, dtype=np.float64)
+        if arr.shape != self._u.shape or not np.isfinite(arr).all():
+            raise ValueError(
+                f"importance control must be finite, shape {self._u.shape}"
+            )
+        self._u[:] = arr
+
+    def set_cost(self, cost: CostParams) -> None:
+        """Swap the state cost; takes effect at the next plan (no recompilation)."""
+        self._kind, self._params = cost.pack()
+        self._cost = cost
+
+    def set_num_vehicles(self, num_vehicles: int) -> None:
+        """Re-allocate for a new vehicle count; clears the importance control."""
+        self._allocate(num_vehicles)
+
+    def reset(self) -> None:
+        """Forget the importance control, last command and tick (a new mission)."""
+        self._u[:] = 0.0
+        self._last_command[:] = 0.0
+        self._has_command = False
+        self._tick = 0
+
+    def warm_up(self) -> None:
+        """Compile (or load from cache) every kernel by planning once on dummy data."""
+        m = self._m
+        angles = np.linspace(0.0, 2.0 * np.pi, m, endpoint=False)
+        p = np.stack([np.cos(angles), np.sin(angles)], axis=1) * 3.0
+        self.plan(p, np.zeros((m, 2)))
+        self.reset()
+
+    def plan(
+        self, positions_m: npt.ArrayLike, velocities_mps: npt.ArrayLike
+    ) -> PlanOutput:
+        """One replan from the current joint state.
+
+        Args:
+            positions_m: (M, 2) east, north positions [m].
+            velocities_mps: (M, 2) east, north velocities [m/s].
+
+        Returns:
+            The plan; see PlanOutput.
+
+        Raises:
+            ValueError: on a wrong shape or a non-finite number.
+        """
+        started = time.perf_counter()
+        cfg = self._config
+        np.copyto(self._p0, positions_m)
+        np.copyto(self._v0, velocities_mps)
+        if not (kernels.all_finite(self._p0) and kernels.all_finite(self._v0)):
+            raise ValueError("positions and velocities must be finite")
+        if self._has_command and self._plan_from_command:
+            self._v0[:] = self._last_command
+        kernels.propagate_state(
+            self._p0, self._v0, self._u[0], cfg.latency_s, self._p0, self._v0
+        )
+        self._has_command = True
+        kernels.sample_and_weigh(
+            self._p0,
+            self._v0,
+            self._u,
+            self._kind,
+            self._params,
+            cfg.dt_s,
+            cfg.noise_variance,
+            cfg.temperature,
+            cfg.gamma,
+            self._key_seed,
+            self._tick,
+            self._scratch_state,
+            self._scratch_xi,
+            self._scratch_lane,
+            self._scratch_cost,
+            self._costs,
+            self._acc,
+            self._stats,
+        )
+        ess, cost_min = kernels.combine_chunks(
+            self._stats, self._acc, cfg.temperature, cfg.dt_s, self._u, self._ustar
+        )
+        kernels.rollout_mean(self._p0, self._v0, self._ustar, cfg.dt_s, self._path)
+        kernels.velocity_command(
+            self._vref, self._ustar[0], self._lead_s, self._command
+        )
+        self._last_command[:] = self._command
+        kernels.shift_control(self._ustar, self._shift, self._repeat_last, self._u)
+        r_now = kernels.state_cost(self._kind, self._params, self._p0, self._v0)
+        tick = self._tick
+        self._tick += 1
+        return PlanOutput(
+            velocity_command_mps=self._command.copy(),
+            mean_path_m=self._path.copy(),
+            first_control_mps2=self._ustar[0].copy(),
+            ess=float(ess),
+            cost_min=float(cost_min),
+            state_cost=float(r_now),
+            num_samples=cfg.num_samples,
+            horizon_steps=cfg.horizon_steps,
+            tick=tick,
+            compute_time_s=time.perf_counter() - started,
+        )

@@ -1,0 +1,179 @@
+"""Kernels: compiled code equals its Python source, float32 helpers are accurate."""
+
+import math
+
+import numpy as np
+import pytest
+
+from groundstation.planner import costs, kernels
+from groundstation.planner.costs import HoldingPatternParams, QuadraticCostParams
+
+
+def test_cost_codes_agree():
+    assert costs.COST_HOLDING == kernels.COST_HOLDING
+    assert costs.COST_QUADRATIC == kernels.COST_QUADRATIC
+
+
+def _holding_reference(p, v, prm):
+    total = 0.0
+    for i in range(len(p)):
+        speed = math.hypot(*v[i])
+        total += math.exp(speed - prm.vmax_mps) + math.exp(prm.vmin_mps - speed)
+        total += math.exp(math.hypot(*p[i]) - prm.radius_m)
+        for j in range(i + 1, len(p)):
+            d = max(math.hypot(*(p[i] - p[j])), prm.min_distance_m)
+            total += prm.c_hit / d
+    return total
+
+
+@pytest.mark.parametrize(
+    "cost", [HoldingPatternParams(), QuadraticCostParams(2.0, 0.5)]
+)
+def test_state_cost_compiled_equals_py_func_and_float32_block(cost):
+    rng = np.random.default_rng(3)
+    p = rng.normal(0.0, 5.0, (6, 2))
+    v = rng.normal(0.0, 2.0, (6, 2))
+    kind, params = cost.pack()
+    ref = kernels.state_cost.py_func(kind, params, p, v)
+    assert kernels.state_cost(kind, params, p, v) == pytest.approx(ref, rel=1e-12)
+    # the sampler evaluates the same cost in float32: show that is accurate enough
+    assert kernels.state_cost32(kind, params, p, v) == pytest.approx(ref, rel=2e-6)
+    if isinstance(cost, HoldingPatternParams):
+        assert ref == pytest.approx(_holding_reference(p, v, cost), rel=1e-12)
+
+
+def test_float32_math_helpers_are_accurate():
+    x = np.linspace(-0.5, 0.5, 2001).astype(np.float32)
+    out = np.zeros((x.size, 4), np.float32)
+    kernels.math32_array(x, out)
+    xd = x.astype(np.float64)
+    np.testing.assert_allclose(out[:, 0], np.exp(xd), rtol=1e-6)
+    nz = xd != 0.0
+    np.testing.assert_allclose(out[nz, 1], np.log(np.abs(xd[nz])), rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(out[:, 2], np.cos(2 * np.pi * xd), atol=3e-6)
+    np.testing.assert_allclose(out[:, 3], np.sin(2 * np.pi * xd), atol=3e-6)
+    wide = np.linspace(-80.0, 80.0, 4001).astype(np.float32)
+    out = np.zeros((wide.size, 4), np.float32)
+    kernels.math32_array(wide, out)
+    np.testing.assert_allclose(out[:, 0], np.exp(wide.astype(np.float64)), rtol=1e-6)
+
+
+def test_counter_gaussians_are_standard_normal_and_seeded():
+    g = np.zeros((200_000, 2), np.float32)
+    kernels.gaussian_array(7, 3, g)
+    assert np.all(np.abs(g.mean(axis=0)) < 0.01)
+    assert np.all(np.abs(g.var(axis=0) - 1.0) < 0.01)
+    assert abs(np.corrcoef(g.T)[0, 1]) < 0.01
+    assert abs(np.mean(np.abs(g) > 2.0) - 0.0455) < 0.002
+    again = np.zeros_like(g)
+    kernels.gaussian_array(7, 3, again)
+    np.testing.assert_array_equal(g, again)
+    other = np.zeros_like(g)
+    kernels.gaussian_array(7, 4, other)
+    assert not np.array_equal(g, other)
+
+
+def test_hash_compiled_equals_py_func():
+    with np.errstate(over="ignore"):
+        check_hashes()
+
+
+def check_hashes():
+    for x in [0, 1, 12345, 2**32 - 1]:
+        assert kernels.hash32(np.uint32(x)) == kernels.hash32.py_func(np.uint32(x))
+        assert kernels.splitmix64(np.uint64(x)) == kernels.splitmix64.py_func(
+            np.uint64(x)
+        )
+
+
+def _sample_args(n_samples=40, n_steps=3, n_veh=2, n_chunks=2, gamma=0.5):
+    rng = np.random.default_rng(0)
+    lanes = kernels.LANES
+    p0 = rng.normal(0.0, 3.0, (n_veh, 2))
+    v0 = rng.normal(0.0, 1.0, (n_veh, 2))
+    u = rng.normal(0.0, 0.5, (n_steps, n_veh, 2))
+    kind, params = HoldingPatternParams().pack()
+    return (
+        p0,
+        v0,
+        u,
+        kind,
+        params,
+        0.1,
+        0.1,
+        0.2,
+        gamma,
+        5,
+        2,
+        np.zeros((n_chunks, 4, n_veh, lanes), np.float32),
+        np.zeros((n_chunks, n_steps, n_veh, 2, lanes), np.float32),
+        np.zeros((n_chunks, lanes), np.float32),
+        np.zeros((n_chunks, 2, lanes)),
+        np.zeros(n_samples),
+        np.zeros((n_chunks, n_steps, n_veh, 2)),
+        np.zeros((n_chunks, 3)),
+    )
+
+
+def test_sampler_compiled_equals_py_func():
+    compiled = _sample_args()
+    python = _sample_args()
+    kernels.sample_and_weigh(*compiled)
+    with np.errstate(over="ignore"):
+        kernels.sample_and_weigh.py_func(*python)
+    for a, b in zip(compiled[-3:], python[-3:], strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-6)
+
+
+def test_combine_and_weights_agree_with_direct_computation():
+    args = _sample_args(n_samples=40, n_chunks=3)
+    kernels.sample_and_weigh(*args)
+    stats, acc = args[-1], args[-2]
+    costs_k = args[-3]
+    u = args[2]
+    ustar = np.zeros_like(u)
+    ess, cmin = kernels.combine_chunks(stats, acc, 0.2, 0.1, u, ustar)
+    ustar_py = np.zeros_like(u)
+    ess_py, cmin_py = kernels.combine_chunks.py_func(stats, acc, 0.2, 0.1, u, ustar_py)
+    np.testing.assert_allclose(ustar, ustar_py, rtol=1e-12)
+    w = np.zeros_like(costs_k)
+    ess_direct = kernels.normalized_weights(costs_k, 0.2, w)
+    assert ess == pytest.approx(ess_py) == pytest.approx(ess_direct, rel=1e-9)
+    assert cmin == cmin_py == costs_k.min()
+
+
+def test_small_kernels_compiled_equal_py_func():
+    rng = np.random.default_rng(1)
+    u = rng.normal(size=(5, 3, 2))
+    for shift in [0.0, 1.0, 0.5, 2.5]:
+        for repeat in [True, False]:
+            a, b = np.zeros_like(u), np.zeros_like(u)
+            kernels.shift_control(u, shift, repeat, a)
+            kernels.shift_control.py_func(u, shift, repeat, b)
+            np.testing.assert_array_equal(a, b)
+    a = np.zeros_like(u)
+    kernels.shift_control(u, 1.0, True, a)
+    np.testing.assert_array_equal(a[:-1], u[1:])
+    np.testing.assert_array_equal(a[-1], u[-1])
+    kernels.shift_control(u, 1.0, False, a)
+    np.testing.assert_array_equal(a[-1], 0.0)
+    p0, v0 = rng.normal(size=(3, 2)), rng.normal(size=(3, 2))
+    path_a, path_b = np.zeros((3, 6, 2)), np.zeros((3, 6, 2))
+    kernels.rollout_mean(p0, v0, u, 0.1, path_a)
+    kernels.rollout_mean.py_func(p0, v0, u, 0.1, path_b)
+    np.testing.assert_allclose(path_a, path_b, rtol=1e-12)
+    np.testing.assert_array_equal(path_a[:, 0], p0)
+    out_p, out_v = np.zeros((3, 2)), np.zeros((3, 2))
+    kernels.propagate_state(p0, v0, u[0], 0.07, out_p, out_v)
+    np.testing.assert_allclose(out_v, v0 + 0.07 * u[0])
+    np.testing.assert_allclose(out_p, p0 + 0.07 * v0 + 0.5 * 0.07**2 * u[0])
+
+
+def test_killed_particles_get_no_weight():
+    costs_k = np.array([np.inf, 3.0, np.inf, 4.0])
+    w = np.zeros(4)
+    ess = kernels.normalized_weights(costs_k, 1.0, w)
+    assert w[0] == w[2] == 0.0
+    assert w.sum() == pytest.approx(1.0)
+    assert 1.0 <= ess <= 2.0
+    assert kernels.normalized_weights(np.full(3, np.inf), 1.0, np.zeros(3)) == 0.0
