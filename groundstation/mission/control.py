@@ -134,6 +134,7 @@ class MissionControl:
         planner_factory: PlannerFactory = default_planner_factory,
         setpoint_ttl_s: float = 0.5,
         latency_s: float = 0.0,
+        max_command_speed_mps: float = 4.5,
     ) -> None:
         self._bus = bus
         self._keys = bus.keys
@@ -142,6 +143,9 @@ class MissionControl:
         self._planner_factory = planner_factory
         self._ttl_s = setpoint_ttl_s
         self._latency_s = latency_s
+        self._max_speed_mps = max_command_speed_mps
+        self.commands_clamped = 0
+        """Setpoints whose speed was cut to ``max_command_speed_mps``."""
         self._lock = threading.Lock()
         self._mission: Mission | None = None
         self._last: Mission | None = None
@@ -433,7 +437,15 @@ class MissionControl:
         out = self._planner.plan(positions, velocities)
         replan_ms = (time.perf_counter() - started) * 1e3
         self._tick += 1
-        commands = np.asarray(out.velocity_command_mps)
+        commands = np.array(out.velocity_command_mps, dtype=float)
+        # Agents reject setpoints beyond their speed limit (5 m/s by default) and
+        # would hold; a planner excursion past it is cut here instead, keeping
+        # the direction.
+        speeds = np.hypot(commands[:, 0], commands[:, 1])
+        too_fast = speeds > self._max_speed_mps
+        if np.any(too_fast):
+            commands[too_fast] *= (self._max_speed_mps / speeds[too_fast])[:, None]
+            self.commands_clamped += int(np.count_nonzero(too_fast))
         stamp = time.time()
         for i, vehicle_id in enumerate(members):
             command = commands[i]

@@ -1,7 +1,9 @@
 """Mission lifecycle on a manual clock against an in-memory bus and the real planner."""
 
 import time
+from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
 from groundstation.mission.clock import ManualClock
@@ -147,3 +149,46 @@ def test_parameter_update_applies_to_the_running_mission(setup):
     assert control.tick(clock.now_s()) is not None
     with pytest.raises(ValueError, match="unknown parameter"):
         control.update_parameters({"nope": 1.0})
+
+
+class RunawayPlanner:
+    """A planner that asks for 10 m/s east: mission control must cut it."""
+
+    def __init__(self, num_vehicles: int) -> None:
+        self.m = num_vehicles
+
+    def plan(self, positions, velocities):
+        return SimpleNamespace(
+            velocity_command_mps=np.tile([10.0, 0.0], (self.m, 1)),
+            mean_path_m=np.zeros((self.m, 3, 2)),
+            ess=1.0,
+            state_cost=0.0,
+            num_samples=1,
+            horizon_steps=2,
+        )
+
+
+def test_commands_beyond_the_agents_limit_are_cut_keeping_direction():
+    clock = ManualClock(0.0)
+    bus = FakeBus(["uav-01", "uav-02"], clock)
+    control = MissionControl(
+        bus,
+        PERIOD_S,
+        planner_factory=lambda s, p, m: RunawayPlanner(m),
+        max_command_speed_mps=4.0,
+    )
+    try:
+        control.start("holding", {}, None, clock.now_s())
+        wait_commands(control, clock, bus)
+        control.tick(clock.now_s())
+        setpoints = [
+            m
+            for m in bus.keys_published("swarm/v1/vehicle/")
+            if isinstance(m, Setpoint)
+        ]
+        assert setpoints
+        for s in setpoints:
+            assert s.velocity_mps == pytest.approx((4.0, 0.0))
+        assert control.commands_clamped >= 2
+    finally:
+        control.close()
