@@ -17,15 +17,20 @@ from __future__ import annotations
 
 import logging
 import math
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from simulator import frames
+from simulator.config import Box, SimConfig
+from simulator.events import BatteryDepleted, CrashCause, SimEvent, VehicleCrashed
 from simulator.kernels import layout as lay
+from simulator.kernels.sensors import reset_estimator
 from simulator.kernels.swarm import step_swarm
+from simulator.kernels.wind import turbulence_initial
 from simulator.params import PelicanParams
-from simulator.vehicle import AttitudeCommand, VehicleTruth
+from simulator.vehicle import AttitudeCommand, SensedState, SensorReadings, VehicleTruth
 
 __all__ = ["PelicanSwarm"]
 
@@ -35,6 +40,13 @@ FloatArray = npt.NDArray[np.float64]
 
 _GRID_SPACING_M = 2.0
 _GRID_COLUMNS = 10
+_WORLD_SPAWN_KEY = 2**32
+"""Spawn key of the world's random stream, apart from the vehicles' (0..N-1)."""
+_CRASH_CAUSES = {
+    lay.KIND_CRASH_VEHICLE: CrashCause.VEHICLE,
+    lay.KIND_CRASH_OBSTACLE: CrashCause.OBSTACLE,
+    lay.KIND_CRASH_GROUND: CrashCause.GROUND,
+}
 
 
 def _body_to_ned(phi: FloatArray, theta: FloatArray, psi: FloatArray) -> FloatArray:
@@ -60,9 +72,11 @@ class PelicanSwarm:
 
     Every vehicle starts at rest on the ground, on a grid 2 m apart (ten per row
     along east, rows along north); place them with :meth:`reset_vehicle`. Each
-    internal step of ``1 / rate_hz`` seconds updates the thrust (slew limit or
-    relaxation, battery cap), integrates the other twelve states with one RK4 step,
-    and applies ground contact.
+    internal step of ``1 / rate_hz`` seconds updates the battery and the thrust,
+    the air velocity (wind shear and turbulence), integrates the other twelve states
+    with one RK4 step, applies ground contact and obstacles, updates the sensors and
+    the estimator, then checks vehicle-vehicle collisions (see
+    :mod:`simulator.kernels.swarm`).
 
     Args:
         num_vehicles: number of vehicles, at least 1.
@@ -70,6 +84,9 @@ class PelicanSwarm:
         rate_hz: internal step rate [Hz]; 200 Hz by default.
         seed: seed of every random stream; the same seed gives the same flight.
         process_noise: add the spec's process noise (std 0.2 at QRSim's 50 Hz).
+        config: wind, sensors, battery and world. ``None`` means ``SimConfig()``,
+            every realism feature on with the spec's values;
+            ``SimConfig.ideal()`` switches them all off.
 
     Raises:
         ValueError: for a non-positive vehicle count or rate.
@@ -82,12 +99,14 @@ class PelicanSwarm:
         rate_hz: float = 200.0,
         seed: int = 0,
         process_noise: bool = True,
+        config: SimConfig | None = None,
     ) -> None:
         if num_vehicles < 1:
             raise ValueError(f"num_vehicles must be >= 1, got {num_vehicles}")
         if not math.isfinite(rate_hz) or rate_hz <= 0.0:
             raise ValueError(f"rate_hz must be positive and finite, got {rate_hz}")
         self._params = params if params is not None else PelicanParams()
+        self._config = config if config is not None else SimConfig()
         self._n = int(num_vehicles)
         self._rate_hz = float(rate_hz)
         self._dt_s = 1.0 / self._rate_hz
@@ -95,33 +114,62 @@ class PelicanSwarm:
         self._process_noise = bool(process_noise)
         p = self._params
         self._prm = p.pack()
+        rate_ratio = self._rate_hz / p.process_noise_reference_rate_hz
         self._noise_std = (
-            p.process_noise_std
-            * math.sqrt(self._rate_hz / p.process_noise_reference_rate_hz)
-            if self._process_noise
-            else 0.0
+            p.process_noise_std * math.sqrt(rate_ratio) if self._process_noise else 0.0
         )
         self._steps = 0
+
+        world_rng = np.random.default_rng(
+            np.random.SeedSequence(self._seed, spawn_key=(_WORLD_SPAWN_KEY,))
+        )
+        wind = self._config.wind
+        self._wind_direction_enu_rad = (
+            float(wind.direction_enu_rad)
+            if wind.direction_enu_rad is not None
+            else float(world_rng.uniform(-math.pi, math.pi))
+        )
+        self._cfg = self._config.pack(
+            self._rate_hz, p.weight_n, self._wind_direction_enu_rad
+        )
+        sensors = self._config.sensors
+        self._gps_common_ned = world_rng.standard_normal(3) * np.array(
+            [
+                sensors.gps_common_sigma_m,
+                sensors.gps_common_sigma_m,
+                sensors.gps_common_sigma_vertical_m,
+            ]
+        )
+        self.set_obstacles(self._config.world.obstacles)
 
         n = self._n
         self._state = np.zeros((n, lay.STATE_SIZE))
         self._cmd = np.zeros((n, lay.CMD_SIZE))
+        self._air_external_ned = np.zeros((n, 3))
         self._air_ned = np.zeros((n, 3))
-        self._battery_v = np.full(n, p.battery_max_v)
+        self._gust = np.zeros((n, 3))
+        self._bat = np.zeros((n, lay.BAT_SIZE))
+        self._sens = np.zeros((n, lay.SENS_SIZE))
         self._on_ground = np.ones(n, dtype=np.bool_)
+        self._crashed = np.zeros(n, dtype=np.bool_)
+        self._depleted = np.zeros(n, dtype=np.bool_)
         self._specific_force = np.zeros((n, 3))
         self._specific_force[:, 2] = -p.gravity_mps2
-        self._streams = np.array(
-            [
-                np.random.SeedSequence(self._seed, spawn_key=(i,)).generate_state(
-                    1, dtype=np.uint64
-                )[0]
-                for i in range(n)
-            ],
-            dtype=np.uint64,
+        seeds = [np.random.SeedSequence(self._seed, spawn_key=(i,)) for i in range(n)]
+        seeds.append(
+            np.random.SeedSequence(self._seed, spawn_key=(_WORLD_SPAWN_KEY + 1,))
         )
+        self._streams = np.array(
+            [sq.generate_state(1, dtype=np.uint64)[0] for sq in seeds], dtype=np.uint64
+        )
+        self._spares = np.full(n + 1, np.nan)
         self._work = np.zeros((6, lay.ODE_SIZE))
-        self._scratch = np.zeros(lay.ODE_SIZE)
+        self._scratch = np.zeros(16)
+        capacity = 2 * n + 8
+        self._ev_int = np.zeros((capacity, lay.EVI_SIZE), dtype=np.int64)
+        self._ev_float = np.zeros((capacity, lay.EVF_SIZE))
+        self._ev_count = np.zeros(2, dtype=np.int64)
+        self._events: list[SimEvent] = []
         for i in range(n):
             east = _GRID_SPACING_M * (i % _GRID_COLUMNS)
             north = _GRID_SPACING_M * (i // _GRID_COLUMNS)
@@ -198,6 +246,7 @@ class PelicanSwarm:
         x[lay.PSI] = frames.yaw_enu_to_ned(yaw_enu_rad)
         on_ground = pos_ned[2] >= 0.0
         self._on_ground[i] = on_ground
+        self._crashed[i] = False
         if on_ground:
             x[lay.F] = 0.0
             self._cmd[i] = 0.0
@@ -206,6 +255,58 @@ class PelicanSwarm:
             self._cmd[i] = 0.0
             self._cmd[i, lay.CMD_THROTTLE] = self._params.hover_throttle
         self._specific_force[i] = (0.0, 0.0, -self._params.gravity_mps2)
+        self._gust[i] = 0.0
+        if self._cfg[lay.C_WIND_ON] > 0.0 and self._cfg[lay.C_TURB_ON] > 0.0:
+            turbulence_initial(
+                self._gust[i],
+                -pos_ned[2],
+                self._cfg[lay.C_W20],
+                self._cfg[lay.C_TURB_MIN_H_FT],
+                self._cfg[lay.C_TURB_MAX_H_FT],
+                self._streams,
+                self._spares,
+                i,
+                self._scratch[9:15],
+            )
+        self._air_ned[i] = self._air_external_ned[i]
+        battery = self._config.battery
+        bat = self._bat[i]
+        if battery.enabled:
+            bat[lay.B_SOC] = battery.initial_fraction
+            bat[lay.B_I] = battery.idle_current_a
+            bat[lay.B_V] = (
+                battery.empty_voltage_v
+                + (battery.full_voltage_v - battery.empty_voltage_v)
+                * battery.initial_fraction
+                - battery.internal_resistance_ohm * battery.idle_current_a
+            )
+            self._depleted[i] = battery.initial_fraction <= 0.0
+        else:
+            bat[lay.B_SOC] = 1.0
+            bat[lay.B_I] = 0.0
+            bat[lay.B_V] = self._params.battery_max_v
+            self._depleted[i] = False
+        reset_estimator(
+            self._sens[i], x, self._gps_common_ned, self.time_s, self._specific_force[i]
+        )
+
+    def set_obstacles(self, obstacles: tuple[Box, ...] | list[Box]) -> None:
+        """Replace the world's box obstacles (a scenario change).
+
+        Args:
+            obstacles: the boxes, ENU; crash events name them by index and name.
+        """
+        boxes = tuple(obstacles)
+        self._obstacles = boxes
+        if boxes:
+            self._boxes_ned = np.stack([b.ned_bounds() for b in boxes])
+        else:
+            self._boxes_ned = np.zeros((0, 6))
+
+    @property
+    def obstacles(self) -> tuple[Box, ...]:
+        """The world's box obstacles."""
+        return self._obstacles
 
     def set_command(self, index: int, command: AttitudeCommand) -> None:
         """Set the attitude command vehicle ``index`` flies until the next one.
@@ -263,9 +364,10 @@ class PelicanSwarm:
         )
 
     def set_air_velocity(self, index: int, air_velocity_enu_mps: npt.ArrayLike) -> None:
-        """Set the air velocity (wind) vehicle ``index`` flies in [m/s, ENU].
+        """Set an external air velocity for vehicle ``index`` [m/s, ENU].
 
-        The seam for wind models: the velocity is held until changed.
+        A seam for other wind models (a gust front, a downwash): it is added to the
+        configured mean wind and turbulence and held until changed.
 
         Raises:
             IndexError: for an index out of range.
@@ -275,7 +377,29 @@ class PelicanSwarm:
         air = np.asarray(air_velocity_enu_mps, dtype=np.float64).reshape(3)
         if not np.all(np.isfinite(air)):
             raise ValueError("air velocity must be finite")
-        self._air_ned[i] = frames.enu_to_ned(air)
+        self._air_external_ned[i] = frames.enu_to_ned(air)
+
+    def air_velocity_enu_mps(self, index: int) -> FloatArray:
+        """Total air velocity vehicle ``index`` flew in during the last step [m/s].
+
+        Mean wind plus turbulence plus the external air velocity, ENU; zero while
+        resting on the ground.
+        """
+        return frames.ned_to_enu(self._air_ned[self._check_index(index)])
+
+    @property
+    def config(self) -> SimConfig:
+        """The world's settings."""
+        return self._config
+
+    @property
+    def wind_direction_enu_rad(self) -> float:
+        """Direction the mean wind blows towards, ENU [rad] (drawn if not set)."""
+        return self._wind_direction_enu_rad
+
+    def gps_common_error_enu_m(self) -> FloatArray:
+        """(3,) the GPS error every receiver shares right now, ENU [m]."""
+        return frames.ned_to_enu(self._gps_common_ned)
 
     # ---------------------------------------------------------------------- step
     def step(self, duration_s: float) -> int:
@@ -295,23 +419,88 @@ class PelicanSwarm:
         n_steps = round(duration_s * self._rate_hz)
         if n_steps == 0:
             return 0
-        step_swarm(
+        step_swarm(*self._kernel_args(n_steps))
+        self._steps += n_steps
+        if self._ev_count[0] or self._ev_count[1]:
+            self._collect_events()
+        return n_steps
+
+    def _kernel_args(self, n_steps: int) -> tuple[Any, ...]:
+        """The arguments of ``step_swarm`` for ``n_steps`` steps (tests reuse it)."""
+        return (
             n_steps,
+            self._steps,
             self._dt_s,
             self._prm,
+            self._cfg,
             self._state,
             self._cmd,
+            self._air_external_ned,
             self._air_ned,
-            self._battery_v,
+            self._gust,
+            self._bat,
+            self._sens,
+            self._gps_common_ned,
             self._on_ground,
+            self._crashed,
+            self._depleted,
+            self._boxes_ned,
             self._noise_std,
             self._streams,
+            self._spares,
             self._work,
             self._scratch,
             self._specific_force,
+            self._ev_int,
+            self._ev_float,
+            self._ev_count,
         )
-        self._steps += n_steps
-        return n_steps
+
+    # -------------------------------------------------------------------- events
+    def _collect_events(self) -> None:
+        count = int(self._ev_count[0])
+        for k in range(count):
+            kind, vehicle, other = (int(v) for v in self._ev_int[k])
+            t_s, pn, pe, pd, speed = (float(v) for v in self._ev_float[k])
+            position = frames.ned_to_enu((pn, pe, pd))
+            position.setflags(write=False)
+            event: SimEvent
+            if kind == lay.KIND_BATTERY_DEPLETED:
+                event = BatteryDepleted(
+                    vehicle_index=vehicle, time_s=t_s, position_enu_m=position
+                )
+            else:
+                cause = _CRASH_CAUSES[kind]
+                event = VehicleCrashed(
+                    vehicle_index=vehicle,
+                    time_s=t_s,
+                    position_enu_m=position,
+                    speed_mps=speed,
+                    cause=cause,
+                    other_vehicle=other if cause is CrashCause.VEHICLE else None,
+                    obstacle_index=other if cause is CrashCause.OBSTACLE else None,
+                    obstacle_name=(
+                        self._obstacles[other].name
+                        if cause is CrashCause.OBSTACLE and other < len(self._obstacles)
+                        else None
+                    ),
+                )
+            _log.info(
+                "simulator event %s vehicle=%d t=%.3f",
+                type(event).__name__,
+                vehicle,
+                t_s,
+            )
+            self._events.append(event)
+        if self._ev_count[1]:
+            _log.warning("simulator dropped %d events", int(self._ev_count[1]))
+        self._ev_count[:] = 0
+
+    def drain_events(self) -> list[SimEvent]:
+        """Events since the last call (crashes, empty batteries), oldest first."""
+        events = self._events
+        self._events = []
+        return events
 
     # --------------------------------------------------------------------- truth
     def truth(self, index: int) -> VehicleTruth:
@@ -329,6 +518,7 @@ class PelicanSwarm:
             body_rates_radps=x[lay.P : lay.R + 1],
             thrust_n=x[lay.F],
             on_ground=bool(self._on_ground[i]),
+            crashed=bool(self._crashed[i]),
         )
 
     def truths(self) -> list[VehicleTruth]:
@@ -358,6 +548,10 @@ class PelicanSwarm:
         """(N,) resting-on-ground flags (a copy)."""
         return self._on_ground.copy()
 
+    def crashed(self) -> npt.NDArray[np.bool_]:
+        """(N,) crashed flags (a copy)."""
+        return self._crashed.copy()
+
     def specific_force_body_mps2(self, index: int) -> FloatArray:
         """True accelerometer reading ``(u', v', w') - g_b`` of the last step [m/s²].
 
@@ -368,3 +562,127 @@ class PelicanSwarm:
     def state_ned(self) -> FloatArray:
         """(N, 13) raw model state in NED (a copy; see ``kernels.layout``)."""
         return self._state.copy()
+
+    # -------------------------------------------------------------------- sensed
+    @property
+    def sensors_enabled(self) -> bool:
+        """False in noise-free mode, where the sensed state is the truth."""
+        return self._config.sensors.enabled
+
+    def sensed(self, index: int) -> SensedState:
+        """What vehicle ``index``'s autopilot believes (see :class:`SensedState`)."""
+        i = self._check_index(index)
+        bat = self._bat[i]
+        if not self.sensors_enabled:
+            t = self.truth(i)
+            return SensedState(
+                position_enu_m=t.position_enu_m,
+                velocity_enu_mps=t.velocity_enu_mps,
+                roll_rad=t.roll_rad,
+                pitch_rad=t.pitch_rad,
+                yaw_enu_rad=t.yaw_enu_rad,
+                body_rates_radps=t.body_rates_radps,
+                thrust_n=t.thrust_n,
+                on_ground=t.on_ground,
+                crashed=t.crashed,
+                battery_fraction=float(bat[lay.B_SOC]),
+                battery_voltage_v=float(bat[lay.B_V]),
+                position_valid=True,
+            )
+        sens = self._sens[i]
+        position = frames.ned_to_enu(
+            sens[lay.S_EST_BASE : lay.S_EST_BASE + 3]
+            + sens[lay.S_EST_CORR : lay.S_EST_CORR + 3]
+        )
+        velocity = frames.ned_to_enu(sens[lay.S_EST_VEL : lay.S_EST_VEL + 3])
+        rates = np.array(sens[lay.S_GYR : lay.S_GYR + 3])
+        for v in (position, velocity, rates):
+            v.setflags(write=False)
+        return SensedState(
+            position_enu_m=position,
+            velocity_enu_mps=velocity,
+            roll_rad=float(sens[lay.S_ATT_EST]),
+            pitch_rad=float(sens[lay.S_ATT_EST + 1]),
+            yaw_enu_rad=frames.yaw_ned_to_enu(float(sens[lay.S_ATT_EST + 2])),
+            body_rates_radps=rates,
+            thrust_n=float(self._state[i, lay.F]),
+            on_ground=bool(self._on_ground[i]),
+            crashed=bool(self._crashed[i]),
+            battery_fraction=float(bat[lay.B_SOC]),
+            battery_voltage_v=float(bat[lay.B_V]),
+            position_valid=bool(sens[lay.S_GPS_COUNT] >= 1.0),
+        )
+
+    def sensed_all(self) -> list[SensedState]:
+        """:meth:`sensed` for every vehicle, in index order."""
+        return [self.sensed(i) for i in range(self._n)]
+
+    def sensed_positions_enu_m(self) -> FloatArray:
+        """(N, 3) estimated positions, ENU [m] (truth in noise-free mode)."""
+        if not self.sensors_enabled:
+            return self.positions_enu_m()
+        s = self._sens
+        return frames.ned_to_enu(
+            s[:, lay.S_EST_BASE : lay.S_EST_BASE + 3]
+            + s[:, lay.S_EST_CORR : lay.S_EST_CORR + 3]
+        )
+
+    def sensed_velocities_enu_mps(self) -> FloatArray:
+        """(N, 3) estimated velocities, ENU [m/s] (truth in noise-free mode)."""
+        if not self.sensors_enabled:
+            return self.velocities_enu_mps()
+        return frames.ned_to_enu(self._sens[:, lay.S_EST_VEL : lay.S_EST_VEL + 3])
+
+    def sensed_yaws_enu_rad(self) -> FloatArray:
+        """(N,) estimated headings, ENU [rad] (truth in noise-free mode)."""
+        if not self.sensors_enabled:
+            return self.yaws_enu_rad()
+        return frames.yaws_ned_to_enu(self._sens[:, lay.S_ATT_EST + 2])
+
+    def sensor_readings(self, index: int) -> SensorReadings:
+        """The raw sensor outputs of vehicle ``index`` (see :class:`SensorReadings`).
+
+        In noise-free mode they are the truth: GPS the true position, accelerometer
+        the true specific force.
+        """
+        i = self._check_index(index)
+        if not self.sensors_enabled:
+            t = self.truth(i)
+            return SensorReadings(
+                gps_position_enu_m=t.position_enu_m,
+                gps_measured_at_s=self.time_s,
+                gps_fix_count=0,
+                baro_height_m=t.height_m,
+                accel_body_mps2=self.specific_force_body_mps2(i),
+                gyro_body_radps=t.body_rates_radps,
+                roll_rad=t.roll_rad,
+                pitch_rad=t.pitch_rad,
+                yaw_enu_rad=t.yaw_enu_rad,
+            )
+        sens = self._sens[i]
+        return SensorReadings(
+            gps_position_enu_m=frames.ned_to_enu(
+                sens[lay.S_GPS_OUT : lay.S_GPS_OUT + 3]
+            ),
+            gps_measured_at_s=float(sens[lay.S_GPS_OUT_T]),
+            gps_fix_count=int(sens[lay.S_GPS_COUNT]),
+            baro_height_m=float(sens[lay.S_BARO_H]),
+            accel_body_mps2=np.array(sens[lay.S_ACC : lay.S_ACC + 3]),
+            gyro_body_radps=np.array(sens[lay.S_GYR : lay.S_GYR + 3]),
+            roll_rad=float(sens[lay.S_ATT_EST]),
+            pitch_rad=float(sens[lay.S_ATT_EST + 1]),
+            yaw_enu_rad=frames.yaw_ned_to_enu(float(sens[lay.S_ATT_EST + 2])),
+        )
+
+    # ------------------------------------------------------------------- battery
+    def battery_fractions(self) -> FloatArray:
+        """(N,) remaining battery charge, 0..1."""
+        return self._bat[:, lay.B_SOC].copy()
+
+    def battery_voltages_v(self) -> FloatArray:
+        """(N,) battery terminal voltages under load [V]."""
+        return self._bat[:, lay.B_V].copy()
+
+    def battery_currents_a(self) -> FloatArray:
+        """(N,) battery currents [A]."""
+        return self._bat[:, lay.B_I].copy()

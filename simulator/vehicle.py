@@ -1,8 +1,10 @@
-"""What goes into and comes out of one simulated vehicle: command and truth.
+"""What goes into and comes out of one simulated vehicle.
 
 :class:`AttitudeCommand` is the Pelican model's input in the model's own
-convention; :class:`VehicleTruth` is the true state, already converted to ENU by
-:mod:`simulator.frames`. Leaf module: numpy only.
+convention; :class:`VehicleTruth` is the true state and :class:`SensedState` the
+autopilot's estimate of it, both already converted to ENU by
+:mod:`simulator.frames`; :class:`SensorReadings` are the raw sensor outputs.
+Leaf module: numpy only.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["AttitudeCommand", "VehicleTruth"]
+__all__ = ["AttitudeCommand", "SensedState", "SensorReadings", "VehicleTruth"]
 
 
 @dataclass(frozen=True)
@@ -122,3 +124,67 @@ class VehicleTruth:
     def speed_mps(self) -> float:
         """Ground speed [m/s]."""
         return math.sqrt(float(np.dot(self.velocity_enu_mps, self.velocity_enu_mps)))
+
+
+@dataclass(frozen=True, eq=False)
+class SensedState:
+    """What the vehicle's autopilot believes, ENU: the agent's view, never the truth.
+
+    The same fields as :class:`VehicleTruth`, estimated from noisy sensors (see
+    :mod:`simulator.kernels.sensors`), plus the battery. In noise-free mode
+    (``SensorConfig(enabled=False)``) the kinematic fields equal the truth.
+    """
+
+    position_enu_m: npt.NDArray[np.float64]
+    """(3,) estimated position, ENU [m]: GPS-aided horizontally, barometric height."""
+    velocity_enu_mps: npt.NDArray[np.float64]
+    """(3,) estimated ground velocity, ENU [m/s]."""
+    roll_rad: float
+    """Estimated roll [rad], positive right side down."""
+    pitch_rad: float
+    """Estimated pitch [rad], positive nose up."""
+    yaw_enu_rad: float
+    """Estimated heading [rad], counter-clockwise from east, in [-pi, pi)."""
+    body_rates_radps: npt.NDArray[np.float64]
+    """(3,) gyroscope reading ``(p, q, r)``, forward-right-down body [rad/s]."""
+    thrust_n: float
+    """Rotor thrust [N] (the autopilot's own output, not measured)."""
+    on_ground: bool
+    """Landed detector: True while the vehicle rests on the ground."""
+    crashed: bool
+    """True once the vehicle has crashed."""
+    battery_fraction: float
+    """Remaining battery charge, 0..1."""
+    battery_voltage_v: float
+    """Battery terminal voltage under the present load [V]."""
+    position_valid: bool = True
+    """False until the first GPS fix has been delivered after a reset."""
+
+    @property
+    def height_m(self) -> float:
+        """Estimated height above the ground [m]."""
+        return float(self.position_enu_m[2])
+
+
+@dataclass(frozen=True, eq=False)
+class SensorReadings:
+    """The raw sensor outputs of one vehicle, ENU where they are vectors in space."""
+
+    gps_position_enu_m: npt.NDArray[np.float64]
+    """(3,) last delivered GPS fix, ENU [m]."""
+    gps_measured_at_s: float
+    """Simulated time at which that fix was measured (it arrives one sample late)."""
+    gps_fix_count: int
+    """Fixes delivered since the vehicle's last reset."""
+    baro_height_m: float
+    """Barometric height reading [m]."""
+    accel_body_mps2: npt.NDArray[np.float64]
+    """(3,) accelerometer, forward-right-down body [m/s²]; ``(0, 0, -g)`` at rest."""
+    gyro_body_radps: npt.NDArray[np.float64]
+    """(3,) gyroscope, forward-right-down body [rad/s]."""
+    roll_rad: float
+    """Orientation estimate: roll [rad]."""
+    pitch_rad: float
+    """Orientation estimate: pitch [rad]."""
+    yaw_enu_rad: float
+    """Orientation estimate: heading, ENU [rad]."""

@@ -1,6 +1,7 @@
 """Counter-based random numbers for the kernels (SplitMix64 + Box-Muller).
 
-Each vehicle owns one 64-bit stream (one element of a ``uint64`` array), so the
+Each vehicle owns one 64-bit stream (one element of a ``uint64`` array, with one
+cached normal draw in a float array beside it), so the
 numbers a vehicle draws do not depend on how many other vehicles exist or on how
 ``step`` calls are chunked: the same seed gives the same flight. SplitMix64
 (Steele, Lea and Flood, 2014) passes BigCrush and needs one add, two multiplies and
@@ -13,7 +14,7 @@ import math
 
 import numpy as np
 
-from simulator.kernels.jit import U64, kernel
+from simulator.kernels.jit import F64, U64, kernel
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _MIX1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -44,8 +45,21 @@ def uniform(streams: U64, i: int) -> float:
 
 
 @kernel
-def normal(streams: U64, i: int) -> float:
-    """A standard normal draw from stream ``i`` (Box-Muller, cosine branch)."""
+def normal(streams: U64, spares: F64, i: int) -> float:
+    """A standard normal draw from stream ``i`` (Box-Muller, both branches).
+
+    Each Box-Muller transform yields two independent normals: the sine one is kept
+    in ``spares[i]`` (NaN when empty) and returned by the next call.
+    """
+    spare = spares[i]
+    if spare == spare:  # not NaN
+        spares[i] = math.nan
+        cached: float = spare
+        return cached
     u1 = 1.0 - uniform(streams, i)  # in (0, 1], so the log is finite
     u2 = uniform(streams, i)
-    return math.sqrt(-2.0 * math.log(u1)) * math.cos(_TWO_PI * u2)
+    radius = math.sqrt(-2.0 * math.log(u1))
+    angle = _TWO_PI * u2
+    spares[i] = radius * math.sin(angle)
+    cosine: float = radius * math.cos(angle)
+    return cosine

@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from simulator import AttitudeCommand, PelicanParams, PelicanSwarm, frames
+from simulator import AttitudeCommand, PelicanParams, PelicanSwarm, SimConfig, frames
 from simulator.kernels import rigid_body
 
 PARAMS = PelicanParams()
@@ -77,7 +77,7 @@ def test_derivatives_compiled_equals_python(
     st.floats(min_value=-math.pi, max_value=math.pi),
 )
 def test_hover_holds_without_noise(e: float, n: float, h: float, yaw: float) -> None:
-    swarm = PelicanSwarm(num_vehicles=1, process_noise=False)
+    swarm = PelicanSwarm(num_vehicles=1, process_noise=False, config=SimConfig.ideal())
     swarm.reset_vehicle(0, position_enu_m=(e, n, h), yaw_enu_rad=yaw)
     swarm.step(2.0)
     truth = swarm.truth(0)

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from simulator import AttitudeCommand, PelicanParams, PelicanSwarm
+from simulator import AttitudeCommand, Box, PelicanParams, PelicanSwarm, SimConfig
+from simulator.config import WorldConfig
 from simulator.kernels import rigid_body, rng
 from simulator.kernels import swarm as swarm_kernels
 
@@ -46,18 +47,24 @@ def test_vehicle_stream_does_not_depend_on_fleet_size() -> None:
 def test_rng_kernel_equals_py_func() -> None:
     a = np.array([1, 2**63 + 5], dtype=np.uint64)
     b = a.copy()
+    spare_a = np.full(2, np.nan)
+    spare_b = np.full(2, np.nan)
     with np.errstate(over="ignore"):
         for _ in range(5):
             assert rng.next_uint64(a, 1) == rng.next_uint64.py_func(b, 1)
-            assert rng.normal(a, 0) == rng.normal.py_func(b, 0)
+            assert rng.normal(a, spare_a, 0) == rng.normal.py_func(b, spare_b, 0)
     np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(spare_a, spare_b)
 
 
 def test_rng_normal_moments() -> None:
     streams = np.array([42], dtype=np.uint64)
-    draws = np.array([rng.normal(streams, 0) for _ in range(20000)])
+    spares = np.full(1, np.nan)
+    draws = np.array([rng.normal(streams, spares, 0) for _ in range(20000)])
     assert abs(draws.mean()) < 0.03
     assert abs(draws.std() - 1.0) < 0.02
+    # Consecutive draws (the two branches of one transform) are uncorrelated.
+    assert abs(np.corrcoef(draws[0::2], draws[1::2])[0, 1]) < 0.03
 
 
 def test_derivatives_kernel_equals_py_func() -> None:
@@ -78,38 +85,31 @@ def test_derivatives_kernel_equals_py_func() -> None:
 
 
 def test_step_swarm_kernel_equals_py_func() -> None:
-    prm = PARAMS.pack()
+    """The whole step, realism on (wind, sensors, battery, a box, collisions)."""
+    config = SimConfig(
+        world=WorldConfig(obstacles=(Box((3.0, -1.0, 0.0), (4.0, 1.0, 10.0)),))
+    )
 
     def run(fn: object) -> list[np.ndarray]:
-        state = np.zeros((2, 13))
-        state[0, 2] = -5.0
-        state[0, 12] = PARAMS.weight_n
-        state[0, 5] = 0.3
-        cmd = np.array([[-0.1, 0.2, 0.62, 0.5], [0.0, 0.0, 0.8, 0.0]])
-        air = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
-        battery = np.array([12.0, 11.0])
-        on_ground = np.array([False, True])
-        streams = np.array([3, 4], dtype=np.uint64)
-        force = np.zeros((2, 3))
+        swarm = PelicanSwarm(num_vehicles=3, seed=11, config=config)
+        swarm.reset_vehicle(0, position_enu_m=(0.0, 0.0, 5.0))
+        swarm.reset_vehicle(1, position_enu_m=(0.0, 3.0, 0.0))
+        swarm.reset_vehicle(2, position_enu_m=(0.0, 1.2, 5.0))
+        swarm.set_commands(
+            [[-0.3, 0.0, 0.62, 0.5], [0.0, 0.0, 0.8, 0.0], [0.0, 0.3, 0.6, 0.0]]
+        )
+        s = swarm
+        args = s._kernel_args(200)
         with np.errstate(over="ignore"):
-            fn(  # type: ignore[operator]
-                30,
-                0.005,
-                prm,
-                state,
-                cmd,
-                air,
-                battery,
-                on_ground,
-                0.3,
-                streams,
-                np.zeros((6, 12)),
-                np.zeros(12),
-                force,
-            )
-        return [state, on_ground, streams, force]
+            fn(*args)  # type: ignore[operator]
+        return [
+            np.asarray(a)
+            for a in args
+            if isinstance(a, np.ndarray) and a is not s._work
+        ]
 
     jit = run(swarm_kernels.step_swarm)
     py = run(swarm_kernels.step_swarm.py_func)
+    assert jit[-1][0] > 0, "the scenario must produce events"
     for a, b in zip(jit, py, strict=True):
-        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-10)

@@ -7,13 +7,19 @@ import math
 import numpy as np
 import pytest
 
-from simulator import AttitudeCommand, PelicanParams, PelicanSwarm
+from simulator import AttitudeCommand, PelicanParams, PelicanSwarm, SimConfig
 
 PARAMS = PelicanParams()
 
 
 def quiet_swarm(n: int = 1, **kwargs: object) -> PelicanSwarm:
-    return PelicanSwarm(num_vehicles=n, process_noise=False, seed=0, **kwargs)  # type: ignore[arg-type]
+    return PelicanSwarm(
+        num_vehicles=n,
+        process_noise=False,
+        seed=0,
+        config=SimConfig.ideal(),
+        **kwargs,  # type: ignore[arg-type]
+    )
 
 
 def test_hover_throttle_is_about_0_59() -> None:
@@ -34,7 +40,9 @@ def test_hover_equilibrium_holds_height() -> None:
 
 
 def test_hover_with_process_noise_stays_near() -> None:
-    swarm = PelicanSwarm(num_vehicles=1, seed=3, process_noise=True)
+    swarm = PelicanSwarm(
+        num_vehicles=1, seed=3, process_noise=True, config=SimConfig.ideal()
+    )
     swarm.reset_vehicle(0, position_enu_m=(0.0, 0.0, 10.0))
     swarm.step(2.0)
     truth = swarm.truth(0)
@@ -98,7 +106,9 @@ def test_roll_settles_at_identified_gain() -> None:
 
 
 def _peak_roll_rate(params: PelicanParams) -> float:
-    swarm = PelicanSwarm(num_vehicles=1, params=params, process_noise=False)
+    swarm = PelicanSwarm(
+        num_vehicles=1, params=params, process_noise=False, config=SimConfig.ideal()
+    )
     swarm.reset_vehicle(0, position_enu_m=(0.0, 0.0, 50.0))
     swarm.set_command(0, AttitudeCommand(roll_rad=0.9, throttle=PARAMS.hover_throttle))
     peak = 0.0

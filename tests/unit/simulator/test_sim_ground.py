@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from simulator import AttitudeCommand, PelicanParams, PelicanSwarm
+from simulator import AttitudeCommand, PelicanParams, PelicanSwarm, SimConfig
 
 PARAMS = PelicanParams()
 
@@ -60,10 +60,11 @@ def test_descent_stops_on_the_ground_never_below() -> None:
     np.testing.assert_array_equal(truth.velocity_enu_mps, 0.0)
     assert truth.roll_rad == 0.0
     assert truth.pitch_rad == 0.0
+    assert not truth.crashed
 
 
 def test_reset_above_ground_hovers() -> None:
-    swarm = PelicanSwarm(num_vehicles=1, process_noise=False)
+    swarm = PelicanSwarm(num_vehicles=1, process_noise=False, config=SimConfig.ideal())
     swarm.reset_vehicle(0, position_enu_m=(0.0, 0.0, 5.0))
     assert not swarm.truth(0).on_ground
     assert swarm.command(0).throttle == pytest.approx(PARAMS.hover_throttle)
