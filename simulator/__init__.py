@@ -11,9 +11,9 @@ Public interface::
     swarm.sensed(0).position_enu_m     # what the autopilot believes: the agent's view
     swarm.drain_events()               # crashes and empty batteries
 
-``PelicanSwarm(..., config=SimConfig())`` (the default) flies in the spec's world:
-wind shear and turbulence, noisy sensors and an estimator, a battery that runs down,
-collisions. ``SimConfig.ideal()`` switches all of that off.
+``PelicanSwarm(..., config=SimConfig())`` flies in the spec's world: wind shear and
+turbulence, noisy sensors and an estimator, a battery that runs down, collisions.
+Without a config (or with ``SimConfig.ideal()``) all of that is off.
 
 Everything crossing this boundary is SI and ENU, except the attitude command and
 the roll/pitch/body-rate readings, which keep the model's aviation convention (see

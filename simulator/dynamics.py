@@ -84,9 +84,11 @@ class PelicanSwarm:
         rate_hz: internal step rate [Hz]; 200 Hz by default.
         seed: seed of every random stream; the same seed gives the same flight.
         process_noise: add the spec's process noise (std 0.2 at QRSim's 50 Hz).
-        config: wind, sensors, battery and world. ``None`` means ``SimConfig()``,
-            every realism feature on with the spec's values;
-            ``SimConfig.ideal()`` switches them all off.
+        config: wind, sensors, battery and world. ``SimConfig()`` is the spec's
+            world, every realism feature on. ``None`` (the default) means
+            ``SimConfig.ideal()``: calm air, perfect sensors, an endless battery and
+            no collisions, the behaviour of the first simulator API, which callers
+            written against it keep until they pass a config.
 
     Raises:
         ValueError: for a non-positive vehicle count or rate.
@@ -106,7 +108,7 @@ class PelicanSwarm:
         if not math.isfinite(rate_hz) or rate_hz <= 0.0:
             raise ValueError(f"rate_hz must be positive and finite, got {rate_hz}")
         self._params = params if params is not None else PelicanParams()
-        self._config = config if config is not None else SimConfig()
+        self._config = config if config is not None else SimConfig.ideal()
         self._n = int(num_vehicles)
         self._rate_hz = float(rate_hz)
         self._dt_s = 1.0 / self._rate_hz

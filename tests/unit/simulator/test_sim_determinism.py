@@ -13,7 +13,10 @@ PARAMS = PelicanParams()
 
 
 def _fly(seed: int, chunks: int) -> np.ndarray:
-    swarm = PelicanSwarm(num_vehicles=3, seed=seed, process_noise=True)
+    """Three vehicles in the full world (wind, sensors, battery, collisions)."""
+    swarm = PelicanSwarm(
+        num_vehicles=3, seed=seed, process_noise=True, config=SimConfig()
+    )
     for i in range(3):
         swarm.reset_vehicle(i, position_enu_m=(5.0 * i, 0.0, 10.0))
         swarm.set_command(
@@ -21,7 +24,9 @@ def _fly(seed: int, chunks: int) -> np.ndarray:
         )
     for _ in range(chunks):
         swarm.step(2.0 / chunks)
-    return swarm.state_ned()
+    return np.concatenate(
+        [swarm.state_ned().ravel(), swarm.sensed_positions_enu_m().ravel()]
+    )
 
 
 def test_same_seed_same_flight_whatever_the_chunking() -> None:
@@ -35,8 +40,8 @@ def test_different_seed_different_flight() -> None:
 
 
 def test_vehicle_stream_does_not_depend_on_fleet_size() -> None:
-    small = PelicanSwarm(num_vehicles=1, seed=5)
-    large = PelicanSwarm(num_vehicles=4, seed=5)
+    small = PelicanSwarm(num_vehicles=1, seed=5, config=SimConfig())
+    large = PelicanSwarm(num_vehicles=4, seed=5, config=SimConfig())
     small.reset_vehicle(0, position_enu_m=(0.0, 0.0, 10.0))
     large.reset_vehicle(0, position_enu_m=(0.0, 0.0, 10.0))
     small.step(1.0)

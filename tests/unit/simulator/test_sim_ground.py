@@ -43,7 +43,7 @@ def test_lifts_off_when_thrust_exceeds_weight() -> None:
 
 
 def test_descent_stops_on_the_ground_never_below() -> None:
-    swarm = PelicanSwarm(num_vehicles=1, seed=2, process_noise=True)
+    swarm = PelicanSwarm(num_vehicles=1, seed=2, process_noise=True, config=SimConfig())
     swarm.reset_vehicle(0, position_enu_m=(0.0, 0.0, 3.0))
     swarm.set_command(0, AttitudeCommand(throttle=0.5))
     landed_at = None
