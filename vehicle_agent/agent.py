@@ -403,16 +403,12 @@ class VehicleAgent:
         Never raises: an empty or malformed payload gets a rejected reply.
         """
         if payload is None or len(payload) == 0:
-            return encode(self._reply(CommandKind.HOLD, False, "empty command payload"))
+            return encode(self._reply(None, False, "empty command payload"))
         try:
             command = decode(payload, Command)
         except DecodeError as exc:
             _log.warning("%s: malformed command: %s", self.vehicle_id, exc)
-            return encode(
-                self._reply(
-                    _guess_kind(payload), False, f"malformed command: {exc}"[:1000]
-                )
-            )
+            return encode(self._reply(None, False, f"malformed command: {exc}"[:1000]))
         return encode(self.handle_command(command))
 
     def handle_command(self, command: Command) -> CommandReply:
@@ -435,7 +431,9 @@ class VehicleAgent:
         )
         return self._reply(command.kind, accepted, reason)
 
-    def _reply(self, kind: CommandKind, accepted: bool, reason: str) -> CommandReply:
+    def _reply(
+        self, kind: CommandKind | None, accepted: bool, reason: str
+    ) -> CommandReply:
         with self._lock:
             self._reply_seq += 1
             return CommandReply(
@@ -636,15 +634,3 @@ def _finite_vec(
     if not all(math.isfinite(x) for x in vector):
         return None
     return (float(vector[0]), float(vector[1]), float(vector[2]))
-
-
-def _guess_kind(payload: bytes) -> CommandKind:
-    """The command kind named in a malformed payload, for the reply (HOLD if none)."""
-    try:
-        raw = payload.decode("utf-8", errors="replace")
-    except Exception:  # pragma: no cover - bytes always decode with replace
-        return CommandKind.HOLD
-    for kind in CommandKind:
-        if f'"kind":"{kind.value}"' in raw.replace(" ", ""):
-            return kind
-    return CommandKind.HOLD

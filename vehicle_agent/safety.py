@@ -49,13 +49,21 @@ class FailsafeAction(enum.StrEnum):
     """Land now, wherever the vehicle is."""
 
 
-LATCHING = frozenset({Failsafe.LINK_LOST, Failsafe.PLANNER_LOST, Failsafe.EMERGENCY})
+LATCHING = frozenset(
+    {
+        Failsafe.LINK_LOST,
+        Failsafe.PLANNER_LOST,
+        Failsafe.IDLE_TIMEOUT,
+        Failsafe.EMERGENCY,
+    }
+)
 """Failsafes that stay in force until an explicit reset."""
 
 _PRIORITY = (
     Failsafe.EMERGENCY,
     Failsafe.LINK_LOST,
     Failsafe.PLANNER_LOST,
+    Failsafe.IDLE_TIMEOUT,
     Failsafe.GEOFENCE,
     Failsafe.SETPOINT_STALE,
 )
@@ -227,7 +235,7 @@ def decide(
         now = inputs.now_s
         if inputs.last_setpoint_s is None:
             if now - inputs.flying_since_s > limits.idle_hover_s:
-                active.add(Failsafe.LINK_LOST)
+                active.add(Failsafe.IDLE_TIMEOUT)
         else:
             age_s = now - inputs.last_setpoint_s
             if age_s > limits.link_lost_s:

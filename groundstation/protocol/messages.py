@@ -66,6 +66,8 @@ class Failsafe(enum.StrEnum):
     BATTERY_CRITICAL = "battery_critical"
     AUTOPILOT_LINK_LOST = "autopilot_link_lost"
     EMERGENCY = "emergency"
+    IDLE_TIMEOUT = "idle_timeout"
+    """Hovered after take-off without ever receiving a setpoint: landing."""
 
 
 class EventKind(enum.StrEnum):
@@ -170,7 +172,8 @@ class CommandReply(_Message, frozen=True, kw_only=True, tag="command_reply"):
     """The agent's answer to a Command."""
 
     vehicle_id: VehicleId
-    kind: CommandKind
+    kind: CommandKind | None
+    """The command answered; None when the query's payload was not a Command."""
     accepted: bool
     reason: Text = ""
     mode: FlightMode

@@ -91,7 +91,7 @@ def test_idle_hover_timeout_lands():
     take_off(rig)
     run(rig, 5.0)
     assert agent.mode is FlightMode.LANDING
-    assert agent.failsafe is Failsafe.LINK_LOST
+    assert agent.failsafe is Failsafe.IDLE_TIMEOUT
 
 
 def test_tracks_then_holds_within_ttl_then_lands_within_5s(rig):

@@ -121,8 +121,8 @@ TABLE = [
         state(),
         {"last_setpoint_s": None, "flying_since_s": 39.0},
         A.LAND,
-        F.LINK_LOST,
-        (F.LINK_LOST,),
+        F.IDLE_TIMEOUT,
+        (F.IDLE_TIMEOUT,),
         (),
     ),
     (
@@ -298,7 +298,7 @@ inputs = st.builds(
 
 @settings(max_examples=200, deadline=None)
 @given(
-    trigger=st.sampled_from([F.LINK_LOST, F.PLANNER_LOST, F.EMERGENCY]),
+    trigger=st.sampled_from([F.LINK_LOST, F.PLANNER_LOST, F.IDLE_TIMEOUT, F.EMERGENCY]),
     sequence=st.lists(inputs, min_size=1, max_size=30),
 )
 def test_a_land_failsafe_stays_latched_until_reset(trigger, sequence):
@@ -313,6 +313,7 @@ def test_a_land_failsafe_stays_latched_until_reset(trigger, sequence):
         None,
         F.LINK_LOST,
         F.PLANNER_LOST,
+        F.IDLE_TIMEOUT,
     )
 
 
