@@ -171,6 +171,7 @@ class PelicanSwarm:
         self._ev_int = np.zeros((capacity, lay.EVI_SIZE), dtype=np.int64)
         self._ev_float = np.zeros((capacity, lay.EVF_SIZE))
         self._ev_count = np.zeros(2, dtype=np.int64)
+        self._order = np.arange(n, dtype=np.int64)
         self._events: list[SimEvent] = []
         for i in range(n):
             east = _GRID_SPACING_M * (i % _GRID_COLUMNS)
@@ -456,6 +457,7 @@ class PelicanSwarm:
             self._ev_int,
             self._ev_float,
             self._ev_count,
+            self._order,
         )
 
     # -------------------------------------------------------------------- events

@@ -56,6 +56,7 @@ from simulator.kernels.layout import (
     P_VB_MAX,
     PHI,
     PSI,
+    PX,
     PZ,
     THETA,
     F,
@@ -75,7 +76,13 @@ from simulator.kernels.rigid_body import (
 from simulator.kernels.rng import normal
 from simulator.kernels.sensors import common_mode_step, sensors_step
 from simulator.kernels.wind import shear_speed_mps, turbulence_step
-from simulator.kernels.world import box_hit, distance_sq, record_event, speed_of
+from simulator.kernels.world import (
+    box_hit,
+    distance_sq,
+    record_event,
+    sort_by_north,
+    speed_of,
+)
 
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
@@ -170,6 +177,7 @@ def step_swarm(
     ev_int: I64,
     ev_float: F64,
     ev_count: I64,
+    order: I64,
 ) -> None:
     """Advance all vehicles by ``n_steps`` steps of ``dt_s`` seconds, in place.
 
@@ -187,6 +195,7 @@ def step_swarm(
     work: (6, 12) and scratch: (16,) scratch.
     specific_force: (N, 3) written with each vehicle's true accelerometer reading.
     ev_int, ev_float, ev_count: event buffers (see ``world.record_event``).
+    order: (N,) vehicle indices sorted by north, kept between calls (collisions).
     """
     n = state.shape[0]
     raw = scratch[0:3]
@@ -201,7 +210,8 @@ def step_swarm(
     att_decim = max(int(cfg[C_ATT_DECIM]), 1)
     baro_decim = max(int(cfg[C_BARO_DECIM]), 1)
     gps_decim = max(int(cfg[C_GPS_DECIM]), 1)
-    collision_d2 = cfg[C_COLL_DIST] * cfg[C_COLL_DIST]
+    collision_distance = cfg[C_COLL_DIST]
+    collision_d2 = collision_distance * collision_distance
     radius = cfg[C_VEH_RADIUS]
     max_touchdown = cfg[C_TOUCHDOWN_MAX_SPEED]
     for s in range(n_steps):
@@ -340,25 +350,32 @@ def step_swarm(
                     i,
                 )
         if collisions_on:
-            for i in range(n):
-                for j in range(i + 1, n):
+            # Sweep and prune along north: only pairs closer than the collision
+            # distance in north can collide, and the sorted order finds them.
+            sort_by_north(order, state)
+            for a in range(n):
+                i = order[a]
+                for b in range(a + 1, n):
+                    j = order[b]
+                    if state[j, PX] - state[i, PX] >= collision_distance:
+                        break
                     if crashed[i] and crashed[j]:
                         continue
                     if on_ground[i] and on_ground[j]:
                         continue
                     if distance_sq(state, i, j) >= collision_d2:
                         continue
-                    for a, other in ((i, j), (j, i)):
-                        if not crashed[a]:
-                            crashed[a] = True
+                    for v, other in ((i, j), (j, i)):
+                        if not crashed[v]:
+                            crashed[v] = True
                             record_event(
                                 ev_int,
                                 ev_float,
                                 ev_count,
                                 KIND_CRASH_VEHICLE,
-                                a,
+                                v,
                                 other,
                                 t_s,
-                                state[a],
-                                speed_of(state[a]),
+                                state[v],
+                                speed_of(state[v]),
                             )

@@ -93,3 +93,19 @@ def distance_sq(state: F64, i: int, j: int) -> float:
 def speed_of(x: F64) -> float:
     """Ground speed of a state row: the norm of the body velocity [m/s]."""
     return math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8])
+
+
+@kernel
+def sort_by_north(order: I64, state: F64) -> None:
+    """Insertion-sort the vehicle indices ``order`` (N,) by north position.
+
+    Between two steps the order barely changes, so this is close to O(N).
+    """
+    for a in range(1, order.shape[0]):
+        k = order[a]
+        key = state[k, PX]
+        b = a - 1
+        while b >= 0 and state[order[b], PX] > key:
+            order[b + 1] = order[b]
+            b -= 1
+        order[b + 1] = k

@@ -107,6 +107,7 @@ def test_step_swarm_kernel_equals_py_func() -> None:
         args = s._kernel_args(200)
         with np.errstate(over="ignore"):
             fn(*args)  # type: ignore[operator]
+        assert s._ev_count[0] > 0, "the scenario must produce events"
         return [
             np.asarray(a)
             for a in args
@@ -115,6 +116,5 @@ def test_step_swarm_kernel_equals_py_func() -> None:
 
     jit = run(swarm_kernels.step_swarm)
     py = run(swarm_kernels.step_swarm.py_func)
-    assert jit[-1][0] > 0, "the scenario must produce events"
     for a, b in zip(jit, py, strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-10)
