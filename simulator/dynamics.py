@@ -24,7 +24,7 @@ import numpy.typing as npt
 
 from simulator import frames
 from simulator.config import Box, SimConfig
-from simulator.events import BatteryDepleted, CrashCause, SimEvent, VehicleCrashed
+from simulator.events import SimEvent, decode_events
 from simulator.kernels import layout as lay
 from simulator.kernels.sensors import reset_estimator
 from simulator.kernels.swarm import step_swarm
@@ -42,11 +42,6 @@ _GRID_SPACING_M = 2.0
 _GRID_COLUMNS = 10
 _WORLD_SPAWN_KEY = 2**32
 """Spawn key of the world's random stream, apart from the vehicles' (0..N-1)."""
-_CRASH_CAUSES = {
-    lay.KIND_CRASH_VEHICLE: CrashCause.VEHICLE,
-    lay.KIND_CRASH_OBSTACLE: CrashCause.OBSTACLE,
-    lay.KIND_CRASH_GROUND: CrashCause.GROUND,
-}
 
 
 def _body_to_ned(phi: FloatArray, theta: FloatArray, psi: FloatArray) -> FloatArray:
@@ -463,39 +458,17 @@ class PelicanSwarm:
     # -------------------------------------------------------------------- events
     def _collect_events(self) -> None:
         count = int(self._ev_count[0])
-        for k in range(count):
-            kind, vehicle, other = (int(v) for v in self._ev_int[k])
-            t_s, pn, pe, pd, speed = (float(v) for v in self._ev_float[k])
-            position = frames.ned_to_enu((pn, pe, pd))
-            position.setflags(write=False)
-            event: SimEvent
-            if kind == lay.KIND_BATTERY_DEPLETED:
-                event = BatteryDepleted(
-                    vehicle_index=vehicle, time_s=t_s, position_enu_m=position
-                )
-            else:
-                cause = _CRASH_CAUSES[kind]
-                event = VehicleCrashed(
-                    vehicle_index=vehicle,
-                    time_s=t_s,
-                    position_enu_m=position,
-                    speed_mps=speed,
-                    cause=cause,
-                    other_vehicle=other if cause is CrashCause.VEHICLE else None,
-                    obstacle_index=other if cause is CrashCause.OBSTACLE else None,
-                    obstacle_name=(
-                        self._obstacles[other].name
-                        if cause is CrashCause.OBSTACLE and other < len(self._obstacles)
-                        else None
-                    ),
-                )
+        events = decode_events(
+            self._ev_int[:count], self._ev_float[:count], self._obstacles
+        )
+        for event in events:
             _log.info(
                 "simulator event %s vehicle=%d t=%.3f",
                 type(event).__name__,
-                vehicle,
-                t_s,
+                event.vehicle_index,
+                event.time_s,
             )
-            self._events.append(event)
+        self._events.extend(events)
         if self._ev_count[1]:
             _log.warning("simulator dropped %d events", int(self._ev_count[1]))
         self._ev_count[:] = 0

@@ -1,18 +1,30 @@
 """Events of the simulated world: crashes and empty batteries.
 
 Past-tense nouns, frozen dataclasses, ENU. :meth:`PelicanSwarm.drain_events`
-returns them in the order they happened. Leaf module: numpy only.
+returns them in the order they happened; :func:`decode_events` builds them from
+the kernel's event buffers. Leaf module: numpy only.
 """
 
 from __future__ import annotations
 
 import enum
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["BatteryDepleted", "CrashCause", "SimEvent", "VehicleCrashed"]
+from simulator import frames
+from simulator.kernels import layout as lay
+
+__all__ = [
+    "BatteryDepleted",
+    "CrashCause",
+    "SimEvent",
+    "VehicleCrashed",
+    "decode_events",
+]
 
 
 class CrashCause(enum.Enum):
@@ -73,3 +85,59 @@ class BatteryDepleted:
 
 SimEvent = VehicleCrashed | BatteryDepleted
 """Any event :meth:`PelicanSwarm.drain_events` returns."""
+
+
+_CRASH_CAUSES = {
+    lay.KIND_CRASH_VEHICLE: CrashCause.VEHICLE,
+    lay.KIND_CRASH_OBSTACLE: CrashCause.OBSTACLE,
+    lay.KIND_CRASH_GROUND: CrashCause.GROUND,
+}
+
+
+def decode_events(
+    ev_int: npt.NDArray[np.int64],
+    ev_float: npt.NDArray[np.float64],
+    obstacles: Sequence[Any],
+) -> list[SimEvent]:
+    """Build the events the kernel recorded (``kernels.world.record_event``).
+
+    Args:
+        ev_int: (E, 3) kind, vehicle, other, for the E recorded events.
+        ev_float: (E, 5) time [s], NED position [m], speed [m/s].
+        obstacles: the world's boxes, whose ``name`` labels obstacle crashes.
+
+    Returns:
+        The events in the order they were recorded.
+    """
+    events: list[SimEvent] = []
+    for row_int, row_float in zip(ev_int, ev_float, strict=True):
+        kind, vehicle, other = (int(v) for v in row_int)
+        t_s, pn, pe, pd, speed = (float(v) for v in row_float)
+        position = frames.ned_to_enu((pn, pe, pd))
+        position.setflags(write=False)
+        if kind == lay.KIND_BATTERY_DEPLETED:
+            events.append(
+                BatteryDepleted(
+                    vehicle_index=vehicle, time_s=t_s, position_enu_m=position
+                )
+            )
+            continue
+        cause = _CRASH_CAUSES[kind]
+        is_obstacle = cause is CrashCause.OBSTACLE
+        events.append(
+            VehicleCrashed(
+                vehicle_index=vehicle,
+                time_s=t_s,
+                position_enu_m=position,
+                speed_mps=speed,
+                cause=cause,
+                other_vehicle=other if cause is CrashCause.VEHICLE else None,
+                obstacle_index=other if is_obstacle else None,
+                obstacle_name=(
+                    str(obstacles[other].name)
+                    if is_obstacle and 0 <= other < len(obstacles)
+                    else None
+                ),
+            )
+        )
+    return events
