@@ -7,8 +7,10 @@ vehicles many times faster than real time. Commands go in and truth comes out in
 project's conventions: commands in the model's own (see :class:`AttitudeCommand`),
 states in ENU through :mod:`simulator.frames`.
 
-Decisions are made at construction (rate, noise, seeds) and every buffer is
-allocated there: :meth:`PelicanSwarm.step` allocates nothing per step.
+Decisions are made at construction (rate, noise, seeds, the :class:`SimConfig`
+packed once into the kernels' float vector) and every buffer is allocated there:
+:meth:`PelicanSwarm.step` allocates nothing per step. Events (crashes, empty
+batteries) become dataclasses only when they happen.
 
 Must not import anything of the project outside ``simulator`` (import-linter).
 """
@@ -221,7 +223,10 @@ class PelicanSwarm:
 
         At zero height it rests on the ground with idle thrust and a zero command.
         Above the ground it hovers: thrust equal to the weight and a hover-throttle
-        command, so it stays (nearly) put until commanded otherwise.
+        command, so it stays (nearly) put until commanded otherwise. A reset also
+        clears a crash, recharges the battery to ``BatteryConfig.initial_fraction``,
+        draws a stationary gust, and restarts the sensors as after a calibration
+        (the estimate starts at the GPS position; no fix delivered yet).
 
         Args:
             index: vehicle index, 0..num_vehicles-1.
