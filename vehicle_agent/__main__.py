@@ -121,6 +121,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="simulate without process noise",
     )
     p.add_argument(
+        "--sim-world",
+        dest="sim_world",
+        choices=["realistic", "ideal"],
+        help="realistic: wind, noisy sensors, battery, collisions (default); "
+        "ideal: the bare model with perfect sensors",
+    )
+    p.add_argument(
         "--idle-hover-s",
         dest="idle_hover_s",
         type=float,
@@ -166,6 +173,7 @@ def run(settings: AgentSettings) -> int:
         seed=settings.seed,
         process_noise=settings.process_noise,
         time_scale=settings.time_scale,
+        realistic=settings.sim_world == "realistic",
     )
     world.advance(0.0)
     limits = FailsafeLimits(idle_hover_s=settings.idle_hover_s)

@@ -46,6 +46,10 @@ class AgentSettings(BaseSettings):
     time_scale: float = Field(default=1.0, gt=0.0, le=100.0)
     """Simulated seconds per real second (sim backend)."""
     process_noise: bool = True
+    sim_world: Literal["realistic", "ideal"] = "realistic"
+    """``realistic``: wind, turbulence, noisy sensors with GPS, battery and
+    collisions (the agent flies on estimates, never the truth); ``ideal``: the
+    bare model with perfect sensors, for tests that isolate the control."""
     idle_hover_s: float = Field(default=60.0, gt=0.0)
     """Hover after take-off without any setpoint for this long, then land [s]."""
     log_level: str = "INFO"

@@ -28,6 +28,8 @@ class SimWorld:
         process_noise: the spec's process noise on (True) or off.
         rate_hz: the simulator's internal step rate [Hz].
         time_scale: simulated seconds per loop second (1 is real time).
+        realistic: the simulator's full world (wind, turbulence, noisy sensors
+            with GPS, battery, collisions); False flies the ideal model.
     """
 
     def __init__(
@@ -39,6 +41,7 @@ class SimWorld:
         process_noise: bool = True,
         rate_hz: float = 200.0,
         time_scale: float = 1.0,
+        realistic: bool = False,
     ) -> None:
         if not start_enu_m:
             raise ValueError("a world needs at least one vehicle")
@@ -54,6 +57,7 @@ class SimWorld:
             rate_hz=rate_hz,
             seed=seed,
             process_noise=process_noise,
+            config=simulator.SimConfig() if realistic else simulator.SimConfig.ideal(),
         )
         for index, (east, north) in enumerate(start_enu_m):
             yaw = yaws_enu_rad[index] if yaws_enu_rad else 0.0
