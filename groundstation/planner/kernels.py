@@ -1,8 +1,9 @@
 """Numba kernels of the path-integral planner: array functions only, no state, no I/O.
 
-This is the only module of ``groundstation`` that imports numba. Everything here is a
-deterministic function of its array and scalar inputs and of a seed; the orchestration
-(buffers, configuration, warm start) lives in ``mppi.py``.
+With ``kernels_math.py`` (noise, float32 math) and ``kernels_cost.py`` (scenario
+costs) these are the only modules of ``groundstation`` that import numba. Each is a
+deterministic function of its array and scalar inputs and of a seed; the
+orchestration (buffers, configuration, warm start) lives in ``mppi.py``.
 
 Dimension legend (short names are allowed inside kernels only):
 
@@ -26,368 +27,203 @@ not change the weights. The weighted noise sum_k w_k dxi_k is accumulated on the
 chunk by chunk, with a running minimum cost (a streaming log-sum-exp), so the noise is
 never stored for all samples: the working set of a chunk is T x M x D numbers.
 
-Noise comes from a counter-based generator: sample k, step t, vehicle m draws the
-SplitMix64 hash of (key(seed, tick), counter(k, t, m)), turned into two Gaussians by
-Box-Muller, one per control dim. The same seed and tick give the same numbers whatever
-the number of threads.
+Noise comes from a counter-based generator: sample k, step t, vehicle m hashes
+counter(k, t, m) under a key derived from (seed, tick), turned into two Gaussians by
+Box-Muller, one per control dim (kernels_math.gaussian_pair32). The same seed and
+tick give the same numbers whatever the number of threads.
 
-Threading: numba's OpenMP layer busy-waits by default, which starves the other
-processes of a ground station on a 2-core machine (DESIGN section 5). Unless the
-deployment says otherwise, this module asks for ``OMP_WAIT_POLICY=PASSIVE`` before numba
-loads its threading layer (see docs/planner-tuning.md, "Threading").
+Threading: see ``groundstation.planner`` (OMP_WAIT_POLICY=PASSIVE by default).
 """
 
 from __future__ import annotations
 
 import math
-import os
-
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-os.environ.setdefault("KMP_BLOCKTIME", "0")
-
-from typing import Any
 
 import numpy as np
-from llvmlite import ir  # type: ignore[import-untyped]
-from numba import extending, njit, prange, types
+from numba import njit, prange
 
-COST_HOLDING = 0
-"""r_HP; params: (vmin_mps, vmax_mps, radius_m, c_hit, min_distance_m)."""
-COST_QUADRATIC = 1
-"""r = q_p |p|^2 + q_v |v|^2 summed over vehicles; params: (q_p, q_v)."""
-
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
-_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
-_MIX2 = np.uint64(0x94D049BB133111EB)
-_S30 = np.uint64(30)
-_S27 = np.uint64(27)
-_S31 = np.uint64(31)
-_S32 = np.uint64(32)
-_LOW32 = np.uint64(0xFFFFFFFF)
-_TWO_PI = 2.0 * math.pi
-_INV_2_32 = 1.0 / 4294967296.0
-
-
-@njit(cache=True, nogil=True, inline="always")
-def splitmix64(x: np.uint64) -> np.uint64:
-    """SplitMix64 finaliser of x + golden ratio (Steele, Lea, Flood 2014)."""
-    z = x + _GOLDEN
-    z = (z ^ (z >> _S30)) * _MIX1
-    z = (z ^ (z >> _S27)) * _MIX2
-    return z ^ (z >> _S31)
-
-
-@njit(cache=True, nogil=True)
-def stream_key(seed: int, tick: int) -> np.uint64:
-    """The 64-bit key of one replan: a hash of (seed, tick)."""
-    return splitmix64(splitmix64(np.uint64(seed)) ^ np.uint64(tick))
-
-
-@njit(cache=True, nogil=True, inline="always")
-def gaussian_pair(key: np.uint64, counter: np.uint64) -> tuple[float, float]:
-    """Two independent N(0, 1) numbers from one hash, by Box-Muller."""
-    h = splitmix64(key + counter * _GOLDEN)
-    u1 = (float(h >> _S32) + 0.5) * _INV_2_32
-    u2 = float(h & _LOW32) * _INV_2_32
-    r = math.sqrt(-2.0 * math.log(u1))
-    a = _TWO_PI * u2
-    return r * math.cos(a), r * math.sin(a)
-
-
-LANES = 16
-"""Samples rolled out together in SIMD lanes (two AVX2 float32 vectors)."""
-
-_H1 = np.uint32(0x7FEB352D)
-_H2 = np.uint32(0x846CA68B)
-_U16 = np.uint32(16)
-_U15 = np.uint32(15)
-_U8 = np.uint32(8)
-_I23 = np.int32(23)
-_I127 = np.int32(127)
-_MANT = np.int32(0x007FFFFF)
-_ONE_BITS = np.int32(0x3F800000)
-_F_2_M24 = np.float32(2.0**-24)
-_F_HALF_ULP = np.float32(0.5)
-_F_LN2 = np.float32(math.log(2.0))
-_F_SQRT2 = np.float32(math.sqrt(2.0))
-_F_LOG2E = np.float32(1.0 / math.log(2.0))
-_F_LN2_HI = np.float32(0.693359375)
-_F_LN2_LO = np.float32(-2.12194440e-4)
-_F_QUARTER_TURN = np.float32(math.pi / 2.0)
-
-intrinsic: Any = extending.intrinsic
-
-
-@intrinsic
-def _f32_bits(typingctx, x):  # type: ignore[no-untyped-def]
-    """Reinterpret a float32 as int32 (an LLVM bitcast, so it vectorises)."""
-    if x != types.float32:
-        return None
-
-    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
-        return builder.bitcast(args[0], ir.IntType(32))
-
-    return types.int32(types.float32), codegen
-
-
-@intrinsic
-def _bits_f32(typingctx, x):  # type: ignore[no-untyped-def]
-    """Reinterpret an int32 as float32 (an LLVM bitcast, so it vectorises)."""
-    if x != types.int32:
-        return None
-
-    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
-        return builder.bitcast(args[0], ir.FloatType())
-
-    return types.float32(types.int32), codegen
-
-
-@njit(cache=True, nogil=True)
-def f32_bits(x: float) -> int:
-    """int32 bit pattern of float32(x) (callable from Python, for tests)."""
-    return int(_f32_bits(np.float32(x)))
-
-
-@njit(cache=True, nogil=True)
-def bits_f32(x: int) -> float:
-    """float32 with bit pattern int32(x) (callable from Python, for tests)."""
-    return float(_bits_f32(np.int32(x)))
-
-
-@njit(cache=True, nogil=True, inline="always")
-def hash32(x: np.uint32) -> np.uint32:
-    """lowbias32 integer hash (C. Wellons), a bijection of 32-bit words."""
-    x = np.uint32(x ^ (x >> _U16))
-    x = np.uint32(x * _H1)
-    x = np.uint32(x ^ (x >> _U15))
-    x = np.uint32(x * _H2)
-    return np.uint32(x ^ (x >> _U16))
-
-
-@njit(cache=True, nogil=True)
-def key_words(
-    seed: int, tick: int
-) -> tuple[np.uint32, np.uint32, np.uint32, np.uint32]:
-    """Four 32-bit key words of one replan, from stream_key(seed, tick)."""
-    a = stream_key(seed, tick)
-    b = splitmix64(a)
-    return (
-        np.uint32(a & _LOW32),
-        np.uint32(a >> _S32),
-        np.uint32(b & _LOW32),
-        np.uint32(b >> _S32),
-    )
+from groundstation.planner.kernels_cost import (
+    COST_CAT_MOUSE as COST_CAT_MOUSE,
+)
+from groundstation.planner.kernels_cost import (
+    COST_DRUNKEN as COST_DRUNKEN,
+)
+from groundstation.planner.kernels_cost import (
+    COST_HOLDING as COST_HOLDING,
+)
+from groundstation.planner.kernels_cost import (
+    COST_QUADRATIC as COST_QUADRATIC,
+)
+from groundstation.planner.kernels_cost import (
+    KILLED,
+    block_advance_world,
+    block_state_cost,
+)
+from groundstation.planner.kernels_cost import (
+    WORLD_ROWS as WORLD_ROWS,
+)
+from groundstation.planner.kernels_cost import (
+    state_cost as state_cost,
+)
+from groundstation.planner.kernels_cost import (
+    state_cost32 as state_cost32,
+)
+from groundstation.planner.kernels_math import (
+    LANES as LANES,
+)
+from groundstation.planner.kernels_math import (
+    exp32,
+    gaussian_pair32,
+    key_words,
+)
+from groundstation.planner.kernels_math import (
+    gaussian_array as gaussian_array,
+)
+from groundstation.planner.kernels_math import (
+    hash32 as hash32,
+)
+from groundstation.planner.kernels_math import (
+    math32_array as math32_array,
+)
+from groundstation.planner.kernels_math import (
+    splitmix64 as splitmix64,
+)
 
 
 @njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
-def log32(x: np.float32) -> np.float32:
-    """Natural log of a float32 in (0, 1] by exponent split and an atanh series.
-
-    Relative error below 1e-6 (float32 rounding); no libm call, so it vectorises.
-    """
-    bits = _f32_bits(x)
-    e = np.int32((bits >> _I23) - _I127)
-    m = _bits_f32(np.int32((bits & _MANT) | _ONE_BITS))
-    # Branch-free centring on [sqrt(1/2), sqrt(2)) (a branch would stop vectorisation).
-    big = np.int32(m > _F_SQRT2)
-    m = m * (np.float32(1.0) - np.float32(0.5) * np.float32(big))
-    e = np.int32(e + big)
-    s = (m - np.float32(1.0)) / (m + np.float32(1.0))
-    s2 = s * s
-    poly = np.float32(1.0) + s2 * (
-        np.float32(1.0 / 3.0)
-        + s2
-        * (np.float32(0.2) + s2 * (np.float32(1.0 / 7.0) + s2 * np.float32(1.0 / 9.0)))
-    )
-    return np.float32(np.float32(e) * _F_LN2 + np.float32(2.0) * s * poly)
-
-
-@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
-def exp32(x: np.float32) -> np.float32:
-    """exp of a float32, clamped to [-87, 88], by 2^n times a degree-6 polynomial.
-
-    Relative error about 1e-7; no libm call, so it vectorises.
-    """
-    x = min(max(x, np.float32(-87.0)), np.float32(88.0))
-    n = np.floor(x * _F_LOG2E + np.float32(0.5))
-    r = x - n * _F_LN2_HI - n * _F_LN2_LO
-    p = np.float32(1.0) + r * (
-        np.float32(1.0)
-        + r
-        * (
-            np.float32(0.5)
-            + r
-            * (
-                np.float32(1.0 / 6.0)
-                + r
-                * (
-                    np.float32(1.0 / 24.0)
-                    + r * (np.float32(1.0 / 120.0) + r * np.float32(1.0 / 720.0))
-                )
-            )
-        )
-    )
-    return np.float32(p * _bits_f32(np.int32((np.int32(n) + _I127) << _I23)))
-
-
-@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
-def sincos_turns32(x: np.float32) -> tuple[np.float32, np.float32]:
-    """(cos, sin) of 2 pi x, x in [-0.5, 0.5]: Taylor at a quarter angle, doubled."""
-    a = x * _F_QUARTER_TURN
-    a2 = a * a
-    s = a * (
-        np.float32(1.0)
-        - a2
-        * np.float32(1.0 / 6.0)
-        * (
-            np.float32(1.0)
-            - a2
-            * np.float32(1.0 / 20.0)
-            * (np.float32(1.0) - a2 * np.float32(1.0 / 42.0))
-        )
-    )
-    c = np.float32(1.0) - a2 * np.float32(0.5) * (
-        np.float32(1.0)
-        - a2
-        * np.float32(1.0 / 12.0)
-        * (
-            np.float32(1.0)
-            - a2
-            * np.float32(1.0 / 30.0)
-            * (np.float32(1.0) - a2 * np.float32(1.0 / 56.0))
-        )
-    )
-    s, c = np.float32(2.0) * s * c, c * c - s * s
-    s, c = np.float32(2.0) * s * c, c * c - s * s
-    return c, s
-
-
-@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
-def gaussian_pair32(
-    ctr: np.uint32, k0: np.uint32, k1: np.uint32, k2: np.uint32, k3: np.uint32
-) -> tuple[np.float32, np.float32]:
-    """Two N(0, 1) float32 numbers for counter ctr under key (k0..k3), Box-Muller."""
-    a = hash32(np.uint32(hash32(np.uint32(ctr ^ k0)) + k1))
-    b = hash32(np.uint32(hash32(np.uint32(ctr ^ k2)) + k3))
-    u1 = (np.float32(np.int32(a >> _U8)) + _F_HALF_ULP) * _F_2_M24
-    u2 = np.float32(np.int32(b >> _U8)) * _F_2_M24 - np.float32(0.5)
-    r = np.sqrt(np.float32(-2.0) * log32(u1))
-    c, s = sincos_turns32(u2)
-    return r * c, r * s
-
-
-@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
-def holding_block(
-    params: np.ndarray,
-    px: np.ndarray,
-    py: np.ndarray,
-    vx: np.ndarray,
-    vy: np.ndarray,
-    out: np.ndarray,
+def _start_block(
+    p0: np.ndarray,
+    v0: np.ndarray,
+    world0: np.ndarray,
+    st: np.ndarray,
+    world: np.ndarray,
+    lane: np.ndarray,
 ) -> None:
-    """Add r_HP of each lane to out. px..vy: (M, L) f32; out: (L,) f32."""
-    n_veh = px.shape[0]
-    n_lanes = px.shape[1]
-    vmin = np.float32(params[0])
-    vmax = np.float32(params[1])
-    radius = np.float32(params[2])
-    c_hit = np.float32(params[3])
-    dmin2 = np.float32(params[4] * params[4])
-    for i in range(n_veh):
-        for ln in range(n_lanes):
-            speed = np.sqrt(vx[i, ln] * vx[i, ln] + vy[i, ln] * vy[i, ln])
-            dist = np.sqrt(px[i, ln] * px[i, ln] + py[i, ln] * py[i, ln])
-            out[ln] += exp32(speed - vmax) + exp32(vmin - speed) + exp32(dist - radius)
-    for i in range(n_veh):
-        for k in range(i + 1, n_veh):
-            for ln in range(n_lanes):
-                dx = px[i, ln] - px[k, ln]
-                dy = py[i, ln] - py[k, ln]
-                d2 = max(dx * dx + dy * dy, dmin2)
-                out[ln] += c_hit / np.sqrt(d2)
+    """Every lane of the block starts at (p0, v0, world0); cost accumulators zeroed."""
+    for m in range(p0.shape[0]):
+        for ln in range(LANES):
+            st[0, m, ln] = p0[m, 0]
+            st[1, m, ln] = p0[m, 1]
+            st[2, m, ln] = v0[m, 0]
+            st[3, m, ln] = v0[m, 1]
+            lane[0, m, ln] = 0.0
+            lane[1, m, ln] = 0.0
+    for w in range(world0.shape[0]):
+        for ln in range(LANES):
+            world[w, ln] = world0[w]
 
 
 @njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
-def quadratic_block(
-    params: np.ndarray,
-    px: np.ndarray,
-    py: np.ndarray,
-    vx: np.ndarray,
-    vy: np.ndarray,
-    out: np.ndarray,
+def _step_block(
+    b0: int,
+    t: int,
+    u: np.ndarray,
+    sig: np.float32,
+    dt32: np.float32,
+    stride: np.uint32,
+    k0: np.uint32,
+    k1: np.uint32,
+    k2: np.uint32,
+    k3: np.uint32,
+    st: np.ndarray,
+    xi: np.ndarray,
+    lane: np.ndarray,
 ) -> None:
-    """Add q_p |p|^2 + q_v |v|^2 summed over vehicles to out (L,)."""
-    q_p = np.float32(params[0])
-    q_v = np.float32(params[1])
-    for i in range(px.shape[0]):
-        for ln in range(px.shape[1]):
-            out[ln] += q_p * (px[i, ln] * px[i, ln] + py[i, ln] * py[i, ln]) + q_v * (
-                vx[i, ln] * vx[i, ln] + vy[i, ln] * vy[i, ln]
-            )
+    """Draw step t's noise of samples b0 .. b0 + LANES - 1 and integrate the model.
+
+    Writes xi[t] (M, 2, LANES); adds u_t' dxi (without R) to lane[1] per vehicle.
+    Two lane loops per vehicle (noise, then dynamics) keep LLVM's alias checks few
+    enough that both vectorise.
+    """
+    n_veh = u.shape[1]
+    for m in range(n_veh):
+        ux = np.float32(u[t, m, 0])
+        uy = np.float32(u[t, m, 1])
+        dvx = ux * dt32
+        dvy = uy * dt32
+        off = np.uint32(t * n_veh + m)
+        xtm = xi[t, m]
+        for ln in range(LANES):
+            ctr = np.uint32(np.uint32(b0 + ln) * stride + off)
+            g0, g1 = gaussian_pair32(ctr, k0, k1, k2, k3)
+            xtm[0, ln] = sig * g0
+            xtm[1, ln] = sig * g1
+        for ln in range(LANES):
+            e0 = xtm[0, ln]
+            e1 = xtm[1, ln]
+            lane[1, m, ln] += ux * e0 + uy * e1
+            st[2, m, ln] += dvx + e0
+            st[3, m, ln] += dvy + e1
+            st[0, m, ln] += st[2, m, ln] * dt32
+            st[1, m, ln] += st[3, m, ln] * dt32
 
 
-@njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
-def block_state_cost(
-    kind: int,
-    params: np.ndarray,
-    px: np.ndarray,
-    py: np.ndarray,
-    vx: np.ndarray,
-    vy: np.ndarray,
-    out: np.ndarray,
+@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
+def _weigh_lanes(
+    s_row: np.ndarray,
+    w_row: np.ndarray,
+    m_lo: int,
+    m_hi: int,
+    xi: np.ndarray,
+    lam: float,
+    stats: np.ndarray,
+    acc: np.ndarray,
 ) -> None:
-    """Add the state cost r of every lane to out: the scenario dispatch.
+    """Fold one block's path costs s_row (LANES,) into a streaming weighted sum.
 
-    kind: COST_*; params: (P,) packed f64; px, py, vx, vy: (M, L) f32; out: (L,) f32.
-    A new scenario adds a branch here; the sampler does not change.
+    stats: (3,) running (c, sum w, sum w^2) with w = exp(-(S - c)/lam), c the running
+    minimum; acc: (T, M, 2) running sum of w dxi over vehicles m_lo .. m_hi - 1;
+    w_row: (LANES,) f32 scratch. Killed lanes (S = inf) get weight 0.
     """
-    if kind == COST_HOLDING:
-        holding_block(params, px, py, vx, vy, out)
-    else:
-        quadratic_block(params, px, py, vx, vy, out)
-
-
-@njit(cache=True, nogil=True)
-def state_cost(kind: int, params: np.ndarray, p: np.ndarray, v: np.ndarray) -> float:
-    """State cost r(x) of one joint state.
-
-    kind: COST_HOLDING or COST_QUADRATIC; params: (P,) packed (see costs.py)
-    p, v: (M, 2) positions [m] and velocities [m/s]
-    """
-    m_count = p.shape[0]
-    total = 0.0
-    if kind == COST_HOLDING:
-        vmin = params[0]
-        vmax = params[1]
-        radius = params[2]
-        c_hit = params[3]
-        dmin = params[4]
-        for i in range(m_count):
-            speed = math.sqrt(v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
-            dist = math.sqrt(p[i, 0] * p[i, 0] + p[i, 1] * p[i, 1])
-            total += math.exp(speed - vmax) + math.exp(vmin - speed)
-            total += math.exp(dist - radius)
-            for j in range(i + 1, m_count):
-                dx = p[i, 0] - p[j, 0]
-                dy = p[i, 1] - p[j, 1]
-                d = max(math.sqrt(dx * dx + dy * dy), dmin)
-                total += c_hit / d
-    else:
-        q_p = params[0]
-        q_v = params[1]
-        for i in range(m_count):
-            total += q_p * (p[i, 0] * p[i, 0] + p[i, 1] * p[i, 1])
-            total += q_v * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
-    return total
+    bmin = np.inf
+    for ln in range(LANES):
+        bmin = min(bmin, s_row[ln])
+    if not bmin < np.inf:
+        return
+    c = stats[0]
+    if bmin < c:
+        scale = math.exp(-(c - bmin) / lam)
+        c = bmin
+        stats[0] = c
+        stats[1] *= scale
+        stats[2] *= scale * scale
+        for t in range(acc.shape[0]):
+            for m in range(m_lo, m_hi):
+                acc[t, m, 0] *= scale
+                acc[t, m, 1] *= scale
+    z0 = 0.0
+    z2 = 0.0
+    inv = 1.0 / lam
+    for ln in range(LANES):
+        w = exp32(np.float32(max(-(s_row[ln] - c) * inv, -100.0)))
+        w = w if s_row[ln] < np.inf else np.float32(0.0)
+        w_row[ln] = w
+        z0 += float(w)
+        z2 += float(w * w)
+    stats[1] += z0
+    stats[2] += z2
+    for t in range(acc.shape[0]):
+        for m in range(m_lo, m_hi):
+            a0 = np.float32(0.0)
+            a1 = np.float32(0.0)
+            for ln in range(LANES):
+                a0 += w_row[ln] * xi[t, m, 0, ln]
+                a1 += w_row[ln] * xi[t, m, 1, ln]
+            acc[t, m, 0] += a0
+            acc[t, m, 1] += a1
 
 
 @njit(cache=True, nogil=True, parallel=True, fastmath=True, error_model="numpy")
 def sample_and_weigh(
     p0: np.ndarray,
     v0: np.ndarray,
+    world0: np.ndarray,
     u: np.ndarray,
     kind: int,
     params: np.ndarray,
+    pairs: np.ndarray,
+    n_pairs: int,
+    per_vehicle: bool,
     dt: float,
     noise_variance: float,
     lam: float,
@@ -395,6 +231,7 @@ def sample_and_weigh(
     seed: int,
     tick: int,
     scratch_state: np.ndarray,
+    scratch_world: np.ndarray,
     scratch_xi: np.ndarray,
     scratch_lane: np.ndarray,
     scratch_cost: np.ndarray,
@@ -408,15 +245,22 @@ def sample_and_weigh(
     SIMD); chunk j holds samples [j * chunk, (j + 1) * chunk), chunk a multiple of
     LANES; lanes past K get an infinite cost and no weight.
 
-    p0, v0: (M, 2) start state (float64); u: (T, M, 2) importance control [m/s^2]
-    kind, params: state cost (see block_state_cost)
+    Exact mode (per_vehicle False): one path cost S_k per joint sample, the pair terms
+    counted once, one set of weights for every vehicle. Swarm mode (per_vehicle True):
+    each vehicle i gets its own local path cost S_k^i (its own terms and all its pair
+    terms from the pair list) and its own weights, which it uses for its own controls.
+
+    p0, v0: (M, 2) start state (f64); world0: (W,) scenario world state (f64);
+    u: (T, M, 2) importance control [m/s^2]; kind, params: state cost;
+    pairs: (P, 2) int64 pair list, the first n_pairs used;
     dt: step [s]; noise_variance: sigma_u^2 [m^2/s^3]; lam: temperature lambda;
-    gamma: weight of the importance-sampling term; seed, tick: select the noise
-    scratch_state: (C, 4, M, LANES) f32; scratch_xi: (C, T, M, 2, LANES) f32;
-    scratch_lane: (C, LANES) f32; scratch_cost: (C, 2, LANES) f64 (overwritten)
-    out_cost: (K,) S_k; out_acc: (C, T, M, 2) sum over chunk j of
-    exp(-(S_k - c_j)/lam) dxi_k; out_stats: (C, 3) rows (c_j, sum of those weights,
-    sum of their squares), c_j the minimum S_k of chunk j (inf if all were killed).
+    gamma: weight of the importance-sampling term; seed, tick: select the noise.
+    scratch_state: (C, 4, M, LANES) f32; scratch_world: (C, W, LANES) f32;
+    scratch_xi: (C, T, M, 2, LANES) f32; scratch_lane: (C, 2, M, LANES) f32;
+    scratch_cost: (C, M + 1, LANES) f64 (all overwritten).
+    out_cost: (K,) S_k (exact) or sum_i S_k^i (swarm); out_acc: (C, T, M, 2) the
+    chunks' sums of w dxi; out_stats: (C, G, 3) per chunk and weight group
+    (G = 1 exact, M swarm): (minimum S, sum of w, sum of w^2), w = exp(-(S - min)/lam).
     """
     n_samples = out_cost.shape[0]
     n_chunks = out_acc.shape[0]
@@ -427,106 +271,82 @@ def sample_and_weigh(
     sig = np.float32(math.sqrt(noise_variance * dt))
     dt32 = np.float32(dt)
     r_gain = lam / noise_variance
-    ctrl_cost = 0.0
-    for t in range(n_steps):
-        for m in range(n_veh):
-            ctrl_cost += u[t, m, 0] * u[t, m, 0] + u[t, m, 1] * u[t, m, 1]
-    ctrl_cost *= 0.5 * r_gain * dt
     cross = gamma * r_gain
+    both = np.float32(1.0) if per_vehicle else np.float32(0.0)
     k0, k1, k2, k3 = key_words(seed, tick)
     stride = np.uint32(n_steps * n_veh)
     for j in prange(n_chunks):
-        px = scratch_state[j, 0]
-        py = scratch_state[j, 1]
-        vx = scratch_state[j, 2]
-        vy = scratch_state[j, 3]
+        st = scratch_state[j]
+        world = scratch_world[j]
         xi = scratch_xi[j]
-        tmp = scratch_lane[j]
-        s_l = scratch_cost[j, 0]
-        w_l = scratch_cost[j, 1]
+        lane = scratch_lane[j]
+        cost = scratch_cost[j]
         acc = out_acc[j]
+        stats = out_stats[j]
         acc[:] = 0.0
-        c = np.inf
-        z0 = 0.0
-        z2 = 0.0
+        for g in range(stats.shape[0]):
+            stats[g, 0] = np.inf
+            stats[g, 1] = 0.0
+            stats[g, 2] = 0.0
         lo = j * chunk
         hi = min(n_samples, lo + chunk)
         for b0 in range(lo, hi, LANES):
-            for m in range(n_veh):
+            _start_block(p0, v0, world0, st, world, lane)
+            for m in range(n_veh + 1):
                 for ln in range(LANES):
-                    px[m, ln] = p0[m, 0]
-                    py[m, ln] = p0[m, 1]
-                    vx[m, ln] = v0[m, 0]
-                    vy[m, ln] = v0[m, 1]
-            for ln in range(LANES):
-                s_l[ln] = ctrl_cost
+                    cost[m, ln] = 0.0
             for t in range(n_steps):
-                for ln in range(LANES):
-                    tmp[ln] = 0.0
-                for m in range(n_veh):
-                    ux = np.float32(u[t, m, 0])
-                    uy = np.float32(u[t, m, 1])
-                    dvx = ux * dt32
-                    dvy = uy * dt32
-                    off = np.uint32(t * n_veh + m)
-                    xtm = xi[t, m]
-                    for ln in range(LANES):
-                        ctr = np.uint32(np.uint32(b0 + ln) * stride + off)
-                        g0, g1 = gaussian_pair32(ctr, k0, k1, k2, k3)
-                        xtm[0, ln] = sig * g0
-                        xtm[1, ln] = sig * g1
-                    for ln in range(LANES):
-                        e0 = xtm[0, ln]
-                        e1 = xtm[1, ln]
-                        tmp[ln] += ux * e0 + uy * e1
-                        vx[m, ln] += dvx + e0
-                        vy[m, ln] += dvy + e1
-                        px[m, ln] += vx[m, ln] * dt32
-                        py[m, ln] += vy[m, ln] * dt32
-                for ln in range(LANES):
-                    s_l[ln] += cross * tmp[ln]
-                    tmp[ln] = 0.0
-                block_state_cost(kind, params, px, py, vx, vy, tmp)
-                for ln in range(LANES):
-                    s_l[ln] += dt * tmp[ln]
-            bmin = np.inf
-            for ln in range(LANES):
-                k = b0 + ln
-                if k < hi:
-                    out_cost[k] = s_l[ln]
+                _step_block(b0, t, u, sig, dt32, stride, k0, k1, k2, k3, st, xi, lane)
+                block_advance_world(kind, params, st[0], st[1], world, dt)
+                block_state_cost(
+                    kind,
+                    params,
+                    st[0],
+                    st[1],
+                    st[2],
+                    st[3],
+                    world,
+                    pairs,
+                    n_pairs,
+                    both,
+                    lane[0],
+                )
+                if per_vehicle:
+                    for m in range(n_veh):
+                        for ln in range(LANES):
+                            cost[m, ln] += dt * lane[0, m, ln] + cross * lane[1, m, ln]
+                            lane[0, m, ln] = 0.0
+                            lane[1, m, ln] = 0.0
                 else:
-                    s_l[ln] = np.inf
-                bmin = min(bmin, s_l[ln])
-            if not bmin < np.inf:
-                continue
-            if bmin < c:
-                scale = math.exp(-(c - bmin) / lam)
-                c = bmin
-                z0 *= scale
-                z2 *= scale * scale
+                    for m in range(n_veh):
+                        for ln in range(LANES):
+                            cost[0, ln] += dt * lane[0, m, ln] + cross * lane[1, m, ln]
+                            lane[0, m, ln] = 0.0
+                            lane[1, m, ln] = 0.0
+            rows = n_veh if per_vehicle else 1
+            for g in range(rows):
+                ctrl = 0.0
                 for t in range(n_steps):
                     for m in range(n_veh):
-                        acc[t, m, 0] *= scale
-                        acc[t, m, 1] *= scale
+                        if per_vehicle and m != g:
+                            continue
+                        ctrl += u[t, m, 0] * u[t, m, 0] + u[t, m, 1] * u[t, m, 1]
+                ctrl *= 0.5 * r_gain * dt
+                for ln in range(LANES):
+                    s = cost[g, ln] + ctrl
+                    cost[g, ln] = s if s < KILLED and b0 + ln < hi else np.inf
             for ln in range(LANES):
-                w = math.exp(-(s_l[ln] - c) / lam)
-                w_l[ln] = w
-                z0 += w
-                z2 += w * w
-            for ln in range(LANES):
-                tmp[ln] = np.float32(w_l[ln])
-            for t in range(n_steps):
+                if b0 + ln < hi:
+                    total = 0.0
+                    for g in range(rows):
+                        total += cost[g, ln]
+                    out_cost[b0 + ln] = total
+            w_row = cost[n_veh]
+            if per_vehicle:
                 for m in range(n_veh):
-                    a0 = np.float32(0.0)
-                    a1 = np.float32(0.0)
-                    for ln in range(LANES):
-                        a0 += tmp[ln] * xi[t, m, 0, ln]
-                        a1 += tmp[ln] * xi[t, m, 1, ln]
-                    acc[t, m, 0] += a0
-                    acc[t, m, 1] += a1
-        out_stats[j, 0] = c
-        out_stats[j, 1] = z0
-        out_stats[j, 2] = z2
+                    _weigh_lanes(cost[m], w_row, m, m + 1, xi, lam, stats[m], acc)
+            else:
+                _weigh_lanes(cost[0], w_row, 0, n_veh, xi, lam, stats[0], acc)
 
 
 @njit(cache=True, nogil=True)
@@ -540,37 +360,77 @@ def combine_chunks(
 ) -> tuple[float, float]:
     """Merge the chunks into u* = u + (1/dt) sum_k w_k dxi_k; return (ESS, min S).
 
-    stats: (C, 3) and acc: (C, T, M, 2) from sample_and_weigh; u: (T, M, 2)
-    out_ustar: (T, M, 2) written. If every sample was killed, u* = u and ESS = 0.
+    stats: (C, G, 3) and acc: (C, T, M, 2) from sample_and_weigh; u: (T, M, 2);
+    out_ustar: (T, M, 2) written. G = 1: one set of weights for all vehicles; G = M:
+    group g is vehicle g, and the ESS returned is the mean over vehicles, min S the
+    sum of the vehicles' minima. A group whose samples were all killed keeps u
+    (u* = u) and counts ESS 0.
     """
     n_chunks = stats.shape[0]
-    c = np.inf
-    for j in range(n_chunks):
-        c = min(c, stats[j, 0])
+    n_groups = stats.shape[1]
     n_steps = u.shape[0]
     n_veh = u.shape[1]
-    out_ustar[:] = 0.0
-    if not c < np.inf:
-        out_ustar[:] = u
-        return 0.0, c
-    z0 = 0.0
-    z2 = 0.0
-    for j in range(n_chunks):
-        if not stats[j, 0] < np.inf:
+    out_ustar[:] = u
+    ess_sum = 0.0
+    cmin_sum = 0.0
+    for g in range(n_groups):
+        m_lo = 0 if n_groups == 1 else g
+        m_hi = n_veh if n_groups == 1 else g + 1
+        c = np.inf
+        for j in range(n_chunks):
+            c = min(c, stats[j, g, 0])
+        cmin_sum += c
+        if not c < np.inf:
             continue
-        f = math.exp(-(stats[j, 0] - c) / lam)
-        z0 += f * stats[j, 1]
-        z2 += f * f * stats[j, 2]
-        for t in range(n_steps):
-            for m in range(n_veh):
-                out_ustar[t, m, 0] += f * acc[j, t, m, 0]
-                out_ustar[t, m, 1] += f * acc[j, t, m, 1]
-    inv = 1.0 / (z0 * dt)
-    for t in range(n_steps):
-        for m in range(n_veh):
-            out_ustar[t, m, 0] = u[t, m, 0] + out_ustar[t, m, 0] * inv
-            out_ustar[t, m, 1] = u[t, m, 1] + out_ustar[t, m, 1] * inv
-    return z0 * z0 / z2, c
+        z0 = 0.0
+        z2 = 0.0
+        for j in range(n_chunks):
+            if not stats[j, g, 0] < np.inf:
+                continue
+            z0 += math.exp(-(stats[j, g, 0] - c) / lam) * stats[j, g, 1]
+        inv = 1.0 / (z0 * dt)
+        for j in range(n_chunks):
+            if not stats[j, g, 0] < np.inf:
+                continue
+            f = math.exp(-(stats[j, g, 0] - c) / lam)
+            z2 += f * f * stats[j, g, 2]
+            for t in range(n_steps):
+                for m in range(m_lo, m_hi):
+                    out_ustar[t, m, 0] += f * acc[j, t, m, 0] * inv
+                    out_ustar[t, m, 1] += f * acc[j, t, m, 1] * inv
+        ess_sum += z0 * z0 / z2
+    return ess_sum / n_groups, cmin_sum
+
+
+@njit(cache=True, nogil=True)
+def all_pairs(num_vehicles: int, out_pairs: np.ndarray) -> int:
+    """Write every pair (i, j), i < j, into out_pairs (>= M(M-1)/2, 2); return count."""
+    q = 0
+    for i in range(num_vehicles):
+        for j in range(i + 1, num_vehicles):
+            out_pairs[q, 0] = i
+            out_pairs[q, 1] = j
+            q += 1
+    return q
+
+
+@njit(cache=True, nogil=True)
+def neighbour_pairs(p: np.ndarray, radius: float, out_pairs: np.ndarray) -> int:
+    """Pairs (i < j) closer than radius now [m]; return their count.
+
+    p: (M, 2) positions; out_pairs: (M(M-1)/2, 2) int64, the first count rows written.
+    """
+    q = 0
+    r2 = radius * radius
+    for i in range(p.shape[0]):
+        for j in range(i + 1, p.shape[0]):
+            dx = p[i, 0] - p[j, 0]
+            dy = p[i, 1] - p[j, 1]
+            if dx * dx + dy * dy < r2:
+                out_pairs[q, 0] = i
+                out_pairs[q, 1] = j
+                q += 1
+    return q
 
 
 @njit(cache=True, nogil=True)
@@ -694,44 +554,19 @@ def normalized_weights(costs: np.ndarray, lam: float, out_w: np.ndarray) -> floa
     return 1.0 / z2
 
 
-@njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
-def gaussian_array(seed: int, tick: int, out: np.ndarray) -> None:
-    """Fill out (n, 2) f32 with the sampler's Gaussian pairs for counters 0..n-1."""
-    k0, k1, k2, k3 = key_words(seed, tick)
-    for i in range(out.shape[0]):
-        g0, g1 = gaussian_pair32(np.uint32(i), k0, k1, k2, k3)
-        out[i, 0] = g0
-        out[i, 1] = g1
+@njit(cache=True, nogil=True)
+def swirl_control(p: np.ndarray, accel: float, out_u: np.ndarray) -> None:
+    """Tangential prior control: out_u[t, m] = accel * (counter-clockwise unit tangent).
 
-
-@njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
-def math32_array(x: np.ndarray, out: np.ndarray) -> None:
-    """Evaluate the float32 helpers on x (n,) f32: out (n, 4) = exp32, log32, cos, sin.
-
-    log32 is evaluated at |x| (0 maps to the smallest normal number), the sincos
-    at 2 pi x for x in [-0.5, 0.5].
+    p: (M, 2) positions [m]; out_u: (T, M, 2) written [m/s^2]; a vehicle at the
+    origin gets zero. accel = 0 leaves out_u unchanged.
     """
-    for i in range(x.shape[0]):
-        out[i, 0] = exp32(x[i])
-        out[i, 1] = log32(max(abs(x[i]), np.float32(1.1754944e-38)))
-        c, s = sincos_turns32(x[i])
-        out[i, 2] = c
-        out[i, 3] = s
-
-
-@njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
-def state_cost32(kind: int, params: np.ndarray, p: np.ndarray, v: np.ndarray) -> float:
-    """r(x) through the sampler's float32 block code, one lane: (M, 2) f64 inputs."""
-    m_count = p.shape[0]
-    px = np.empty((m_count, 1), dtype=np.float32)
-    py = np.empty((m_count, 1), dtype=np.float32)
-    vx = np.empty((m_count, 1), dtype=np.float32)
-    vy = np.empty((m_count, 1), dtype=np.float32)
-    for m in range(m_count):
-        px[m, 0] = p[m, 0]
-        py[m, 0] = p[m, 1]
-        vx[m, 0] = v[m, 0]
-        vy[m, 0] = v[m, 1]
-    out = np.zeros(1, dtype=np.float32)
-    block_state_cost(kind, params, px, py, vx, vy, out)
-    return float(out[0])
+    if accel == 0.0:
+        return
+    for m in range(p.shape[0]):
+        r = math.sqrt(p[m, 0] * p[m, 0] + p[m, 1] * p[m, 1])
+        tx = -p[m, 1] / r if r > 0.0 else 0.0
+        ty = p[m, 0] / r if r > 0.0 else 0.0
+        for t in range(out_u.shape[0]):
+            out_u[t, m, 0] = accel * tx
+            out_u[t, m, 1] = accel * ty

@@ -56,16 +56,30 @@ class PlannerConfig:
     """Seed of the counter-based noise; with the tick number it fixes every draw."""
     replan_period_s: float = 1.0 / 15.0
     """Time between replans [s]; the importance control shifts by this much a tick."""
-    shift_fill: Literal["repeat", "zero"] = "repeat"
-    """What fills the tail of the shifted importance control."""
+    shift_fill: Literal["repeat", "zero"] = "zero"
+    """What fills the tail of the shifted importance control: zero (default; with
+    gamma = 0 nothing else pulls an unobserved tail back, and repeating it lets it
+    random-walk) or a repeat of the last step."""
     latency_s: float = 0.0
     """State-to-actuation delay to predict over before planning [s] (0: none)."""
     velocity_reference: Literal["measured", "commanded"] = "measured"
     """v_t, the velocity the rollouts start from and the command adds u*_0 lead to:
     the measured velocity, or the last command sent (the planner's own velocity
     state; positions are always measured). See docs/planner-tuning.md."""
-    command_lead_s: float | None = None
-    """t' - t in the command v_t + u*_0 (t' - t) [s]; None: replan_period_s."""
+    command_lead_s: float | None = 0.6
+    """t' - t in the command v_t + u*_0 (t' - t) [s]; None: replan_period_s (the
+    paper). The default 0.6 s leads a velocity loop with a ~0.6 s lag, so the
+    vehicle realises the planned acceleration (docs/planner-tuning.md)."""
+    initial_swirl_mps2: float = 1.0
+    """Prior importance control of the first replan after construction or a reset
+    (unless set_importance_control was called): this tangential, counter-clockwise
+    acceleration for every vehicle and step [m/s^2]; 0: zeros. The paper's "prior
+    knowledge" initialisation; it breaks the rotation symmetry of the ring."""
+    mode: Literal["exact", "swarm"] = "exact"
+    """exact: one weight per joint sample (Algorithm 1). swarm: per-vehicle weights
+    from local costs with a neighbour cut-off, for large M (docs/planner-tuning.md)."""
+    neighbour_radius_m: float = 15.0
+    """Swarm mode: pairs farther apart than this at plan time are left out [m]."""
     num_chunks: int = 64
     """Fixed chunks of samples (the unit of parallel work) [count]."""
 
@@ -103,6 +117,15 @@ class PlannerConfig:
                 "command_lead_s must be > 0 or None",
             ),
             (self.num_chunks >= 1, "num_chunks must be >= 1"),
+            (self.mode in ("exact", "swarm"), "mode: 'exact' or 'swarm'"),
+            (
+                math.isfinite(self.neighbour_radius_m) and self.neighbour_radius_m > 0,
+                "neighbour_radius_m must be > 0",
+            ),
+            (
+                math.isfinite(self.initial_swirl_mps2),
+                "initial_swirl_mps2 must be finite",
+            ),
         ]
         for ok, message in checks:
             if not ok:
@@ -171,6 +194,8 @@ class PathIntegralPlanner:
         )
         self._shift = min(config.shift_steps, float(config.horizon_steps))
         self._chunks = min(config.num_chunks, config.num_samples)
+        self._per_vehicle = config.mode == "swarm"
+        self._world = np.zeros(kernels.WORLD_ROWS)
         self._allocate(num_vehicles)
 
     def _allocate(self, num_vehicles: int) -> None:
@@ -178,26 +203,35 @@ class PathIntegralPlanner:
             raise ValueError("num_vehicles must be >= 1")
         cfg = self._config
         m, t, c, k = num_vehicles, cfg.horizon_steps, self._chunks, cfg.num_samples
+        lanes, w = kernels.LANES, kernels.WORLD_ROWS
+        groups = m if self._per_vehicle else 1
         self._m = m
         self._p0 = np.zeros((m, 2))
         self._v0 = np.zeros((m, 2))
         self._u = np.zeros((t, m, 2))
         self._ustar = np.zeros((t, m, 2))
-        lanes = kernels.LANES
         self._scratch_state = np.zeros((c, 4, m, lanes), dtype=np.float32)
+        self._scratch_world = np.zeros((c, w, lanes), dtype=np.float32)
         self._scratch_xi = np.zeros((c, t, m, 2, lanes), dtype=np.float32)
-        self._scratch_lane = np.zeros((c, lanes), dtype=np.float32)
-        self._scratch_cost = np.zeros((c, 2, lanes))
+        self._scratch_lane = np.zeros((c, 2, m, lanes), dtype=np.float32)
+        self._scratch_cost = np.zeros((c, m + 1, lanes))
         self._costs = np.zeros(k)
         self._acc = np.zeros((c, t, m, 2))
-        self._stats = np.zeros((c, 3))
+        self._stats = np.zeros((c, groups, 3))
+        self._all_pairs = np.zeros((max(1, m * (m - 1) // 2), 2), dtype=np.int64)
+        self._n_all_pairs = kernels.all_pairs(m, self._all_pairs)
+        self._pairs = self._all_pairs.copy()
+        self._n_pairs = self._n_all_pairs
+        self._r_state = np.zeros((4, m, lanes), dtype=np.float32)
+        self._r_world = np.zeros((w, lanes), dtype=np.float32)
+        self._r_out = np.zeros((m, lanes), dtype=np.float32)
         self._path = np.zeros((m, t + 1, 2))
         self._command = np.zeros((m, 2))
         self._last_command = np.zeros((m, 2))
         self._plan_from_command = cfg.velocity_reference == "commanded"
-        self._vref = self._v0
         self._tick = 0
         self._has_command = False
+        self._prior_pending = True
 
     @property
     def config(self) -> PlannerConfig:
@@ -218,8 +252,18 @@ class PathIntegralPlanner:
 
     @property
     def sample_costs(self) -> FloatArray:
-        """(N,) copy of the path costs S_k of the last replan."""
+        """(N,) copy of the path costs S_k of the last replan (swarm: sum_i S_k^i)."""
         return self._costs.copy()
+
+    @property
+    def num_pairs(self) -> int:
+        """Pair terms the last replan evaluated (swarm mode: within the cut-off)."""
+        return int(self._n_pairs)
+
+    @property
+    def buffer_bytes(self) -> int:
+        """Bytes held in the planner's pre-allocated buffers."""
+        return sum(v.nbytes for v in vars(self).values() if isinstance(v, np.ndarray))
 
     def set_importance_control(self, u: npt.ArrayLike) -> None:
         """Replace the importance control, (T, M, 2) [m/s^2] (tests, warm starts)."""
@@ -229,11 +273,21 @@ class PathIntegralPlanner:
                 f"importance control must be finite, shape {self._u.shape}"
             )
         self._u[:] = arr
+        self._prior_pending = False
 
     def set_cost(self, cost: CostParams) -> None:
         """Swap the state cost; takes effect at the next plan (no recompilation)."""
         self._kind, self._params = cost.pack()
         self._cost = cost
+
+    def set_world_state(self, world: npt.ArrayLike) -> None:
+        """The scenario's moving world at the next plan (cat and mouse: the mouse's
+        east, north position [m]); up to WORLD_ROWS numbers, the rest zero."""
+        arr = np.asarray(world, dtype=np.float64).ravel()
+        if arr.size > self._world.size or not np.isfinite(arr).all():
+            raise ValueError(f"world state: at most {self._world.size} finite numbers")
+        self._world[:] = 0.0
+        self._world[: arr.size] = arr
 
     def set_num_vehicles(self, num_vehicles: int) -> None:
         """Re-allocate for a new vehicle count; clears the importance control."""
@@ -245,9 +299,14 @@ class PathIntegralPlanner:
         self._last_command[:] = 0.0
         self._has_command = False
         self._tick = 0
+        self._prior_pending = True
 
     def warm_up(self) -> None:
-        """Compile (or load from cache) every kernel by planning once on dummy data."""
+        """Compile (or load from cache) every kernel by planning once on dummy data.
+
+        The kernels take the scenario as data, so one warm-up covers every scenario
+        and both modes' code paths are compiled into the same specialisation.
+        """
         m = self._m
         angles = np.linspace(0.0, 2.0 * np.pi, m, endpoint=False)
         p = np.stack([np.cos(angles), np.sin(angles)], axis=1) * 3.0
@@ -280,13 +339,24 @@ class PathIntegralPlanner:
         kernels.propagate_state(
             self._p0, self._v0, self._u[0], cfg.latency_s, self._p0, self._v0
         )
+        if self._prior_pending:
+            kernels.swirl_control(self._p0, cfg.initial_swirl_mps2, self._u)
+            self._prior_pending = False
         self._has_command = True
+        if self._per_vehicle:
+            self._n_pairs = kernels.neighbour_pairs(
+                self._p0, cfg.neighbour_radius_m, self._pairs
+            )
         kernels.sample_and_weigh(
             self._p0,
             self._v0,
+            self._world,
             self._u,
             self._kind,
             self._params,
+            self._pairs,
+            self._n_pairs,
+            self._per_vehicle,
             cfg.dt_s,
             cfg.noise_variance,
             cfg.temperature,
@@ -294,6 +364,7 @@ class PathIntegralPlanner:
             self._key_seed,
             self._tick,
             self._scratch_state,
+            self._scratch_world,
             self._scratch_xi,
             self._scratch_lane,
             self._scratch_cost,
@@ -305,12 +376,20 @@ class PathIntegralPlanner:
             self._stats, self._acc, cfg.temperature, cfg.dt_s, self._u, self._ustar
         )
         kernels.rollout_mean(self._p0, self._v0, self._ustar, cfg.dt_s, self._path)
-        kernels.velocity_command(
-            self._vref, self._ustar[0], self._lead_s, self._command
-        )
+        kernels.velocity_command(self._v0, self._ustar[0], self._lead_s, self._command)
         self._last_command[:] = self._command
         kernels.shift_control(self._ustar, self._shift, self._repeat_last, self._u)
-        r_now = kernels.state_cost(self._kind, self._params, self._p0, self._v0)
+        r_now = kernels.state_cost32(
+            self._kind,
+            self._params,
+            self._p0,
+            self._v0,
+            self._world,
+            self._all_pairs[: self._n_all_pairs],
+            self._r_state,
+            self._r_world,
+            self._r_out,
+        )
         tick = self._tick
         self._tick += 1
         return PlanOutput(

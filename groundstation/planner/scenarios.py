@@ -1,4 +1,4 @@
-"""Planner settings and start layouts chosen for each scenario.
+"""Scenarios as plug-ins: a registry of cost parameters, worlds and tuned settings.
 
 ``holding_pattern_config()`` and ``takeoff_layout_m()`` are the values chosen by the
 closed-loop sweep of ``groundstation.planner.tuning`` (see docs/planner-tuning.md):
@@ -7,16 +7,25 @@ the ground station uses them so that ten real simulated quadrotors form the ring
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
-from groundstation.planner.costs import HoldingPatternParams
+from groundstation.planner.costs import (
+    Box,
+    CatMouseParams,
+    CostParams,
+    DrunkenQuadrotorParams,
+    HoldingPatternParams,
+)
 from groundstation.planner.mppi import PlannerConfig
 
 TAKEOFF_SPACING_M = 3.0
-"""Grid spacing of the take-off layout [m] (>= 2.5 m, the brief's floor)."""
+"""Neighbour spacing of the take-off layout [m] (at least 2.5 m)."""
 
 
 def holding_pattern_config(seed: int = 0, num_samples: int = 10_000) -> PlannerConfig:
@@ -31,22 +40,40 @@ def holding_pattern_config(seed: int = 0, num_samples: int = 10_000) -> PlannerC
 
 def holding_pattern_params(num_vehicles: int) -> HoldingPatternParams:
     """Paper parameters; beyond ten vehicles d = M metres (the paper's scaling run)."""
-    return HoldingPatternParams(radius_m=max(7.0, float(num_vehicles)))
+    return HoldingPatternParams(radius_m=7.0 if num_vehicles <= 10 else num_vehicles)
 
 
 def takeoff_layout_m(
     num_vehicles: int, spacing_m: float = TAKEOFF_SPACING_M
 ) -> npt.NDArray[np.float64]:
-    """Recommended start positions: a centred grid, ``ceil(sqrt(M))`` columns.
+    """Recommended start positions: a circle around the origin, spacing_m apart.
+
+    The sweep (docs/planner-tuning.md) found that a vehicle starting near the origin
+    is often trapped inside the forming ring (the pairwise repulsion of the others
+    holds it there), so the start layout keeps the centre clear: M vehicles on a
+    circle of radius spacing / (2 sin(pi / M)), the first on the east axis,
+    counter-clockwise. One vehicle starts at the origin.
 
     Args:
         num_vehicles: M >= 1.
-        spacing_m: distance between grid neighbours [m].
+        spacing_m: distance between neighbours on the circle [m].
 
     Returns:
-        (M, 2) east, north positions [m], row by row from the south-west corner,
-        centred on the origin.
+        (M, 2) east, north positions [m].
     """
+    if num_vehicles < 1:
+        raise ValueError("num_vehicles must be >= 1")
+    if num_vehicles == 1:
+        return np.zeros((1, 2))
+    radius = spacing_m / (2.0 * math.sin(math.pi / num_vehicles))
+    ang = 2.0 * np.pi * np.arange(num_vehicles) / num_vehicles
+    return radius * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+
+
+def grid_layout_m(
+    num_vehicles: int, spacing_m: float = TAKEOFF_SPACING_M
+) -> npt.NDArray[np.float64]:
+    """A centred grid, ceil(sqrt(M)) columns, row by row from the south-west [m]."""
     if num_vehicles < 1:
         raise ValueError("num_vehicles must be >= 1")
     cols = math.ceil(math.sqrt(num_vehicles))
@@ -55,3 +82,139 @@ def takeoff_layout_m(
     east = (idx % cols - (cols - 1) / 2.0) * spacing_m
     north = (idx // cols - (rows - 1) / 2.0) * spacing_m
     return np.stack([east, north], axis=1).astype(np.float64)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A scenario: its state cost's parameters, world and the settings tuned for it.
+
+    Scenarios are data: the kernels dispatch on the packed cost, so registering one
+    compiles nothing, and switching a running planner to another (``set_cost``, and
+    ``PathIntegralPlanner(config, ...)`` for a different N or H) pays no compile pause
+    once ``warm_up`` has run.
+    """
+
+    name: str
+    """Registry key, as in ``groundstation demo --scenario NAME``."""
+    description: str
+    params: Callable[[int], CostParams]
+    """Cost parameters for M vehicles (paper defaults)."""
+    config: Callable[[int], PlannerConfig]
+    """Planner configuration tuned for this scenario, given a seed."""
+    layout: Callable[[int], npt.NDArray[np.float64]]
+    """Start positions (M, 2) [m] for M vehicles."""
+    obstacles: tuple[Box, ...] = ()
+    """Boxes (x_min, x_max, y_min, y_max) [m] that kill a sample (for the UI too)."""
+    target_m: tuple[float, float] | None = None
+    """Goal position [m], if the scenario has one."""
+    has_mouse: bool = False
+    """True if the planner needs ``set_world_state(mouse_position)`` every tick."""
+
+
+_REGISTRY: dict[str, Scenario] = {}
+
+
+def register_scenario(scenario: Scenario) -> None:
+    """Add (or replace) a scenario under its name."""
+    _REGISTRY[scenario.name] = scenario
+
+
+def get_scenario(name: str) -> Scenario:
+    """The scenario registered as name; KeyError lists the known names."""
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise KeyError(
+            f"unknown scenario {name!r}; known: {scenario_names()}"
+        ) from None
+
+
+def scenario_names() -> list[str]:
+    """Registered scenario names, sorted."""
+    return sorted(_REGISTRY)
+
+
+def mouse_flee_velocity_mps(
+    cats_m: npt.ArrayLike, mouse_m: npt.ArrayLike, vmax_mouse_mps: float
+) -> npt.NDArray[np.float64]:
+    """The mouse's velocity command from live cat positions (the paper's flee law).
+
+    ``vmax f / |f|`` with ``f = sum_i (p_mouse - p_i) / |p_mouse - p_i|^2``, the same
+    law the planner predicts inside its rollouts (kernels_cost.advance_mouse).
+
+    Args:
+        cats_m: (M, 2) cat positions [m]; mouse_m: (2,) mouse position [m].
+        vmax_mouse_mps: mouse speed [m/s].
+
+    Returns:
+        (2,) velocity (east, north) [m/s]; zero if the cats pull equally every way.
+    """
+    cats = np.asarray(cats_m, dtype=np.float64).reshape(-1, 2)
+    mouse = np.asarray(mouse_m, dtype=np.float64).reshape(2)
+    d = mouse[None, :] - cats
+    f = np.sum(d / np.maximum(np.sum(d * d, axis=1), 1e-30)[:, None], axis=0)
+    norm = float(np.hypot(f[0], f[1]))
+    if norm < 1e-12:
+        return np.zeros(2)
+    return np.asarray(vmax_mouse_mps * f / norm, dtype=np.float64)
+
+
+def cat_mouse_config(seed: int = 0, horizon_s: float = 2.0) -> PlannerConfig:
+    """Cat and mouse: N = 10^4, sigma^2 = 0.5, H = 2 s (1 s: the mouse escapes)."""
+    base = holding_pattern_config(seed)
+    return dataclasses.replace(
+        base,
+        noise_variance=0.5,
+        horizon_steps=round(horizon_s / base.dt_s),
+        initial_swirl_mps2=0.0,
+    )
+
+
+def drunken_config(seed: int = 0, noise_variance: float = 0.5) -> PlannerConfig:
+    """Drunken quadrotor: N = 2000, H = 3 s, 15 Hz (paper), sigma^2 as given."""
+    base = holding_pattern_config(seed, num_samples=2000)
+    return dataclasses.replace(
+        base,
+        noise_variance=noise_variance,
+        horizon_steps=round(3.0 / base.dt_s),
+        initial_swirl_mps2=0.0,
+    )
+
+
+def cat_mouse_layout_m(num_vehicles: int) -> npt.NDArray[np.float64]:
+    """Cats in a row 15 m south of the origin, 3 m apart (the mouse starts at 0)."""
+    east = (np.arange(num_vehicles) - (num_vehicles - 1) / 2.0) * TAKEOFF_SPACING_M
+    return np.stack([east, np.full(num_vehicles, -15.0)], axis=1)
+
+
+register_scenario(
+    Scenario(
+        name="holding",
+        description="Holding pattern: a circular formation around the origin.",
+        params=holding_pattern_params,
+        config=holding_pattern_config,
+        layout=takeoff_layout_m,
+    )
+)
+register_scenario(
+    Scenario(
+        name="cat_mouse",
+        description="Cat and mouse: the cats surround a fleeing mouse (H = 2 s).",
+        params=lambda m: CatMouseParams(),
+        config=cat_mouse_config,
+        layout=cat_mouse_layout_m,
+        has_mouse=True,
+    )
+)
+_DQ = DrunkenQuadrotorParams()
+register_scenario(
+    Scenario(
+        name="drunken",
+        description="Drunken quadrotor: the gap at low noise, around at high noise.",
+        params=lambda m: DrunkenQuadrotorParams(),
+        config=drunken_config,
+        layout=lambda m: np.zeros((m, 2)),
+        obstacles=_DQ.obstacles,
+        target_m=_DQ.target_m,
+    )
+)

@@ -31,7 +31,12 @@ import numpy.typing as npt
 from groundstation.metrics import ring_metrics
 from groundstation.planner.costs import HoldingPatternParams
 from groundstation.planner.mppi import PathIntegralPlanner, PlannerConfig
-from groundstation.planner.scenarios import holding_pattern_config, takeoff_layout_m
+from groundstation.planner.scenarios import (
+    grid_layout_m,
+    holding_pattern_config,
+    holding_pattern_params,
+    takeoff_layout_m,
+)
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -70,15 +75,27 @@ LAGGED = VehicleModel(
     position_noise_m=0.05,
     velocity_noise_mps=0.05,
 )
-VEHICLES = {"ideal": IDEAL, "lag": LAGGED}
+SLUGGISH = dataclasses.replace(LAGGED, tau_s=1.0)
+"""The slow end of the real vehicles' range (tau 1 s)."""
+QUICK = dataclasses.replace(LAGGED, tau_s=0.3)
+"""A crisper velocity loop than the real vehicles (tau 0.3 s)."""
+VEHICLES = {"ideal": IDEAL, "lag": LAGGED, "lag1": SLUGGISH, "lag03": QUICK}
 
 
 def layout(name: str, num_vehicles: int) -> FloatArray:
-    """Start positions by name: grid (3 m), grid2.5, grid4, line (2.5 m along east)."""
-    if name == "grid":
+    """Start positions by name.
+
+    circle (the take-off layout, 3 m spacing), circle2.5; grid (3 m), grid2.5;
+    line (2.5 m along east).
+    """
+    if name == "circle":
         return takeoff_layout_m(num_vehicles)
+    if name.startswith("circle"):
+        return takeoff_layout_m(num_vehicles, float(name[6:]))
+    if name == "grid":
+        return grid_layout_m(num_vehicles)
     if name.startswith("grid"):
-        return takeoff_layout_m(num_vehicles, float(name[4:]))
+        return grid_layout_m(num_vehicles, float(name[4:]))
     if name == "line":
         east = (np.arange(num_vehicles) - (num_vehicles - 1) / 2.0) * 2.5
         return np.stack([east, np.zeros(num_vehicles)], axis=1)
@@ -222,13 +239,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--dts", default="", help="rollout steps [s], e.g. 1/15,0.1")
     parser.add_argument("--horizon", type=float, default=1.0, help="H [s]")
     parser.add_argument("--gammas", default="", help="e.g. 0,0.5,1")
-    parser.add_argument("--layouts", default="grid", help="grid,grid2.5,line")
+    parser.add_argument("--layouts", default="circle", help="circle,grid,grid2.5,line")
     parser.add_argument("--noise", type=float, default=None, help="sigma_u^2")
     parser.add_argument("--latency-comp", type=float, default=None, help="latency_s")
     parser.add_argument("--reference", choices=["measured", "commanded"], default=None)
     parser.add_argument("--lead", type=float, default=None, help="command_lead_s")
     parser.add_argument("--fill", choices=["repeat", "zero"], default=None)
     parser.add_argument("--radius", type=float, default=None, help="d [m]")
+    parser.add_argument("--swirl", type=float, default=None, help="prior [m/s^2]")
     parser.add_argument("--json", default=None, help="write every run here")
     args = parser.parse_args(argv)
 
@@ -238,7 +256,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     gammas = _floats(args.gammas) or [base.gamma]
     layouts = [x for x in args.layouts.split(",") if x]
     vehicle = VEHICLES[args.model]
-    cost = HoldingPatternParams(radius_m=args.radius or max(7.0, float(args.vehicles)))
+    cost = (
+        HoldingPatternParams(radius_m=args.radius)
+        if args.radius
+        else holding_pattern_params(args.vehicles)
+    )
     overrides: dict[str, object] = {}
     for name, value in (
         ("noise_variance", args.noise),
@@ -246,6 +268,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         ("velocity_reference", args.reference),
         ("command_lead_s", args.lead),
         ("shift_fill", args.fill),
+        ("initial_swirl_mps2", args.swirl),
     ):
         if value is not None:
             overrides[name] = value

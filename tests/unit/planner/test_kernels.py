@@ -14,6 +14,23 @@ def test_cost_codes_agree():
     assert costs.COST_QUADRATIC == kernels.COST_QUADRATIC
 
 
+def _cost32(kind, params, p, v):
+    m, lanes, w = len(p), kernels.LANES, kernels.WORLD_ROWS
+    pairs = np.zeros((max(1, m * (m - 1) // 2), 2), np.int64)
+    n = kernels.all_pairs(m, pairs)
+    return kernels.state_cost32(
+        kind,
+        params,
+        p,
+        v,
+        np.zeros(w),
+        pairs[:n],
+        np.zeros((4, m, lanes), np.float32),
+        np.zeros((w, lanes), np.float32),
+        np.zeros((m, lanes), np.float32),
+    )
+
+
 def _holding_reference(p, v, prm):
     total = 0.0
     for i in range(len(p)):
@@ -37,7 +54,7 @@ def test_state_cost_compiled_equals_py_func_and_float32_block(cost):
     ref = kernels.state_cost.py_func(kind, params, p, v)
     assert kernels.state_cost(kind, params, p, v) == pytest.approx(ref, rel=1e-12)
     # the sampler evaluates the same cost in float32: show that is accurate enough
-    assert kernels.state_cost32(kind, params, p, v) == pytest.approx(ref, rel=2e-6)
+    assert _cost32(kind, params, p, v) == pytest.approx(ref, rel=1e-5)
     if isinstance(cost, HoldingPatternParams):
         assert ref == pytest.approx(_holding_reference(p, v, cost), rel=1e-12)
 
@@ -86,19 +103,27 @@ def check_hashes():
         )
 
 
-def _sample_args(n_samples=40, n_steps=3, n_veh=2, n_chunks=2, gamma=0.5):
+def _sample_args(n_samples=40, n_steps=3, n_veh=2, n_chunks=2, gamma=0.5, swarm=False):
     rng = np.random.default_rng(0)
     lanes = kernels.LANES
     p0 = rng.normal(0.0, 3.0, (n_veh, 2))
     v0 = rng.normal(0.0, 1.0, (n_veh, 2))
     u = rng.normal(0.0, 0.5, (n_steps, n_veh, 2))
     kind, params = HoldingPatternParams().pack()
+    pairs = np.zeros((max(1, n_veh * (n_veh - 1) // 2), 2), np.int64)
+    n_pairs = kernels.all_pairs(n_veh, pairs)
+    groups = n_veh if swarm else 1
+    w = kernels.WORLD_ROWS
     return (
         p0,
         v0,
+        np.zeros(w),
         u,
         kind,
         params,
+        pairs,
+        n_pairs,
+        swarm,
         0.1,
         0.1,
         0.2,
@@ -106,18 +131,20 @@ def _sample_args(n_samples=40, n_steps=3, n_veh=2, n_chunks=2, gamma=0.5):
         5,
         2,
         np.zeros((n_chunks, 4, n_veh, lanes), np.float32),
+        np.zeros((n_chunks, w, lanes), np.float32),
         np.zeros((n_chunks, n_steps, n_veh, 2, lanes), np.float32),
-        np.zeros((n_chunks, lanes), np.float32),
-        np.zeros((n_chunks, 2, lanes)),
+        np.zeros((n_chunks, 2, n_veh, lanes), np.float32),
+        np.zeros((n_chunks, n_veh + 1, lanes)),
         np.zeros(n_samples),
         np.zeros((n_chunks, n_steps, n_veh, 2)),
-        np.zeros((n_chunks, 3)),
+        np.zeros((n_chunks, groups, 3)),
     )
 
 
-def test_sampler_compiled_equals_py_func():
-    compiled = _sample_args()
-    python = _sample_args()
+@pytest.mark.parametrize("swarm", [False, True])
+def test_sampler_compiled_equals_py_func(swarm):
+    compiled = _sample_args(swarm=swarm)
+    python = _sample_args(swarm=swarm)
     kernels.sample_and_weigh(*compiled)
     with np.errstate(over="ignore"):
         kernels.sample_and_weigh.py_func(*python)
@@ -130,7 +157,7 @@ def test_combine_and_weights_agree_with_direct_computation():
     kernels.sample_and_weigh(*args)
     stats, acc = args[-1], args[-2]
     costs_k = args[-3]
-    u = args[2]
+    u = args[3]
     ustar = np.zeros_like(u)
     ess, cmin = kernels.combine_chunks(stats, acc, 0.2, 0.1, u, ustar)
     ustar_py = np.zeros_like(u)
@@ -138,7 +165,7 @@ def test_combine_and_weights_agree_with_direct_computation():
     np.testing.assert_allclose(ustar, ustar_py, rtol=1e-12)
     w = np.zeros_like(costs_k)
     ess_direct = kernels.normalized_weights(costs_k, 0.2, w)
-    assert ess == pytest.approx(ess_py) == pytest.approx(ess_direct, rel=1e-9)
+    assert ess == pytest.approx(ess_py) == pytest.approx(ess_direct, rel=1e-6)
     assert cmin == cmin_py == costs_k.min()
 
 

@@ -57,7 +57,7 @@ def test_plan_output_shapes_and_ranges():
     assert out.state_cost == pytest.approx(
         kernels.state_cost(*HoldingPatternParams().pack(), p, v)
     )
-    lead = SMALL.replan_period_s
+    lead = SMALL.command_lead_s
     np.testing.assert_allclose(
         out.velocity_command_mps, v + out.first_control_mps2 * lead, rtol=1e-12
     )
