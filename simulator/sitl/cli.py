@@ -1,0 +1,253 @@
+"""Command line of the SITL: ``python -m simulator.sitl`` and ``simulator sitl``.
+
+Each vehicle ``i`` is a MAVLink 2 endpoint on TCP ``--base-port + 10 i`` with system
+id ``1 + i``; connect with e.g. ``mavutil.mavlink_connection("tcp:127.0.0.1:5760")``
+or ``mavproxy.py --master tcp:127.0.0.1:5760``. Runs until SIGINT or SIGTERM (or
+``--duration`` sim seconds). Prints one line per endpoint on stdout once every
+port listens; logs go to stderr.
+
+:func:`add_subcommand` hangs the same options under ``simulator sitl`` in the
+package's own command line; pymavlink is imported only when the SITL runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import signal
+import sys
+import threading
+from collections.abc import Sequence
+from types import FrameType
+from typing import Any
+
+from simulator.sitl.autopilot import AutopilotConfig
+from simulator.sitl.config import DEFAULT_HOME, SitlConfig
+from simulator.sitl.estimate import BootConfig
+from simulator.sitl.geodetic import GeodeticPoint
+
+__all__ = [
+    "add_arguments",
+    "add_subcommand",
+    "build_parser",
+    "config_from_args",
+    "main",
+    "run",
+]
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _port(text: str) -> int:
+    value = int(text)
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"not a TCP port: {value}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value) or value <= 0.0:
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return value
+
+
+def _non_negative_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value) or value < 0.0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+    return value
+
+
+def _home(text: str) -> GeodeticPoint:
+    try:
+        return GeodeticPoint.parse(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from exc
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the SITL's options to ``parser`` (shared with ``simulator sitl``)."""
+    parser.add_argument("--vehicles", type=_positive_int, default=1)
+    parser.add_argument(
+        "--base-port",
+        type=_port,
+        default=5760,
+        help="TCP port of vehicle 0; vehicle i uses base + 10 i (default 5760)",
+    )
+    parser.add_argument("--host", default="127.0.0.1", help="listen address")
+    parser.add_argument(
+        "--home",
+        type=_home,
+        default=DEFAULT_HOME,
+        metavar="LAT,LON,ALT",
+        help="WGS84 origin where vehicle 0 starts (default ArduPilot's CMAC)",
+    )
+    parser.add_argument(
+        "--spacing",
+        type=_non_negative_float,
+        default=5.0,
+        help="metres between vehicles",
+    )
+    parser.add_argument(
+        "--speed", type=_positive_float, default=1.0, help="sim seconds per wall second"
+    )
+    parser.add_argument(
+        "--rate", type=_positive_float, default=200.0, help="physics Hz"
+    )
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--no-process-noise", action="store_true", help="switch the model's noise off"
+    )
+    parser.add_argument(
+        "--world",
+        choices=("realistic", "ideal"),
+        default="realistic",
+        help="realistic: wind, sensor noise, battery, collisions (default); "
+        "ideal: calm air, perfect sensors",
+    )
+    parser.add_argument(
+        "--gps-fix", type=_non_negative_float, default=3.0, help="s to a 3D GPS fix"
+    )
+    parser.add_argument(
+        "--ekf-settle",
+        type=_non_negative_float,
+        default=2.0,
+        help="s of good GPS before the EKF has a position",
+    )
+    parser.add_argument(
+        "--gcs-timeout",
+        type=_positive_float,
+        default=5.0,
+        help="GCS heartbeat silence that lands an armed vehicle (s)",
+    )
+    parser.add_argument(
+        "--no-gcs-failsafe", action="store_true", help="switch the GCS failsafe off"
+    )
+    parser.add_argument(
+        "--guided-timeout",
+        type=_positive_float,
+        default=3.0,
+        help="s without velocity targets before GUIDED stops the vehicle",
+    )
+    parser.add_argument(
+        "--land-speed", type=_positive_float, default=0.5, help="final descent m/s"
+    )
+    parser.add_argument(
+        "--duration",
+        type=_positive_float,
+        default=None,
+        help="stop after this many sim s",
+    )
+
+
+def add_subcommand(subparsers: Any) -> argparse.ArgumentParser:
+    """Add ``sitl`` to ``simulator``'s sub-commands (the result of
+    ``ArgumentParser.add_subparsers``); it dispatches through ``args.func``."""
+    parser: argparse.ArgumentParser = subparsers.add_parser(
+        "sitl",
+        help="serve N simulated ArduCopters over MAVLink 2 on TCP",
+        description="Serve N simulated ArduCopters over MAVLink 2 on TCP "
+        "(vehicle i on --base-port + 10 i, system id 1 + i).",
+    )
+    add_arguments(parser)
+    parser.set_defaults(func=run)
+    return parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``python -m simulator.sitl``."""
+    parser = argparse.ArgumentParser(
+        prog="simulator sitl",
+        description="Serve N simulated ArduCopters over MAVLink 2 on TCP.",
+    )
+    parser.add_argument("--log-level", default="INFO", help="logging level (INFO)")
+    add_arguments(parser)
+    return parser
+
+
+def config_from_args(args: argparse.Namespace) -> SitlConfig:
+    """The :class:`SitlConfig` of parsed arguments."""
+    return SitlConfig(
+        vehicles=args.vehicles,
+        base_port=args.base_port,
+        host=args.host,
+        home=args.home,
+        spacing_m=args.spacing,
+        speed=args.speed,
+        rate_hz=args.rate,
+        seed=args.seed,
+        process_noise=not args.no_process_noise,
+        realistic=args.world == "realistic",
+        boot=BootConfig(
+            gps_detect_s=min(0.5, args.gps_fix),
+            gps_fix_s=args.gps_fix,
+            ekf_settle_s=args.ekf_settle,
+        ),
+        autopilot=AutopilotConfig(
+            guided_velocity_timeout_s=args.guided_timeout,
+            gcs_failsafe=not args.no_gcs_failsafe,
+            gcs_timeout_s=args.gcs_timeout,
+            land_speed_mps=args.land_speed,
+        ),
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Serve the SITL described by ``args`` until interrupted."""
+    from simulator.sitl.server import SitlServer
+
+    config = config_from_args(args)
+    try:
+        server = SitlServer(config)
+    except OSError as exc:
+        print(f"simulator sitl: cannot listen: {exc}", file=sys.stderr)
+        return 1
+    stop = threading.Event()
+
+    def _on_signal(signum: int, frame: FrameType | None) -> None:
+        del signum, frame
+        stop.set()
+
+    previous = {
+        sig: signal.signal(sig, _on_signal) for sig in (signal.SIGINT, signal.SIGTERM)
+    }
+    try:
+        for i, port in enumerate(server.ports):
+            print(
+                f"vehicle {i} (system id {i + 1}) on tcp:{config.host}:{port}",
+                flush=True,
+            )
+        server.serve(stop, duration_s=args.duration)
+    finally:
+        server.close()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``python -m simulator.sitl``.
+
+    Args:
+        argv: the arguments (``sys.argv[1:]`` when None).
+
+    Returns:
+        The exit status.
+    """
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(
+        level=args.log_level.upper(),
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+    )
+    return run(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,321 @@
+"""The MAVLink side of one vehicle: stream schedule, message contents, answers.
+
+The endpoint is driven directly (messages in, queued frames out) over a local
+socket pair; no TCP connection, no thread, no simulation loop.
+"""
+
+from __future__ import annotations
+
+import math
+import socket
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from simulator.params import PelicanParams
+from simulator.sitl.autopilot import AutopilotConfig, CopterAutopilot
+from simulator.sitl.control import NavEstimate
+from simulator.sitl.endpoint import Channel, VehicleEndpoint
+from simulator.sitl.estimate import BatteryReading, BootConfig, SensorBoot
+from simulator.sitl.geodetic import GeodeticPoint, enu_to_geodetic
+from simulator.sitl.modes import CopterMode
+from simulator.sitl.telemetry import (
+    STREAMS,
+    StreamSchedule,
+    TelemetrySource,
+    VehicleSnapshot,
+)
+
+ORIGIN = GeodeticPoint(47.0, 8.0, 400.0)
+SYSID = 3
+
+
+def estimate(east: float, north: float, up: float) -> NavEstimate:
+    return NavEstimate(
+        position_enu_m=(east, north, up),
+        velocity_enu_mps=(1.0, 2.0, 0.5),
+        roll_rad=0.1,
+        pitch_rad=-0.2,
+        yaw_ned_rad=0.3,
+        body_rates_radps=(0.0, 0.0, 0.0),
+        on_ground=up <= 0.0,
+    )
+
+
+def snapshot(now_s: float) -> VehicleSnapshot:
+    return VehicleSnapshot(
+        now_s=now_s,
+        boot_s=0.0,
+        throttle=0.5,
+        battery=BatteryReading(11.5, 12.0, 0.8, 900.0),
+    )
+
+
+class Link:
+    """An endpoint with one channel, and a client-side parser for its output."""
+
+    def __init__(self, ready: bool = True) -> None:
+        boot = BootConfig(gps_detect_s=0.0, gps_fix_s=0.0, ekf_settle_s=0.0)
+        if not ready:
+            boot = BootConfig(gps_detect_s=100.0, gps_fix_s=100.0, ekf_settle_s=0.0)
+        self.ap = CopterAutopilot(
+            PelicanParams(), AutopilotConfig(), SensorBoot(boot, 0.0), 0.0
+        )
+        self.ap.update(estimate(0.0, 0.0, 0.0), 0.0, 0.02)
+        self.endpoint = VehicleEndpoint(
+            SYSID, self.ap, TelemetrySource(self.ap, ORIGIN), "127.0.0.1", 0
+        )
+        self.ours, self.theirs = socket.socketpair()
+        self.theirs.setblocking(False)
+        self.channel = Channel(self.ours, SYSID, 0.0)
+        self.endpoint.channels.append(self.channel)
+        self.client: Any = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
+        self.client.robust_parsing = True
+        self.now = 0.0
+
+    def close(self) -> None:
+        self.endpoint.close()
+        self.theirs.close()
+
+    def send(self, msg: Any) -> None:
+        """The client sends ``msg``; the endpoint acts on it."""
+        frame = msg.pack(self.client)
+        parsed = mavlink2.MAVLink(None).parse_buffer(frame)
+        assert parsed is not None
+        self.endpoint.handle(self.channel, parsed, self.now)
+
+    def received(self) -> list[Any]:
+        """What the endpoint has written back since the last call."""
+        self.channel.flush()
+        out: list[Any] = []
+        try:
+            while data := self.theirs.recv(65536):
+                out += self.client.parse_buffer(data) or []
+        except BlockingIOError:
+            pass
+        return [m for m in out if m.get_type() != "BAD_DATA"]
+
+    def command(self, command: int, *params: float, target: int = SYSID) -> Any:
+        p = [*params, *[0.0] * (7 - len(params))]
+        self.send(self.client.command_long_encode(target, 1, command, 0, *p))
+        acks = [m for m in self.received() if m.get_type() == "COMMAND_ACK"]
+        return acks[-1] if acks else None
+
+
+@pytest.fixture
+def link() -> Iterator[Link]:
+    link = Link()
+    yield link
+    link.close()
+
+
+MAV = mavlink2
+
+
+@pytest.mark.parametrize(
+    ("command", "params", "result"),
+    [
+        (MAV.MAV_CMD_COMPONENT_ARM_DISARM, (2,), MAV.MAV_RESULT_UNSUPPORTED),
+        (MAV.MAV_CMD_COMPONENT_ARM_DISARM, (math.nan,), MAV.MAV_RESULT_UNSUPPORTED),
+        (MAV.MAV_CMD_COMPONENT_ARM_DISARM, (0,), MAV.MAV_RESULT_ACCEPTED),
+        (MAV.MAV_CMD_NAV_TAKEOFF, (0, 0, 0, 0, 0, 0, 5), MAV.MAV_RESULT_FAILED),
+        (MAV.MAV_CMD_DO_SET_MODE, (1, 4), MAV.MAV_RESULT_ACCEPTED),
+        (MAV.MAV_CMD_DO_SET_MODE, (1, 99), MAV.MAV_RESULT_FAILED),
+        (MAV.MAV_CMD_DO_SET_MODE, (1, 4.5), MAV.MAV_RESULT_FAILED),
+        (MAV.MAV_CMD_DO_SET_MODE, (0, 4), MAV.MAV_RESULT_DENIED),
+        (MAV.MAV_CMD_DO_SET_MODE, (math.nan, 4), MAV.MAV_RESULT_DENIED),
+        (MAV.MAV_CMD_NAV_LAND, (), MAV.MAV_RESULT_ACCEPTED),
+        (MAV.MAV_CMD_SET_MESSAGE_INTERVAL, (30, 100_000), MAV.MAV_RESULT_ACCEPTED),
+        (MAV.MAV_CMD_SET_MESSAGE_INTERVAL, (30, -1), MAV.MAV_RESULT_ACCEPTED),
+        (MAV.MAV_CMD_SET_MESSAGE_INTERVAL, (30, -7), MAV.MAV_RESULT_DENIED),
+        (MAV.MAV_CMD_SET_MESSAGE_INTERVAL, (9999, 100_000), MAV.MAV_RESULT_FAILED),
+        (MAV.MAV_CMD_SET_MESSAGE_INTERVAL, (253, 100_000), MAV.MAV_RESULT_FAILED),
+        (MAV.MAV_CMD_REQUEST_MESSAGE, (242,), MAV.MAV_RESULT_ACCEPTED),
+        (MAV.MAV_CMD_REQUEST_MESSAGE, (148,), MAV.MAV_RESULT_ACCEPTED),
+        (MAV.MAV_CMD_REQUEST_MESSAGE, (9999,), MAV.MAV_RESULT_FAILED),
+        (MAV.MAV_CMD_REQUEST_MESSAGE, (math.inf,), MAV.MAV_RESULT_FAILED),
+        (MAV.MAV_CMD_DO_FLIGHTTERMINATION, (1,), MAV.MAV_RESULT_UNSUPPORTED),
+        (31999, (), MAV.MAV_RESULT_UNSUPPORTED),
+    ],
+)
+def test_command_answers(
+    link: Link, command: int, params: tuple[float, ...], result: int
+) -> None:
+    ack = link.command(command, *params)
+    assert ack is not None
+    assert ack.command == command
+    assert ack.result == result
+    assert ack.target_system == 255
+    assert ack.target_component == 190
+
+
+def test_commands_for_others_get_silence(link: Link) -> None:
+    assert link.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1, target=SYSID + 1) is None
+    assert not link.ap.armed
+    link.send(link.client.command_long_encode(SYSID, 50, 400, 0, 1, 0, 0, 0, 0, 0, 0))
+    assert link.received() == []
+
+
+def test_broadcast_commands_are_answered(link: Link) -> None:
+    ack = link.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1, target=0)
+    assert ack.result == MAV.MAV_RESULT_ACCEPTED
+    assert link.ap.armed
+
+
+def test_set_mode_message_is_acked_as_do_set_mode(link: Link) -> None:
+    link.send(link.client.set_mode_encode(SYSID, 1, 4))
+    acks = [m for m in link.received() if m.get_type() == "COMMAND_ACK"]
+    assert [(a.command, a.result) for a in acks] == [
+        (MAV.MAV_CMD_DO_SET_MODE, MAV.MAV_RESULT_ACCEPTED)
+    ]
+    assert link.ap.mode == CopterMode.GUIDED
+    link.send(link.client.set_mode_encode(SYSID, 0, 5))
+    acks = [m for m in link.received() if m.get_type() == "COMMAND_ACK"]
+    assert acks[-1].result == MAV.MAV_RESULT_DENIED
+
+
+def test_command_int_is_served_like_command_long(link: Link) -> None:
+    link.send(
+        link.client.command_int_encode(
+            SYSID, 1, 0, MAV.MAV_CMD_DO_SET_MODE, 0, 0, 1, 5, 0, 0, 0, 0, 0
+        )
+    )
+    acks = [m for m in link.received() if m.get_type() == "COMMAND_ACK"]
+    assert acks[-1].result == MAV.MAV_RESULT_ACCEPTED
+    assert link.ap.mode == CopterMode.LOITER
+
+
+def test_arming_refusal_comes_with_a_prearm_text() -> None:
+    link = Link(ready=False)
+    try:
+        ack = link.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        assert ack.result == MAV.MAV_RESULT_FAILED
+        link.endpoint.send_telemetry(snapshot(0.0))
+        texts = [m.text for m in link.received() if m.get_type() == "STATUSTEXT"]
+        assert texts == ["PreArm: GPS 1: was not found"]
+    finally:
+        link.close()
+
+
+def test_velocity_targets_only_in_guided_and_armed(link: Link) -> None:
+    mask = 0x0DC7
+    target = link.client.set_position_target_local_ned_encode(
+        0, SYSID, 1, MAV.MAV_FRAME_LOCAL_NED, mask, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0
+    )
+    link.send(target)
+    assert link.ap._velocity_target is None
+    link.command(MAV.MAV_CMD_DO_SET_MODE, 1, 4)
+    link.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    link.send(target)
+    assert link.ap._velocity_target is not None
+    assert link.received() == []  # targets are never answered
+
+
+def test_garbage_and_unknown_frames_are_dropped(link: Link) -> None:
+    link.theirs.send(bytes(range(256)) * 8)
+    unknown = bytes([0xFD, 3, 0, 0, 0, 255, 190, 0xDE, 0xBC, 0x0A, 1, 2, 3, 0, 0])
+    link.theirs.send(unknown)
+    msgs = link.channel.receive()
+    assert msgs is not None
+    link.endpoint.handle(link.channel, msgs, 0.0)
+    assert link.received() == []
+    ack = link.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    assert ack.result == MAV.MAV_RESULT_ACCEPTED
+
+
+def test_a_closed_client_is_reported(link: Link) -> None:
+    link.theirs.close()
+    assert link.channel.receive() is None
+
+
+def test_schedule_defaults_and_requests() -> None:
+    schedule = StreamSchedule(0.0)
+    attitude = MAV.MAVLINK_MSG_ID_ATTITUDE
+    assert schedule.interval_s(attitude) == STREAMS[attitude] == 0.1
+    assert MAV.MAVLINK_MSG_ID_HOME_POSITION not in schedule.due(0.0)
+    sent = sum(attitude in schedule.due(0.02 * k) for k in range(1, 101))
+    assert sent == pytest.approx(20, abs=1)
+    assert schedule.set_interval(attitude, 500_000, 2.0)
+    sent = sum(attitude in schedule.due(2.0 + 0.02 * k) for k in range(1, 101))
+    assert sent == pytest.approx(4, abs=1)
+    assert schedule.set_interval(attitude, -1, 4.0)
+    assert not any(attitude in schedule.due(4.0 + 0.02 * k) for k in range(100))
+    assert schedule.set_interval(attitude, 0, 6.0)
+    assert schedule.interval_s(attitude) == 0.1
+    assert schedule.set_interval(attitude, 1, 6.0)  # 1 us: capped at the tick
+    assert schedule.interval_s(attitude) == pytest.approx(0.02)
+    assert not schedule.set_interval(9999, 0, 6.0)
+    assert not schedule.set_interval(attitude, math.nan, 6.0)
+    schedule.request_once(MAV.MAVLINK_MSG_ID_HOME_POSITION)
+    assert MAV.MAVLINK_MSG_ID_HOME_POSITION in schedule.due(6.0)
+    assert MAV.MAVLINK_MSG_ID_HOME_POSITION not in schedule.due(6.02)
+
+
+def test_telemetry_contents(link: Link) -> None:
+    link.command(MAV.MAV_CMD_DO_SET_MODE, 1, 4)
+    link.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    # The EKF origin was set at the first update, at the start point (0, 0, 0).
+    link.ap.update(estimate(3.0, 4.0, 2.0), 1.0, 0.02)
+    link.received()
+    link.endpoint.send_telemetry(snapshot(1.0))
+    msgs = {m.get_type(): m for m in link.received()}
+    hb = msgs["HEARTBEAT"]
+    assert (hb.type, hb.autopilot) == (
+        MAV.MAV_TYPE_QUADROTOR,
+        MAV.MAV_AUTOPILOT_ARDUPILOTMEGA,
+    )
+    assert hb.custom_mode == 4
+    assert hb.base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED
+    assert hb.get_srcSystem() == SYSID
+    assert hb.get_srcComponent() == 1
+    lp = msgs["LOCAL_POSITION_NED"]
+    assert (lp.x, lp.y, lp.z) == pytest.approx((4.0, 3.0, -2.0))
+    assert (lp.vx, lp.vy, lp.vz) == pytest.approx((2.0, 1.0, -0.5))
+    gp = msgs["GLOBAL_POSITION_INT"]
+    expected = enu_to_geodetic(ORIGIN, 3.0, 4.0, 2.0)
+    assert gp.lat == round(expected.lat_deg * 1e7)
+    assert gp.lon == round(expected.lon_deg * 1e7)
+    assert gp.alt == 402_000
+    assert gp.relative_alt == 2000
+    assert (gp.vx, gp.vy, gp.vz) == (200, 100, -50)
+    assert gp.hdg == round(math.degrees(0.3) * 100)
+    att = msgs["ATTITUDE"]
+    assert (att.roll, att.pitch, att.yaw) == pytest.approx((0.1, -0.2, 0.3))
+    assert msgs["GPS_RAW_INT"].fix_type == 3
+    assert msgs["GPS_RAW_INT"].satellites_visible >= 10
+    assert msgs["EKF_STATUS_REPORT"].flags & 16
+    sys_status = msgs["SYS_STATUS"]
+    assert sys_status.voltage_battery == 11_500
+    assert sys_status.current_battery == 1200
+    assert sys_status.battery_remaining == 80
+    battery = msgs["BATTERY_STATUS"]
+    assert battery.voltages[0] == 11_500
+    assert battery.current_consumed == 900
+    home = msgs["HOME_POSITION"]  # announced when set (at arming)
+    assert home.latitude == round(ORIGIN.lat_deg * 1e7)
+
+
+def test_no_position_before_the_ekf_has_one() -> None:
+    link = Link(ready=False)
+    try:
+        link.endpoint.send_telemetry(snapshot(0.0))
+        kinds = {m.get_type() for m in link.received()}
+        assert "HEARTBEAT" in kinds
+        assert "ATTITUDE" in kinds
+        assert not kinds & {
+            "LOCAL_POSITION_NED",
+            "GLOBAL_POSITION_INT",
+            "HOME_POSITION",
+        }
+    finally:
+        link.close()
+
+
+def test_autopilot_version_on_request(link: Link) -> None:
+    link.command(MAV.MAV_CMD_REQUEST_MESSAGE, MAV.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+    link.endpoint.send_telemetry(snapshot(0.5))
+    versions = [m for m in link.received() if m.get_type() == "AUTOPILOT_VERSION"]
+    assert len(versions) == 1
+    assert versions[0].capabilities & MAV.MAV_PROTOCOL_CAPABILITY_MAVLINK2
