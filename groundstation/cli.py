@@ -81,6 +81,13 @@ def _parser() -> argparse.ArgumentParser:
         help="run all simulated agents in one process",
     )
     demo.add_argument("--log-dir", type=Path, default=None)
+    demo.add_argument(
+        "--sim-world",
+        choices=["realistic", "ideal"],
+        default="realistic",
+        help="the simulated vehicles' world: wind, noisy sensors, battery "
+        "(realistic, default) or the bare model with perfect sensors (ideal)",
+    )
 
     bench = sub.add_parser("bench", help="benchmarks")
     bench.add_argument("what", choices=["planner"])
@@ -163,6 +170,7 @@ def _run_demo(args: argparse.Namespace) -> int:
             seed=args.seed,
             swarm_process=args.swarm_process,
             log_dir=args.log_dir,
+            sim_world=args.sim_world,
         )
     )
 

@@ -52,6 +52,8 @@ class DemoOptions:
     swarm_process: bool = False
     """Run all simulated agents in one process (``vehicle-agent --swarm N``)."""
     log_dir: Path | None = None
+    sim_world: str = "realistic"
+    """The agents' simulated world: ``realistic`` (wind, noisy sensors) or ``ideal``."""
 
 
 class _ApiServer:
@@ -89,6 +91,8 @@ def _agent_commands(opts: DemoOptions, router: str) -> list[tuple[str, list[str]
         "peer",
         "--connect",
         router,
+        "--sim-world",
+        opts.sim_world,
     ]
     exe = [sys.executable, "-m", "vehicle_agent"]
     if opts.swarm_process:
