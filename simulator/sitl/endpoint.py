@@ -17,7 +17,10 @@ What a client gets for what it sends, following ArduCopter:
   ``MAV_RESULT_UNSUPPORTED`` for a command the SITL does not implement;
 - SET_MODE: a COMMAND_ACK for MAV_CMD_DO_SET_MODE (ArduPilot does the same);
 - SET_POSITION_TARGET_LOCAL_NED, SET_ATTITUDE_TARGET: no answer; honoured only in
-  GUIDED and only for the masks :mod:`simulator.sitl.setpoints` decodes.
+  GUIDED and only for the masks :mod:`simulator.sitl.setpoints` decodes;
+- PARAM_REQUEST_LIST / _READ: PARAM_VALUE from :mod:`simulator.sitl.parameters`
+  (an unknown name: silence); PARAM_SET: the unchanged value (read-only);
+- MISSION_REQUEST_LIST: MISSION_COUNT 0 (the SITL flies no missions).
 
 A handler that raises is logged and the message dropped: one bad message must not
 bring down the other vehicles of the process. pymavlink is used here and in
@@ -37,6 +40,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from simulator.sitl.autopilot import FORCE_MAGIC, CopterAutopilot, MavResult
 from simulator.sitl.modes import FLAG_CUSTOM_MODE_ENABLED, CopterMode
+from simulator.sitl.parameters import Parameter
 from simulator.sitl.setpoints import decode_attitude_target, decode_velocity_target
 from simulator.sitl.telemetry import (
     REQUESTABLE,
@@ -168,6 +172,7 @@ class VehicleEndpoint:
         telemetry: its telemetry source.
         host: address to listen on.
         port: TCP port (5760 + 10 index by convention).
+        parameters: what PARAM_REQUEST_LIST and PARAM_REQUEST_READ return.
     """
 
     def __init__(
@@ -177,8 +182,11 @@ class VehicleEndpoint:
         telemetry: TelemetrySource,
         host: str,
         port: int,
+        parameters: list[Parameter] | None = None,
     ) -> None:
         self.system_id = system_id
+        self._params = list(parameters or [])
+        self._param_index = {p.name: k for k, p in enumerate(self._params)}
         self.autopilot = autopilot
         self.telemetry = telemetry
         self.channels: list[Channel] = []
@@ -202,6 +210,10 @@ class VehicleEndpoint:
             "SET_POSITION_TARGET_LOCAL_NED": self._on_position_target,
             "SET_ATTITUDE_TARGET": self._on_attitude_target,
             "REQUEST_DATA_STREAM": self._on_request_data_stream,
+            "PARAM_REQUEST_LIST": self._on_param_request_list,
+            "PARAM_REQUEST_READ": self._on_param_request_read,
+            "PARAM_SET": self._on_param_set,
+            "MISSION_REQUEST_LIST": self._on_mission_request_list,
         }
         self._commands: dict[
             int, Callable[[Channel, list[float], float], MavResult]
@@ -232,6 +244,8 @@ class VehicleEndpoint:
         sock.setblocking(False)
         sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         channel = Channel(sock, self.system_id, now_s)
+        # A new ground station learns where home is without asking.
+        channel.schedule.request_once(mavlink2.MAVLINK_MSG_ID_HOME_POSITION)
         self.channels.append(channel)
         _log.info("vehicle %d: client %s connected", self.system_id, channel.peer)
         return channel
@@ -370,6 +384,61 @@ class VehicleEndpoint:
         for group in groups:
             for msg_id in group:
                 channel.schedule.set_interval(msg_id, interval_us, now_s)
+
+    # -------------------------------------------------------------- parameters
+    def _send_param(self, channel: Channel, index: int) -> None:
+        p = self._params[index]
+        channel.send(
+            channel.mav.param_value_encode(
+                p.name.encode(), p.value, p.param_type, len(self._params), index
+            )
+        )
+
+    def _on_param_request_list(self, channel: Channel, msg: Any, now_s: float) -> None:
+        del now_s
+        if self._for_me(msg):
+            for index in range(len(self._params)):
+                self._send_param(channel, index)
+
+    @staticmethod
+    def _param_name(raw: Any) -> str:
+        if isinstance(raw, bytes):
+            raw = raw.decode("ascii", errors="replace")
+        return str(raw).rstrip("\x00")
+
+    def _on_param_request_read(self, channel: Channel, msg: Any, now_s: float) -> None:
+        del now_s
+        if not self._for_me(msg):
+            return
+        index = int(msg.param_index)
+        if index < 0:
+            index = self._param_index.get(self._param_name(msg.param_id), -1)
+        if 0 <= index < len(self._params):
+            self._send_param(channel, index)
+
+    def _on_param_set(self, channel: Channel, msg: Any, now_s: float) -> None:
+        del now_s
+        if not self._for_me(msg):
+            return
+        index = self._param_index.get(self._param_name(msg.param_id))
+        if index is not None:
+            # Read-only: the unchanged value tells the client the set did not take.
+            self._send_param(channel, index)
+
+    def _on_mission_request_list(
+        self, channel: Channel, msg: Any, now_s: float
+    ) -> None:
+        """No missions here: an empty list, so a GCS's mission download ends."""
+        del now_s
+        if self._for_me(msg):
+            channel.send(
+                channel.mav.mission_count_encode(
+                    msg.get_srcSystem(),
+                    msg.get_srcComponent(),
+                    0,
+                    int(getattr(msg, "mission_type", 0)),
+                )
+            )
 
     # ---------------------------------------------------------------- commands
     def _cmd_arm_disarm(

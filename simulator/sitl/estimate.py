@@ -20,11 +20,21 @@ import enum
 import math
 from dataclasses import dataclass
 
+from simulator.config import BatteryConfig
 from simulator.dynamics import PelicanSwarm
 from simulator.frames import yaw_enu_to_ned
 from simulator.sitl.control import NavEstimate, Vec3
+from simulator.vehicle import SensedState
 
-__all__ = ["BatteryReading", "BootConfig", "GpsFix", "SensorBoot", "read_estimate"]
+__all__ = [
+    "BatteryReading",
+    "BootConfig",
+    "GpsFix",
+    "SensorBoot",
+    "battery_reading",
+    "estimate_from_sensed",
+    "read_estimate",
+]
 
 
 class GpsFix(enum.IntEnum):
@@ -110,7 +120,11 @@ def read_estimate(swarm: PelicanSwarm, index: int, origin_enu_m: Vec3) -> NavEst
         index: vehicle index.
         origin_enu_m: the vehicle's local origin in the world's ENU frame [m].
     """
-    sensed = swarm.sensed(index)
+    return estimate_from_sensed(swarm.sensed(index), origin_enu_m)
+
+
+def estimate_from_sensed(sensed: SensedState, origin_enu_m: Vec3) -> NavEstimate:
+    """:func:`read_estimate` of an already read :class:`~simulator.SensedState`."""
     pos = sensed.position_enu_m
     vel = sensed.velocity_enu_mps
     rates = sensed.body_rates_radps
@@ -131,15 +145,21 @@ def read_estimate(swarm: PelicanSwarm, index: int, origin_enu_m: Vec3) -> NavEst
     )
 
 
-def read_battery(swarm: PelicanSwarm, index: int) -> BatteryReading:
-    """The battery monitor of vehicle ``index``."""
-    sensed = swarm.sensed(index)
-    battery = swarm.config.battery
-    capacity_mah = battery.capacity_c / 3.6
-    used = max(0.0, battery.initial_fraction - sensed.battery_fraction)
+def battery_reading(
+    sensed: SensedState, current_a: float, config: BatteryConfig
+) -> BatteryReading:
+    """The battery monitor's reading from a sensed state and the pack's current.
+
+    Args:
+        sensed: the vehicle's sensed state (voltage and charge).
+        current_a: its battery current [A].
+        config: the world's battery settings (capacity).
+    """
+    capacity_mah = config.capacity_c / 3.6
+    used = max(0.0, config.initial_fraction - sensed.battery_fraction)
     return BatteryReading(
         voltage_v=sensed.battery_voltage_v,
-        current_a=float(swarm.battery_currents_a()[index]),
+        current_a=current_a if config.enabled else math.nan,
         remaining=sensed.battery_fraction,
-        consumed_mah=used * capacity_mah if battery.enabled else math.nan,
+        consumed_mah=used * capacity_mah if config.enabled else math.nan,
     )

@@ -29,6 +29,8 @@ import selectors
 import threading
 import time
 
+import numpy as np
+
 from simulator.config import SimConfig
 from simulator.dynamics import PelicanSwarm
 from simulator.params import PelicanParams
@@ -36,8 +38,9 @@ from simulator.sitl.autopilot import CopterAutopilot
 from simulator.sitl.config import SitlConfig
 from simulator.sitl.control import Vec3
 from simulator.sitl.endpoint import Channel, VehicleEndpoint
-from simulator.sitl.estimate import SensorBoot, read_battery, read_estimate
+from simulator.sitl.estimate import SensorBoot, battery_reading, estimate_from_sensed
 from simulator.sitl.geodetic import enu_to_geodetic
+from simulator.sitl.parameters import parameters_for
 from simulator.sitl.telemetry import TelemetrySource, VehicleSnapshot
 
 __all__ = ["SitlServer"]
@@ -77,7 +80,7 @@ class SitlServer:
         self._origins: list[Vec3] = []
         self._autopilots: list[CopterAutopilot] = []
         self._endpoints: list[VehicleEndpoint] = []
-        self._throttles = [0.0] * config.vehicles
+        self._commands = np.zeros((config.vehicles, 4))
         yaw_enu = math.radians(90.0 - config.heading_deg)
         try:
             for i in range(config.vehicles):
@@ -93,7 +96,12 @@ class SitlServer:
                 )
                 geo = enu_to_geodetic(config.home, *origin)
                 endpoint = VehicleEndpoint(
-                    1 + i, ap, TelemetrySource(ap, geo), config.host, config.port(i)
+                    1 + i,
+                    ap,
+                    TelemetrySource(ap, geo),
+                    config.host,
+                    config.port(i),
+                    parameters_for(1 + i, config.autopilot),
                 )
                 self._autopilots.append(ap)
                 self._endpoints.append(endpoint)
@@ -134,6 +142,8 @@ class SitlServer:
         start_sim = self._swarm.time_s
         epoch = time.monotonic()
         ticks = 0
+        skipped = 0
+        warned_at = -math.inf
         while not stop.is_set():
             if duration_s is not None and self._swarm.time_s - start_sim >= duration_s:
                 break
@@ -143,7 +153,17 @@ class SitlServer:
             ticks += 1
             lag = time.monotonic() - (epoch + ticks * tick_wall_s)
             if lag > 0.25:
-                _log.warning("SITL loop %.0f ms behind real time; skipping", lag * 1e3)
+                # Drop the lost time rather than burst: clients see a stall, as
+                # from a busy autopilot, never a fast-forward.
+                skipped += 1
+                if time.monotonic() - warned_at > 10.0:
+                    _log.warning(
+                        "SITL loop %.0f ms behind real time; dropped the lag "
+                        "(%d times)",
+                        lag * 1e3,
+                        skipped,
+                    )
+                    warned_at = time.monotonic()
                 epoch += lag
 
     def _io_until(self, deadline: float) -> None:
@@ -199,24 +219,30 @@ class SitlServer:
     def _tick(self) -> None:
         swarm = self._swarm
         now = swarm.time_s
+        sensed = swarm.sensed_all()
         for i, ap in enumerate(self._autopilots):
-            est = read_estimate(swarm, i, self._origins[i])
+            est = estimate_from_sensed(sensed[i], self._origins[i])
             command = ap.update(est, now, self._dt_s)
-            swarm.set_command(i, command)
-            self._throttles[i] = command.throttle
+            self._commands[i] = command.as_tuple()
+        swarm.set_commands(self._commands)
         swarm.step(self._dt_s)
         for event in swarm.drain_events():
             _log.warning("simulation event: %s", event)
         now = swarm.time_s
+        currents = None
         for i, endpoint in enumerate(self._endpoints):
-            if not endpoint.channels and not endpoint.autopilot.armed:
+            if not endpoint.channels:
                 endpoint.autopilot.take_status_texts()
                 continue
+            if currents is None:
+                currents = swarm.battery_currents_a()
             snap = VehicleSnapshot(
                 now_s=now,
                 boot_s=self._boot_s,
-                throttle=self._throttles[i],
-                battery=read_battery(swarm, i),
+                throttle=float(self._commands[i, 2]),
+                battery=battery_reading(
+                    sensed[i], float(currents[i]), swarm.config.battery
+                ),
             )
             endpoint.send_telemetry(snap)
             for channel in list(endpoint.channels):

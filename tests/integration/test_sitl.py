@@ -277,7 +277,10 @@ def test_two_vehicles_take_off_fly_north_and_land(processes: Processes) -> None:
 
 
 def test_vehicle_stops_when_velocity_targets_stop(processes: Processes) -> None:
-    base = start_sitl(processes, 1)
+    # Calm air and perfect sensors: in the realistic world turbulence and the
+    # estimator's own error (about 0.2 m/s rms) keep a hovering vehicle's reported
+    # speed around 0.3 m/s, which would blur the 0.3 m/s stop criterion.
+    base = start_sitl(processes, 1, "--world", "ideal")
     gcs = GroundStation(base)
     try:
         gcs.wait_ready_after_refusal()
@@ -411,3 +414,36 @@ def test_gcs_failsafe_lands_when_heartbeats_stop(processes: Processes) -> None:
         assert gcs.height_m() < 1.0
     finally:
         gcs.close()
+
+
+def test_speed_up_keeps_timeouts_on_the_simulation_clock(processes: Processes) -> None:
+    base = start_sitl(processes, 1, "--speed", "4", "--world", "ideal")
+    gcs = GroundStation(base)
+    try:
+        gcs.pump(0.5)
+        wall0, boot0 = time.monotonic(), gcs.latest["ATTITUDE"].time_boot_ms
+        gcs.pump(2.0)
+        wall1, boot1 = time.monotonic(), gcs.latest["ATTITUDE"].time_boot_ms
+        assert (boot1 - boot0) / 1000.0 / (wall1 - wall0) == pytest.approx(
+            4.0, rel=0.15
+        )
+        gcs.wait(lambda: gcs.ready, 10, "readiness")
+        gcs.take_off(5.0)
+        gcs.stream_velocity(2.0, 0.0, 0.0, 1.5)
+        stopped_at = time.monotonic()
+        gcs.pump(0.5)  # 2 s of sim time: still flying the last target
+        assert gcs.speed_mps() > 1.5
+        gcs.wait(lambda: gcs.speed_mps() < 0.3, 3.0, "the vehicle to stop")
+        assert time.monotonic() - stopped_at > 0.75  # the 3 s guided timeout, / 4
+    finally:
+        gcs.close()
+
+
+def test_a_port_in_use_is_reported(processes: Processes) -> None:
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen(1)
+        port = taken.getsockname()[1]
+        proc = processes.start("sitl", "-m", "simulator.sitl", "--base-port", str(port))
+        assert proc.wait(30) == 1
+    assert "cannot listen" in processes.log("sitl")

@@ -21,6 +21,7 @@ from simulator.sitl.endpoint import Channel, VehicleEndpoint
 from simulator.sitl.estimate import BatteryReading, BootConfig, SensorBoot
 from simulator.sitl.geodetic import GeodeticPoint, enu_to_geodetic
 from simulator.sitl.modes import CopterMode
+from simulator.sitl.parameters import parameters_for
 from simulator.sitl.telemetry import (
     STREAMS,
     StreamSchedule,
@@ -65,7 +66,12 @@ class Link:
         )
         self.ap.update(estimate(0.0, 0.0, 0.0), 0.0, 0.02)
         self.endpoint = VehicleEndpoint(
-            SYSID, self.ap, TelemetrySource(self.ap, ORIGIN), "127.0.0.1", 0
+            SYSID,
+            self.ap,
+            TelemetrySource(self.ap, ORIGIN),
+            "127.0.0.1",
+            0,
+            parameters_for(SYSID, AutopilotConfig()),
         )
         self.ours, self.theirs = socket.socketpair()
         self.theirs.setblocking(False)
@@ -319,3 +325,38 @@ def test_autopilot_version_on_request(link: Link) -> None:
     versions = [m for m in link.received() if m.get_type() == "AUTOPILOT_VERSION"]
     assert len(versions) == 1
     assert versions[0].capabilities & MAV.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+
+
+def _params(link: Link) -> dict[str, Any]:
+    return {m.param_id: m for m in link.received() if m.get_type() == "PARAM_VALUE"}
+
+
+def test_parameter_list(link: Link) -> None:
+    link.send(link.client.param_request_list_encode(SYSID, 1))
+    params = _params(link)
+    assert params["SYSID_THISMAV"].param_value == SYSID
+    assert params["FS_GCS_TIMEOUT"].param_value == pytest.approx(5.0)
+    assert params["FS_GCS_ENABLE"].param_value == 5  # land
+    assert params["GUID_TIMEOUT"].param_value == pytest.approx(3.0)
+    counts = {m.param_count for m in params.values()}
+    assert counts == {len(params)}
+    assert sorted(m.param_index for m in params.values()) == list(range(len(params)))
+
+
+def test_parameter_read_and_read_only_set(link: Link) -> None:
+    link.send(link.client.param_request_read_encode(SYSID, 1, b"RTL_ALT", -1))
+    assert _params(link)["RTL_ALT"].param_value == 1500
+    link.send(link.client.param_request_read_encode(SYSID, 1, b"", 0))
+    assert len(_params(link)) == 1
+    link.send(link.client.param_request_read_encode(SYSID, 1, b"NO_SUCH_PARAM", -1))
+    assert link.received() == []
+    link.send(link.client.param_set_encode(SYSID, 1, b"FS_GCS_TIMEOUT", 99.0, 9))
+    assert _params(link)["FS_GCS_TIMEOUT"].param_value == pytest.approx(5.0)
+    link.send(link.client.param_set_encode(SYSID, 1, b"NO_SUCH_PARAM", 1.0, 9))
+    assert link.received() == []
+
+
+def test_mission_list_is_empty(link: Link) -> None:
+    link.send(link.client.mission_request_list_encode(SYSID, 1, 0))
+    counts = [m for m in link.received() if m.get_type() == "MISSION_COUNT"]
+    assert [(c.count, c.target_system) for c in counts] == [(0, 255)]
