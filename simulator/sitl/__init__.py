@@ -9,9 +9,12 @@ timeout, telemetry at requested rates, a GCS failsafe.
 
 Modules, from the wire in:
 
+- :mod:`~simulator.sitl.cli`: the command line (and the ``simulator sitl`` hook);
+- :mod:`~simulator.sitl.config`: the run's settings;
 - :mod:`~simulator.sitl.server`: the process loop (one thread: sockets + physics);
 - :mod:`~simulator.sitl.endpoint`: one vehicle's TCP clients and message dispatch;
 - :mod:`~simulator.sitl.telemetry`: message contents and stream rates;
+- :mod:`~simulator.sitl.parameters`: the read-only parameters GCSes fetch;
 - :mod:`~simulator.sitl.autopilot`: the ArduCopter behaviour (pure);
 - :mod:`~simulator.sitl.control`: its position/velocity/height controller (pure);
 - :mod:`~simulator.sitl.setpoints`, :mod:`~simulator.sitl.modes`,

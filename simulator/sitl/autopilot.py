@@ -14,8 +14,9 @@ The behaviour follows ArduCopter 4.x where the brief asks for it:
   ``PreArm:``/``Arm:`` STATUSTEXT; disarming in flight needs the force too;
 - MAV_CMD_NAV_TAKEOFF only armed, landed and in GUIDED, to a height above home;
 - GUIDED velocity targets stop the vehicle (zero velocity, then hold) when none has
-  come for ``guided_velocity_timeout_s`` (3 s, ``GUIDED_POSVEL_TIMEOUT_MS``),
-  attitude targets level it after ``guided_attitude_timeout_s`` (1 s);
+  come for ``guided_velocity_timeout_s``, attitude targets level it (zero climb
+  rate) after ``guided_attitude_timeout_s``: both 3 s, ArduCopter 4.1+'s
+  ``GUID_TIMEOUT`` (``ModeGuided::get_timeout_ms``);
 - the ground-station failsafe (``FS_GCS_ENABLE``, here "land"): once a GCS
   heartbeat has been seen, ``gcs_timeout_s`` without one while armed lands the
   vehicle (or disarms it if it is on the ground);
@@ -103,9 +104,10 @@ class AutopilotConfig:
     """Parameters of the simulated ArduCopter (ArduPilot names in the docs)."""
 
     guided_velocity_timeout_s: float = 3.0
-    """Velocity targets older than this stop the vehicle (``GUIDED_POSVEL_TIMEOUT``)."""
-    guided_attitude_timeout_s: float = 1.0
-    """Attitude targets older than this level it (``GUIDED_ATTITUDE_TIMEOUT``)."""
+    """Velocity targets older than this stop the vehicle (``GUID_TIMEOUT``) [s]."""
+    guided_attitude_timeout_s: float = 3.0
+    """Attitude targets older than this level it (``GUID_TIMEOUT`` too; ArduCopter
+    before 4.1 used a fixed 1 s) [s]."""
     gcs_failsafe: bool = True
     """Ground-station failsafe on (``FS_GCS_ENABLE``, action: land)."""
     gcs_timeout_s: float = 5.0

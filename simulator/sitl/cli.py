@@ -134,7 +134,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--guided-timeout",
         type=_positive_float,
         default=3.0,
-        help="s without velocity targets before GUIDED stops the vehicle",
+        help="GUID_TIMEOUT: s without velocity (attitude) targets before GUIDED "
+        "stops (levels) the vehicle",
     )
     parser.add_argument(
         "--land-speed", type=_positive_float, default=0.5, help="final descent m/s"
@@ -192,6 +193,7 @@ def config_from_args(args: argparse.Namespace) -> SitlConfig:
         ),
         autopilot=AutopilotConfig(
             guided_velocity_timeout_s=args.guided_timeout,
+            guided_attitude_timeout_s=args.guided_timeout,
             gcs_failsafe=not args.no_gcs_failsafe,
             gcs_timeout_s=args.gcs_timeout,
             land_speed_mps=args.land_speed,

@@ -222,8 +222,12 @@ class SitlServer:
         sensed = swarm.sensed_all()
         for i, ap in enumerate(self._autopilots):
             est = estimate_from_sensed(sensed[i], self._origins[i])
-            command = ap.update(est, now, self._dt_s)
-            self._commands[i] = command.as_tuple()
+            values = ap.update(est, now, self._dt_s).as_tuple()
+            if not all(math.isfinite(v) for v in values):
+                # A bug guard: one vehicle's bad numbers must not stop the world.
+                _log.error("system %d: non-finite command %s; idling", i + 1, values)
+                values = (0.0, 0.0, 0.0, 0.0)
+            self._commands[i] = values
         swarm.set_commands(self._commands)
         swarm.step(self._dt_s)
         for event in swarm.drain_events():
@@ -244,7 +248,12 @@ class SitlServer:
                     sensed[i], float(currents[i]), swarm.config.battery
                 ),
             )
-            endpoint.send_telemetry(snap)
+            try:
+                endpoint.send_telemetry(snap)
+            except Exception:
+                # A message that fails to pack is a bug to log, not a reason to
+                # take every other vehicle of the process down with it.
+                _log.exception("system %d: telemetry failed", i + 1)
             for channel in list(endpoint.channels):
                 self._flush(endpoint, channel)
 

@@ -199,7 +199,11 @@ def test_attitude_target_tilts_then_levels_after_its_timeout() -> None:
     assert est.pitch_rad == pytest.approx(-0.1, abs=0.02)
     assert f.position()[1] - start[1] > 2.0  # forward is north
     assert f.position()[2] == pytest.approx(start[2], abs=0.5)
-    f.run(2.0)
+    f.run(2.5)
+    est = f.ap.estimate
+    assert est is not None
+    assert est.pitch_rad == pytest.approx(-0.1, abs=0.02)  # within GUID_TIMEOUT
+    f.run(1.5)
     est = f.ap.estimate
     assert est is not None
     assert abs(est.pitch_rad) < 0.02

@@ -55,6 +55,7 @@ def test_options() -> None:
     assert not config.autopilot.gcs_failsafe
     assert config.autopilot.gcs_timeout_s == 2.5
     assert config.autopilot.guided_velocity_timeout_s == 1.5
+    assert config.autopilot.guided_attitude_timeout_s == 1.5
     assert config.speed == 4.0
     assert config.boot.gps_fix_s == 0.0
 

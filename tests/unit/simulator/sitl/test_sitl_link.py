@@ -360,3 +360,78 @@ def test_mission_list_is_empty(link: Link) -> None:
     link.send(link.client.mission_request_list_encode(SYSID, 1, 0))
     counts = [m for m in link.received() if m.get_type() == "MISSION_COUNT"]
     assert [(c.count, c.target_system) for c in counts] == [(0, 255)]
+
+
+EXTREMES = [math.nan, math.inf, -math.inf, 1e38, -1e38, -1.0, 0.5, 3e9]
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        MAV.MAV_CMD_COMPONENT_ARM_DISARM,
+        MAV.MAV_CMD_NAV_TAKEOFF,
+        MAV.MAV_CMD_DO_SET_MODE,
+        MAV.MAV_CMD_NAV_LAND,
+        MAV.MAV_CMD_NAV_RETURN_TO_LAUNCH,
+        MAV.MAV_CMD_SET_MESSAGE_INTERVAL,
+        MAV.MAV_CMD_REQUEST_MESSAGE,
+        MAV.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+    ],
+)
+def test_extreme_parameters_are_answered_never_raised(
+    link: Link, command: int, caplog: pytest.LogCaptureFixture
+) -> None:
+    for value in EXTREMES:
+        ack = link.command(command, *[value] * 7)
+        assert ack is not None
+        assert ack.result in {
+            MAV.MAV_RESULT_ACCEPTED,
+            MAV.MAV_RESULT_DENIED,
+            MAV.MAV_RESULT_UNSUPPORTED,
+            MAV.MAV_RESULT_FAILED,
+        }
+    link.endpoint.send_telemetry(snapshot(1.0))
+    link.received()
+    assert not [r for r in caplog.records if r.levelname == "ERROR"]
+
+
+def test_extreme_targets_are_dropped(
+    link: Link, caplog: pytest.LogCaptureFixture
+) -> None:
+    link.command(MAV.MAV_CMD_DO_SET_MODE, 1, 4)
+    link.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    for value in EXTREMES:
+        link.send(
+            link.client.set_position_target_local_ned_encode(
+                0,
+                SYSID,
+                1,
+                1,
+                0x0DC7,
+                0,
+                0,
+                0,
+                value,
+                value,
+                value,
+                0,
+                0,
+                0,
+                value,
+                value,
+            )
+        )
+        link.send(
+            link.client.set_attitude_target_encode(
+                0, SYSID, 1, 0, [value, 0, 0, 0], 0, 0, value, value
+            )
+        )
+    for mask in range(0, 4096, 7):
+        link.send(
+            link.client.set_position_target_local_ned_encode(
+                0, SYSID, 1, mask % 22, mask, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0
+            )
+        )
+    link.ap.update(estimate(0.0, 0.0, 0.0), 0.04, 0.02)
+    assert link.received() == []
+    assert not [r for r in caplog.records if r.levelname == "ERROR"]
