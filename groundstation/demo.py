@@ -123,7 +123,7 @@ def _agent_commands(opts: DemoOptions, router: str) -> list[tuple[str, list[str]
                 *common,
                 f"--start-enu={east:.3f},{north:.3f}",
                 "--seed",
-                str(opts.seed + i),
+                str(opts.seed),
             ],
         )
         for i, (east, north) in enumerate(layout)

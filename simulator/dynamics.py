@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -86,9 +87,14 @@ class PelicanSwarm:
             ``SimConfig.ideal()``: calm air, perfect sensors, an endless battery and
             no collisions, the behaviour of the first simulator API, which callers
             written against it keep until they pass a config.
+        vehicle_keys: one key per vehicle naming its own random stream (default
+            ``0 .. n-1``). The world's streams (wind direction, GPS common-mode
+            error) depend on ``seed`` only, so separate processes that share a
+            seed but use distinct keys fly distinct vehicles in the same world.
 
     Raises:
-        ValueError: for a non-positive vehicle count or rate.
+        ValueError: for a non-positive vehicle count or rate, or vehicle keys
+            that are not ``num_vehicles`` distinct non-negative integers.
     """
 
     def __init__(
@@ -99,6 +105,7 @@ class PelicanSwarm:
         seed: int = 0,
         process_noise: bool = True,
         config: SimConfig | None = None,
+        vehicle_keys: Sequence[int] | None = None,
     ) -> None:
         if num_vehicles < 1:
             raise ValueError(f"num_vehicles must be >= 1, got {num_vehicles}")
@@ -154,7 +161,16 @@ class PelicanSwarm:
         self._depleted = np.zeros(n, dtype=np.bool_)
         self._specific_force = np.zeros((n, 3))
         self._specific_force[:, 2] = -p.gravity_mps2
-        seeds = [np.random.SeedSequence(self._seed, spawn_key=(i,)) for i in range(n)]
+        keys = (
+            list(range(n)) if vehicle_keys is None else [int(k) for k in vehicle_keys]
+        )
+        if (
+            len(keys) != n
+            or len(set(keys)) != n
+            or not all(0 <= k < _WORLD_SPAWN_KEY for k in keys)
+        ):
+            raise ValueError("vehicle_keys: one distinct key in [0, 2**32) per vehicle")
+        seeds = [np.random.SeedSequence(self._seed, spawn_key=(k,)) for k in keys]
         seeds.append(
             np.random.SeedSequence(self._seed, spawn_key=(_WORLD_SPAWN_KEY + 1,))
         )

@@ -87,7 +87,11 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         help="start heading, degrees counter-clockwise from east",
     )
-    p.add_argument("--seed", type=int, help="simulator seed")
+    p.add_argument(
+        "--seed",
+        type=int,
+        help="seed of the simulated world, shared by all agents of a mission (0)",
+    )
     p.add_argument(
         "--swarm",
         type=int,
@@ -171,6 +175,7 @@ def run(settings: AgentSettings) -> int:
         starts,
         [math.radians(settings.yaw_deg)] * len(ids),
         seed=settings.seed,
+        vehicle_ids=ids,
         process_noise=settings.process_noise,
         time_scale=settings.time_scale,
         realistic=settings.sim_world == "realistic",

@@ -197,7 +197,9 @@ def step(
     te, tn = _finite(target.velocity_enu_mps[0]), _finite(target.velocity_enu_mps[1])
     speed = math.hypot(te, tn)
     if speed > gains.max_speed_mps:
-        te, tn = te * gains.max_speed_mps / speed, tn * gains.max_speed_mps / speed
+        # Scale factor first: te * max_speed could overflow for huge targets.
+        scale = gains.max_speed_mps / speed
+        te, tn = te * scale, tn * scale
 
     # World-frame velocity integrator, clamped so its tilt stays within its limit.
     ie, in_ = memory.velocity_integral_enu_m

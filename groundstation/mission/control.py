@@ -412,13 +412,15 @@ class MissionControl:
         members: list[str] = []
         vehicle_states: list[VehicleState] = []
         ages_s: list[float] = []
-        wall_s = time.time()
         for vehicle_id in mission.vehicles:
             state = self._fresh(states, vehicle_id, now_s)
             if state is not None and state.mode in _FLYING:
                 members.append(vehicle_id)
                 vehicle_states.append(state)
-                ages_s.append(min(max(wall_s - state.stamp_s, 0.0), 0.3))
+                # Age on this process's own clock (arrival time), so that clock
+                # offsets between machines never enter the compensation.
+                age_s = now_s - states[vehicle_id].received_monotonic_s
+                ages_s.append(min(max(age_s, 0.0), 0.3))
         if not members:
             return None
         if tuple(members) != self._planner_members or self._planner is None:

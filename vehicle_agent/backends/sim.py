@@ -12,10 +12,16 @@ agent flies on them; until then on the truth.
 """
 
 import threading
+import zlib
 from collections.abc import Sequence
 
 import simulator
 from vehicle_agent.vehicle import AttitudeCommand, VehicleReading
+
+
+def vehicle_key(vehicle_id: str) -> int:
+    """A stable key in [0, 2**32) naming a vehicle's random streams."""
+    return zlib.crc32(vehicle_id.encode())
 
 
 class SimWorld:
@@ -24,7 +30,11 @@ class SimWorld:
     Args:
         start_enu_m: each vehicle's start (east, north) [m]; the count of vehicles.
         yaws_enu_rad: each vehicle's start heading [rad]; 0 (east) if empty.
-        seed: seed of the simulator's random streams.
+        seed: seed of the simulated world (wind, GPS common-mode error): agents
+            in separate processes that share it fly in the same world.
+        vehicle_ids: names of the vehicles; each one's own random streams
+            (process noise, turbulence, receiver noise) are keyed by its id, so a
+            vehicle flies the same whichever process or swarm it is part of.
         process_noise: the spec's process noise on (True) or off.
         rate_hz: the simulator's internal step rate [Hz].
         time_scale: simulated seconds per loop second (1 is real time).
@@ -38,6 +48,7 @@ class SimWorld:
         yaws_enu_rad: Sequence[float] = (),
         *,
         seed: int = 0,
+        vehicle_ids: Sequence[str] = (),
         process_noise: bool = True,
         rate_hz: float = 200.0,
         time_scale: float = 1.0,
@@ -47,6 +58,8 @@ class SimWorld:
             raise ValueError("a world needs at least one vehicle")
         if yaws_enu_rad and len(yaws_enu_rad) != len(start_enu_m):
             raise ValueError("one yaw per vehicle, or none")
+        if vehicle_ids and len(vehicle_ids) != len(start_enu_m):
+            raise ValueError("one vehicle id per vehicle, or none")
         if not time_scale > 0.0:
             raise ValueError("time_scale must be > 0")
         self.time_scale = time_scale
@@ -56,6 +69,7 @@ class SimWorld:
             params=simulator.PelicanParams(),
             rate_hz=rate_hz,
             seed=seed,
+            vehicle_keys=[vehicle_key(v) for v in vehicle_ids] if vehicle_ids else None,
             process_noise=process_noise,
             config=simulator.SimConfig() if realistic else simulator.SimConfig.ideal(),
         )

@@ -1,0 +1,253 @@
+"""The whole system in one process on virtual time: the closed loop without Zenoh.
+
+The real mission control (lifecycle, 15 Hz planning, latency compensation, speed
+cut) drives the real vehicle agents (failsafes, velocity-height PID at 50 Hz),
+which fly the simulator's Pelicans at 200 Hz, in whatever world is asked for. Only
+the network is replaced, by an in-memory bus with the agents' 25 Hz state rate.
+Time is virtual, so a 90 s flight of ten vehicles takes as long as its arithmetic,
+and the result is a deterministic function of the seeds: this is how planner and
+controller settings are compared on the real vehicles, and what ``groundstation
+bench flight`` reports.
+"""
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from groundstation import metrics
+from groundstation.mission.control import MissionControl, PlannerFactory
+from groundstation.mission.control import default_planner_factory as _default
+from groundstation.planner.scenarios import takeoff_layout_m
+from groundstation.protocol import (
+    Command,
+    CommandReply,
+    Event,
+    FlightMode,
+    Keys,
+    Message,
+    MissionPhase,
+    Setpoint,
+    VehicleState,
+)
+from groundstation.protocol.inbox import Received
+from vehicle_agent.agent import VehicleAgent
+from vehicle_agent.backends.sim import SimWorld
+
+AGENT_RATE_HZ = 50.0
+PLANNER_RATE_HZ = 15.0
+
+
+class _VirtualClock:
+    """One virtual time read by both the agents' and mission control's clocks."""
+
+    def __init__(self) -> None:
+        self.now_s = 0.0
+
+    def monotonic_s(self) -> float:
+        return self.now_s
+
+    def wall_s(self) -> float:
+        return 1.7e9 + self.now_s
+
+
+class _Link:
+    """An agent's in-memory link: setpoints in, states and events to the bus."""
+
+    def __init__(self, vehicle_id: str, bus: "_Bus") -> None:
+        self.vehicle_id = vehicle_id
+        self.bus = bus
+        self.latest: Received[Setpoint] | None = None
+
+    def latest_setpoint(self) -> Received[Setpoint] | None:
+        return self.latest
+
+    def setpoint_decode_rejections(self) -> int:
+        return 0
+
+    def planner_lost_since_s(self) -> float | None:
+        return None
+
+    def publish_state(self, state: VehicleState) -> None:
+        self.bus.states[self.vehicle_id] = Received(state, self.bus.clock.now_s)
+
+    def publish_event(self, event: Event) -> None:
+        self.bus.event_log.append(event)
+
+
+class _Bus:
+    """The MissionBus of mission control, wired straight to the agents."""
+
+    def __init__(self, clock: _VirtualClock) -> None:
+        self.keys = Keys()
+        self.clock = clock
+        self.agents: dict[str, VehicleAgent] = {}
+        self.links: dict[str, _Link] = {}
+        self.states: dict[str, Received[VehicleState]] = {}
+        self.event_log: list[Event] = []
+
+    def alive_vehicles(self) -> list[str]:
+        return sorted(self.agents)
+
+    def latest_states(self) -> dict[str, Received[VehicleState]]:
+        return dict(self.states)
+
+    def put(self, key: str, message: Message) -> None:
+        if isinstance(message, Setpoint):
+            link = self.links.get(message.vehicle_id)
+            if link is not None:
+                link.latest = Received(message, self.clock.now_s)
+
+    def send_command(self, command: Command, timeout_s: float = 2.0) -> CommandReply:
+        return self.agents[command.vehicle_id].handle_command(command)
+
+    def events(self) -> list[Event]:
+        return list(self.event_log)
+
+
+class _ImmediatePool:
+    """Runs mission control's command submissions at once (virtual time)."""
+
+    def submit(self, fn: Callable[..., Any], *args: Any) -> Any:
+        import concurrent.futures
+
+        future: concurrent.futures.Future[Any] = concurrent.futures.Future()
+        try:
+            future.set_result(fn(*args))
+        except Exception as exc:
+            future.set_exception(exc)
+        return future
+
+    def shutdown(self, wait: bool = True, cancel_futures: bool = False) -> None:
+        """Nothing runs in the background."""
+
+
+@dataclass(frozen=True)
+class FlightResult:
+    num_vehicles: int
+    seed: int
+    realistic: bool
+    running_s: float
+    metrics: dict[str, float]
+    replan_ms_p50: float
+    ess_median: float
+    failsafe_events: int
+    wall_s: float
+    positions_m: np.ndarray = field(repr=False)
+    """(T, M, 2) positions at each planner tick while running."""
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "num_vehicles": self.num_vehicles,
+            "seed": self.seed,
+            "realistic": self.realistic,
+            "running_s": self.running_s,
+            **self.metrics,
+            "replan_ms_p50": self.replan_ms_p50,
+            "ess_median": self.ess_median,
+            "failsafe_events": self.failsafe_events,
+            "wall_s": self.wall_s,
+        }
+
+
+def fly(
+    num_vehicles: int = 10,
+    duration_s: float = 90.0,
+    seed: int = 0,
+    realistic: bool = True,
+    scenario: str = "holding",
+    parameters: dict[str, float] | None = None,
+    planner_factory: PlannerFactory = _default,
+    window_s: float = 20.0,
+) -> FlightResult:
+    """Take off, run ``scenario`` for ``duration_s`` of virtual time, report.
+
+    Args:
+        num_vehicles: M, flown by M real agents over one simulated world.
+        duration_s: seconds of running mission after every vehicle is at height.
+        seed: seeds the simulated world (wind, sensors, process noise).
+        realistic: the full simulated world, or the ideal model.
+        window_s: the ring metrics' window at the end of the run [s].
+    """
+    started = time.perf_counter()
+    vclock = _VirtualClock()
+    bus = _Bus(vclock)
+    layout = takeoff_layout_m(num_vehicles)
+    ids = [f"uav-{i + 1:02d}" for i in range(num_vehicles)]
+    world = SimWorld(
+        [(float(e), float(n)) for e, n in layout],
+        seed=seed,
+        vehicle_ids=ids,
+        realistic=realistic,
+    )
+    for i, vehicle_id in enumerate(ids):
+        link = _Link(vehicle_id, bus)
+        bus.links[vehicle_id] = link
+        bus.agents[vehicle_id] = VehicleAgent(
+            vehicle_id, world.backend(i), link, vclock
+        )
+    control = MissionControl(
+        bus, 1.0 / PLANNER_RATE_HZ, planner_factory=planner_factory
+    )
+    control._pool = _ImmediatePool()  # type: ignore[assignment]
+    dt_s = 1.0 / AGENT_RATE_HZ
+    next_plan_s = 0.0
+    ess: list[float] = []
+    try:
+        for agent in bus.agents.values():
+            agent.tick()
+        world.advance(dt_s)
+        control.start(scenario, parameters or {}, None, 0.0)
+        step = 0
+        running_since: float | None = None
+        while True:
+            vclock.now_s = step * dt_s
+            for agent in bus.agents.values():
+                agent.tick()
+            # The planner ticks on its own 15 Hz grid, at the first agent tick
+            # at or after each slot (as a 15 Hz loop beside a 50 Hz one would).
+            if vclock.now_s >= next_plan_s - 1e-9:
+                next_plan_s += 1.0 / PLANNER_RATE_HZ
+                report = control.tick(vclock.now_s)
+                if report is not None:
+                    ess.append(report.ess)
+            mission = control.current()
+            if mission is None:
+                raise RuntimeError("the mission ended early")
+            if mission.phase == MissionPhase.LANDING:
+                raise RuntimeError(f"the mission aborted: {mission.reason}")
+            if mission.phase == MissionPhase.RUNNING and running_since is None:
+                running_since = vclock.now_s
+            if running_since is not None and vclock.now_s - running_since >= duration_s:
+                break
+            if vclock.now_s > duration_s + 120.0:
+                raise RuntimeError("take-off never completed")
+            world.advance(dt_s)
+            step += 1
+    finally:
+        control.close()
+    run = control.recorder.snapshot()
+    window = run.times_s >= run.times_s[-1] - window_s
+    ring = dict(metrics.ring_metrics(run.positions_m[window]))
+    ring["min_separation_m"] = metrics.min_separation_m(run.positions_m)
+    failsafes = [e for e in bus.event_log if e.failsafe is not None]
+    modes = {a.mode for a in bus.agents.values()}
+    if modes - {FlightMode.TRACKING}:
+        ring["not_tracking_at_end"] = float(
+            sum(a.mode != FlightMode.TRACKING for a in bus.agents.values())
+        )
+    return FlightResult(
+        num_vehicles=num_vehicles,
+        seed=seed,
+        realistic=realistic,
+        running_s=float(run.times_s[-1] - run.times_s[0]),
+        metrics=ring,
+        replan_ms_p50=float(np.median(run.replan_ms)),
+        ess_median=float(np.median(ess)) if ess else math.nan,
+        failsafe_events=len(failsafes),
+        wall_s=time.perf_counter() - started,
+        positions_m=run.positions_m,
+    )
