@@ -447,3 +447,30 @@ def test_a_port_in_use_is_reported(processes: Processes) -> None:
         proc = processes.start("sitl", "-m", "simulator.sitl", "--base-port", str(port))
         assert proc.wait(30) == 1
     assert "cannot listen" in processes.log("sitl")
+
+
+def test_attitude_targets_fly_the_vehicle(processes: Processes) -> None:
+    # Calm air: with attitude targets nothing holds the position, so in the
+    # realistic world the wind's drift would swamp what the tilt does.
+    base = start_sitl(processes, 1, "--world", "ideal")
+    gcs = GroundStation(base)
+    try:
+        gcs.wait(lambda: gcs.ready, 20, "readiness")
+        gcs.take_off(4.0)
+        start_north, start_height = gcs.north_m(), gcs.height_m()
+        # Nose down 0.1 rad, heading north, thrust 0.5 (ArduCopter: hold height);
+        # the attitude, thrust and body-rate fields are used, rates ignored.
+        half = -0.05
+        q = [math.cos(half), 0.0, math.sin(half), 0.0]
+        mask = 0b0000_0111
+        end = time.monotonic() + 3.0
+        while time.monotonic() < end:
+            gcs.m.mav.set_attitude_target_send(
+                0, gcs.m.target_system, 1, mask, q, 0, 0, 0, 0.5
+            )
+            gcs.pump(0.1)
+        assert gcs.latest["ATTITUDE"].pitch == pytest.approx(-0.1, abs=0.03)
+        assert gcs.north_m() - start_north > 2.0
+        assert gcs.height_m() == pytest.approx(start_height, abs=1.0)
+    finally:
+        gcs.close()

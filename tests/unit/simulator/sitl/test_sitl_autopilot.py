@@ -285,3 +285,15 @@ def test_rtl_climbs_returns_and_lands_at_home() -> None:
     home = f.ap.home_enu_m
     assert home is not None
     assert math.dist(f.position()[:2], home[:2]) < 1.0
+
+
+def test_gcs_failsafe_on_the_ground_disarms() -> None:
+    f = Flight(AutopilotConfig(gcs_timeout_s=2.0, disarm_delay_s=0.0))
+    f.run(2.0)
+    f.ap.gcs_heartbeat(f.now)
+    assert f.ap.set_mode(CopterMode.GUIDED, f.now) == MavResult.ACCEPTED
+    assert f.ap.arm(f.now) == MavResult.ACCEPTED
+    f.run(2.5)
+    assert not f.ap.armed
+    assert f.ap.mode == CopterMode.GUIDED
+    assert "GCS Failsafe" in f.texts
