@@ -89,7 +89,7 @@ def test_ring_then_planner_killed(router_locator, processes):
             router_locator,
             f"--start-enu={layout[i][0]:.2f},{layout[i][1]:.2f}",
             "--seed",
-            str(i),
+            "0",
         )
     planner = processes.start(
         "groundstation",
