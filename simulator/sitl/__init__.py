@@ -18,7 +18,8 @@ Modules, from the wire in:
 - :mod:`~simulator.sitl.autopilot`: the ArduCopter behaviour (pure);
 - :mod:`~simulator.sitl.control`: its position/velocity/height controller (pure);
 - :mod:`~simulator.sitl.setpoints`, :mod:`~simulator.sitl.modes`,
-  :mod:`~simulator.sitl.geodetic`: decoding tables and conversions (leaves);
+  :mod:`~simulator.sitl.wire`, :mod:`~simulator.sitl.geodetic`: decoding tables,
+  MAVLink values and conversions (leaves);
 - :mod:`~simulator.sitl.estimate`: the one place that reads the simulated world.
 
 Like the rest of ``simulator``, nothing of the project is imported; pymavlink is

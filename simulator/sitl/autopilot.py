@@ -35,123 +35,20 @@ from __future__ import annotations
 import enum
 import logging
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 from simulator.params import PelicanParams
-from simulator.sitl.control import (
-    ControllerGains,
-    FlightController,
-    FlightLimits,
-    NavEstimate,
-    Vec3,
-)
+from simulator.sitl.config import AutopilotConfig
+from simulator.sitl.control import FlightController, NavEstimate, Vec3
 from simulator.sitl.estimate import GpsFix, SensorBoot
 from simulator.sitl.modes import MODE_TRAITS, CopterMode, mode_from_number
 from simulator.sitl.setpoints import AttitudeTarget, VelocityTarget
+from simulator.sitl.wire import MavResult, Severity, StatusText, SystemStatus
 from simulator.vehicle import AttitudeCommand
 
-__all__ = [
-    "AutopilotConfig",
-    "CopterAutopilot",
-    "MavResult",
-    "Severity",
-    "StatusText",
-]
+__all__ = ["CopterAutopilot"]
 
 _log = logging.getLogger(__name__)
-
-FORCE_MAGIC = 21196.0
-"""ArduPilot's "force" value for param2 of MAV_CMD_COMPONENT_ARM_DISARM."""
-
-
-class MavResult(enum.IntEnum):
-    """MAV_RESULT values (MAVLink common.xml)."""
-
-    ACCEPTED = 0
-    TEMPORARILY_REJECTED = 1
-    DENIED = 2
-    UNSUPPORTED = 3
-    FAILED = 4
-
-
-class Severity(enum.IntEnum):
-    """MAV_SEVERITY values (MAVLink common.xml)."""
-
-    CRITICAL = 2
-    WARNING = 4
-    NOTICE = 5
-    INFO = 6
-
-
-class SystemStatus(enum.IntEnum):
-    """MAV_STATE values reported in the HEARTBEAT."""
-
-    STANDBY = 3
-    ACTIVE = 4
-    CRITICAL = 5
-
-
-@dataclass(frozen=True)
-class StatusText:
-    """A STATUSTEXT to broadcast."""
-
-    severity: Severity
-    text: str
-
-
-@dataclass(frozen=True)
-class AutopilotConfig:
-    """Parameters of the simulated ArduCopter (ArduPilot names in the docs)."""
-
-    guided_velocity_timeout_s: float = 3.0
-    """Velocity targets older than this stop the vehicle (``GUID_TIMEOUT``) [s]."""
-    guided_attitude_timeout_s: float = 3.0
-    """Attitude targets older than this level it (``GUID_TIMEOUT`` too; ArduCopter
-    before 4.1 used a fixed 1 s) [s]."""
-    gcs_failsafe: bool = True
-    """Ground-station failsafe on (``FS_GCS_ENABLE``, action: land)."""
-    gcs_timeout_s: float = 5.0
-    """GCS heartbeat silence that triggers it (``FS_GCS_TIMEOUT``) [s]."""
-    disarm_delay_s: float = 10.0
-    """Armed on the ground without taking off: disarm after this (``DISARM_DELAY``)."""
-    land_speed_mps: float = 0.5
-    """Final descent rate (``LAND_SPEED``) [m/s]."""
-    land_speed_high_mps: float = 1.5
-    """Descent rate above ``land_alt_low_m`` (``LAND_SPEED_HIGH``) [m/s]."""
-    land_alt_low_m: float = 10.0
-    """Height below which LAND slows to ``land_speed_mps`` (``LAND_ALT_LOW``) [m]."""
-    land_detect_s: float = 1.0
-    """Time on the ground before the land detector fires [s]."""
-    rtl_alt_m: float = 15.0
-    """RTL return height above home (``RTL_ALT``) [m]."""
-    rtl_speed_mps: float = 5.0
-    """RTL horizontal speed (``RTL_SPEED``) [m/s]."""
-    takeoff_speed_mps: float = 2.5
-    """Take-off climb rate (``PILOT_TKOFF``/``WPNAV_SPEED_UP``) [m/s]."""
-    max_altitude_m: float = 120.0
-    """Take-off heights above this are refused (a fence ceiling) [m]."""
-    limits: FlightLimits = field(default_factory=FlightLimits)
-    """Speeds, accelerations and lean of the flight controller."""
-    gains: ControllerGains = field(default_factory=ControllerGains)
-    """Gains of the flight controller."""
-
-    def __post_init__(self) -> None:
-        for name in (
-            "guided_velocity_timeout_s",
-            "guided_attitude_timeout_s",
-            "gcs_timeout_s",
-            "land_speed_mps",
-            "land_speed_high_mps",
-            "land_detect_s",
-            "rtl_speed_mps",
-            "takeoff_speed_mps",
-            "max_altitude_m",
-        ):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"AutopilotConfig.{name} must be > 0, got {value}")
-        if not self.disarm_delay_s >= 0.0 or not self.rtl_alt_m >= 0.0:
-            raise ValueError("disarm_delay_s and rtl_alt_m must be >= 0")
 
 
 class _Guidance(enum.Enum):

@@ -22,8 +22,7 @@ from collections.abc import Sequence
 from types import FrameType
 from typing import Any
 
-from simulator.sitl.autopilot import AutopilotConfig
-from simulator.sitl.config import DEFAULT_HOME, SitlConfig
+from simulator.sitl.config import DEFAULT_HOME, AutopilotConfig, SitlConfig
 from simulator.sitl.estimate import BootConfig
 from simulator.sitl.geodetic import GeodeticPoint
 

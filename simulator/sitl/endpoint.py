@@ -38,7 +38,7 @@ from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from simulator.sitl.autopilot import FORCE_MAGIC, CopterAutopilot, MavResult
+from simulator.sitl.autopilot import CopterAutopilot
 from simulator.sitl.modes import FLAG_CUSTOM_MODE_ENABLED, CopterMode
 from simulator.sitl.parameters import Parameter
 from simulator.sitl.setpoints import decode_attitude_target, decode_velocity_target
@@ -48,6 +48,7 @@ from simulator.sitl.telemetry import (
     TelemetrySource,
     VehicleSnapshot,
 )
+from simulator.sitl.wire import FORCE_MAGIC, MavResult
 
 __all__ = ["Channel", "VehicleEndpoint"]
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from simulator.sitl.autopilot import AutopilotConfig
+from simulator.sitl.config import AutopilotConfig
 
 __all__ = ["PARAM_INT32", "PARAM_REAL32", "Parameter", "parameters_for"]
 

@@ -13,10 +13,12 @@ from collections.abc import Callable
 import pytest
 
 from simulator import PelicanSwarm
-from simulator.sitl.autopilot import AutopilotConfig, CopterAutopilot, MavResult
+from simulator.sitl.autopilot import CopterAutopilot
+from simulator.sitl.config import AutopilotConfig
 from simulator.sitl.estimate import BootConfig, SensorBoot, read_estimate
 from simulator.sitl.modes import CopterMode
 from simulator.sitl.setpoints import AttitudeTarget, VelocityTarget
+from simulator.sitl.wire import MavResult
 
 DT_S = 0.02
 

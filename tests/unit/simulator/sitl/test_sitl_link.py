@@ -15,7 +15,8 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from simulator.params import PelicanParams
-from simulator.sitl.autopilot import AutopilotConfig, CopterAutopilot
+from simulator.sitl.autopilot import CopterAutopilot
+from simulator.sitl.config import AutopilotConfig
 from simulator.sitl.control import NavEstimate
 from simulator.sitl.endpoint import Channel, VehicleEndpoint
 from simulator.sitl.estimate import BatteryReading, BootConfig, SensorBoot

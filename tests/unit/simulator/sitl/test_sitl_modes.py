@@ -60,3 +60,14 @@ def test_base_mode_flags() -> None:
     guided = base_mode_flags(CopterMode.GUIDED, armed=True)
     assert guided & MAV.MAV_MODE_FLAG_SAFETY_ARMED
     assert guided & MAV.MAV_MODE_FLAG_GUIDED_ENABLED
+
+
+def test_mirrored_mavlink_values_match_pymavlink() -> None:
+    from simulator.sitl.wire import MavResult, Severity, SystemStatus
+
+    for result in MavResult:
+        assert getattr(MAV, f"MAV_RESULT_{result.name}") == result
+    for severity in Severity:
+        assert getattr(MAV, f"MAV_SEVERITY_{severity.name}") == severity
+    for state in SystemStatus:
+        assert getattr(MAV, f"MAV_STATE_{state.name}") == state
