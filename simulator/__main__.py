@@ -32,6 +32,7 @@ from simulator.config import (
 )
 from simulator.dynamics import PelicanSwarm
 from simulator.params import PelicanParams
+from simulator.sitl.cli import add_subcommand as add_sitl_subcommand
 
 _log = logging.getLogger("simulator")
 
@@ -261,6 +262,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--json", type=Path, default=None, metavar="FILE", help="write the figures here"
     )
     bench.set_defaults(func=_cmd_bench)
+    add_sitl_subcommand(sub)
     return parser
 
 
