@@ -90,7 +90,7 @@ def _parser() -> argparse.ArgumentParser:
     )
 
     bench = sub.add_parser("bench", help="benchmarks")
-    bench.add_argument("what", choices=["planner"])
+    bench.add_argument("what", choices=["planner", "flight"])
     bench.add_argument("rest", nargs=argparse.REMAINDER)
     return parser
 
@@ -178,7 +178,11 @@ def _run_demo(args: argparse.Namespace) -> int:
 def _run_bench(args: argparse.Namespace) -> int:
     import importlib
 
-    bench = importlib.import_module("groundstation.planner.bench")
+    module = {
+        "planner": "groundstation.planner.bench",
+        "flight": "groundstation.benchmarks.flight_bench",
+    }[args.what]
+    bench = importlib.import_module(module)
     return int(bench.main(args.rest) or 0)
 
 
