@@ -1,7 +1,8 @@
 """Plain vectorized NumPy implementation of Algorithm 1: the in-project baseline.
 
 The same problem as ``PathIntegralPlanner`` (semi-implicit Euler double integrator,
-the holding-pattern cost, the gamma term, shifted importance control), written the
+the holding-pattern cost, the gamma term, the importance control shifted one step
+per replan, the command lead; no swirl prior, no latency prediction), written the
 way one would write it first with NumPy: draw all the noise with a Generator, roll
 out with cumulative sums, evaluate the cost with broadcasting. Float64, no numba.
 Samples are processed in slices so that the pairwise term's (K, T, M, M) temporaries
@@ -38,6 +39,7 @@ class NumpyPathIntegral:
         per_sample = config.horizon_steps * num_vehicles * max(num_vehicles, 4)
         self.slice = max(1, max_elements // per_sample)
         self.iu = np.triu_indices(num_vehicles, k=1)
+        self.first_control = np.zeros((num_vehicles, 2))
 
     def state_costs(self, p: FloatArray, v: FloatArray) -> FloatArray:
         """r_HP of (K, T, M, 2) states -> (K, T)."""
@@ -82,6 +84,9 @@ class NumpyPathIntegral:
         w = np.exp(-(costs - costs.min()) / lam)
         w /= w.sum()
         ustar = u + np.einsum("k,ktmd->tmd", w, noise) / dt
-        command = velocities_mps + ustar[0] * cfg.replan_period_s
-        self.u = np.concatenate([ustar[1:], ustar[-1:]], axis=0)
+        self.first_control = ustar[0]
+        lead = cfg.command_lead_s or cfg.replan_period_s
+        command = velocities_mps + ustar[0] * lead
+        tail = ustar[-1:] if cfg.shift_fill == "repeat" else np.zeros_like(ustar[-1:])
+        self.u = np.concatenate([ustar[1:], tail], axis=0)  # one step per replan
         return command, float(1.0 / np.sum(w * w))

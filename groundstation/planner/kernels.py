@@ -1,9 +1,14 @@
 """Numba kernels of the path-integral planner: array functions only, no state, no I/O.
 
-With ``kernels_math.py`` (noise, float32 math) and ``kernels_cost.py`` (scenario
-costs) these are the only modules of ``groundstation`` that import numba. Each is a
+This is the only module of ``groundstation`` that imports numba. Every kernel is a
 deterministic function of its array and scalar inputs and of a seed; the
 orchestration (buffers, configuration, warm start) lives in ``mppi.py``.
+
+One file on purpose: numba's on-disk cache re-validates a cached function against
+its own source file only, so a kernel that inlines helpers from another module would
+keep stale machine code after that module changed. Sections: 1. counter-based noise
+and vectorisable float32 math; 2. scenario state costs on blocks of lanes; 3. the
+samplers and the small kernels the orchestrator calls.
 
 Dimension legend (short names are allowed inside kernels only):
 
@@ -29,7 +34,7 @@ never stored for all samples: the working set of a chunk is T x M x D numbers.
 
 Noise comes from a counter-based generator: sample k, step t, vehicle m hashes
 counter(k, t, m) under a key derived from (seed, tick), turned into two Gaussians by
-Box-Muller, one per control dim (kernels_math.gaussian_pair32). The same seed and
+Box-Muller, one per control dim (gaussian_pair32). The same seed and
 tick give the same numbers whatever the number of threads.
 
 Threading: see ``groundstation.planner`` (OMP_WAIT_POLICY=PASSIVE by default).
@@ -38,56 +43,603 @@ Threading: see ``groundstation.planner`` (OMP_WAIT_POLICY=PASSIVE by default).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
-from numba import njit, prange
+from llvmlite import ir  # type: ignore[import-untyped]
+from numba import extending, njit, prange, types
 
-from groundstation.planner.kernels_cost import (
-    COST_CAT_MOUSE as COST_CAT_MOUSE,
+# ---------------------------------------------------------------------------
+# 1. Numba kernels, part 1: counter-based noise and vectorisable float32 math.
+#
+# Array-free scalar functions inlined into the samplers of ``kernels.py``: a
+# counter-based generator (SplitMix64 for the key, lowbias32 for the counters) turned
+# into Gaussians by Box-Muller, and float32 ``exp``, ``log``, ``1/sqrt`` and ``sincos``
+# written without libm calls or divisions so that LLVM vectorises the loops over
+# sample lanes (there is no SVML here). Accuracy: relative errors of 1e-6 or better,
+# checked by tests/unit/planner/test_kernels.py. Only the planner's kernel modules
+# import numba (the threading layer is configured in ``groundstation.planner``).
+# ---------------------------------------------------------------------------
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+_S30 = np.uint64(30)
+_S27 = np.uint64(27)
+_S31 = np.uint64(31)
+_S32 = np.uint64(32)
+_LOW32 = np.uint64(0xFFFFFFFF)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def splitmix64(x: np.uint64) -> np.uint64:
+    """SplitMix64 finaliser of x + golden ratio (Steele, Lea, Flood 2014)."""
+    z = x + _GOLDEN
+    z = (z ^ (z >> _S30)) * _MIX1
+    z = (z ^ (z >> _S27)) * _MIX2
+    return z ^ (z >> _S31)
+
+
+@njit(cache=True, nogil=True)
+def stream_key(seed: int, tick: int) -> np.uint64:
+    """The 64-bit key of one replan: a hash of (seed, tick)."""
+    return splitmix64(splitmix64(np.uint64(seed)) ^ np.uint64(tick))
+
+
+LANES = 16
+"""Samples rolled out together in SIMD lanes (two AVX2 float32 vectors)."""
+
+_H1 = np.uint32(0x7FEB352D)
+_H2 = np.uint32(0x846CA68B)
+_U16 = np.uint32(16)
+_U15 = np.uint32(15)
+_U8 = np.uint32(8)
+_I23 = np.int32(23)
+_I127 = np.int32(127)
+_MANT = np.int32(0x007FFFFF)
+_ONE_BITS = np.int32(0x3F800000)
+_F_2_M24 = np.float32(2.0**-24)
+_F_HALF_ULP = np.float32(0.5)
+_F_LN2 = np.float32(math.log(2.0))
+_F_SQRT2 = np.float32(math.sqrt(2.0))
+_F_LOG2E = np.float32(1.0 / math.log(2.0))
+_F_LN2_HI = np.float32(0.693359375)
+_F_LN2_LO = np.float32(-2.12194440e-4)
+_F_QUARTER_TURN = np.float32(math.pi / 2.0)
+
+intrinsic: Any = extending.intrinsic
+
+
+@intrinsic
+def _f32_bits(typingctx, x):  # type: ignore[no-untyped-def]
+    """Reinterpret a float32 as int32 (an LLVM bitcast, so it vectorises)."""
+    if x != types.float32:
+        return None
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        return builder.bitcast(args[0], ir.IntType(32))
+
+    return types.int32(types.float32), codegen
+
+
+@intrinsic
+def _bits_f32(typingctx, x):  # type: ignore[no-untyped-def]
+    """Reinterpret an int32 as float32 (an LLVM bitcast, so it vectorises)."""
+    if x != types.int32:
+        return None
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        return builder.bitcast(args[0], ir.FloatType())
+
+    return types.float32(types.int32), codegen
+
+
+@njit(cache=True, nogil=True)
+def f32_bits(x: float) -> int:
+    """int32 bit pattern of float32(x) (callable from Python, for tests)."""
+    return int(_f32_bits(np.float32(x)))
+
+
+@njit(cache=True, nogil=True)
+def bits_f32(x: int) -> float:
+    """float32 with bit pattern int32(x) (callable from Python, for tests)."""
+    return float(_bits_f32(np.int32(x)))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def hash32(x: np.uint32) -> np.uint32:
+    """lowbias32 integer hash (C. Wellons), a bijection of 32-bit words."""
+    x = np.uint32(x ^ (x >> _U16))
+    x = np.uint32(x * _H1)
+    x = np.uint32(x ^ (x >> _U15))
+    x = np.uint32(x * _H2)
+    return np.uint32(x ^ (x >> _U16))
+
+
+@njit(cache=True, nogil=True)
+def key_words(
+    seed: int, tick: int
+) -> tuple[np.uint32, np.uint32, np.uint32, np.uint32]:
+    """Four 32-bit key words of one replan, from stream_key(seed, tick)."""
+    a = stream_key(seed, tick)
+    b = splitmix64(a)
+    return (
+        np.uint32(a & _LOW32),
+        np.uint32(a >> _S32),
+        np.uint32(b & _LOW32),
+        np.uint32(b >> _S32),
+    )
+
+
+_LOGF_P = (
+    np.float32(7.0376836292e-2),
+    np.float32(-1.1514610310e-1),
+    np.float32(1.1676998740e-1),
+    np.float32(-1.2420140846e-1),
+    np.float32(1.4249322787e-1),
+    np.float32(-1.6668057665e-1),
+    np.float32(2.0000714765e-1),
+    np.float32(-2.4999993993e-1),
+    np.float32(3.3333331174e-1),
 )
-from groundstation.planner.kernels_cost import (
-    COST_DRUNKEN as COST_DRUNKEN,
-)
-from groundstation.planner.kernels_cost import (
-    COST_HOLDING as COST_HOLDING,
-)
-from groundstation.planner.kernels_cost import (
-    COST_QUADRATIC as COST_QUADRATIC,
-)
-from groundstation.planner.kernels_cost import (
-    KILLED,
-    block_advance_world,
-    block_state_cost,
-)
-from groundstation.planner.kernels_cost import (
-    WORLD_ROWS as WORLD_ROWS,
-)
-from groundstation.planner.kernels_cost import (
-    state_cost as state_cost,
-)
-from groundstation.planner.kernels_cost import (
-    state_cost32 as state_cost32,
-)
-from groundstation.planner.kernels_math import (
-    LANES as LANES,
-)
-from groundstation.planner.kernels_math import (
-    exp32,
-    gaussian_pair32,
-    key_words,
-)
-from groundstation.planner.kernels_math import (
-    gaussian_array as gaussian_array,
-)
-from groundstation.planner.kernels_math import (
-    hash32 as hash32,
-)
-from groundstation.planner.kernels_math import (
-    math32_array as math32_array,
-)
-from groundstation.planner.kernels_math import (
-    splitmix64 as splitmix64,
-)
+"""Cephes logf minimax polynomial for log(1 + x), x in [sqrt(1/2) - 1, sqrt(2) - 1]."""
+_RSQRT_MAGIC = np.int32(0x5F375A86)
+_I1 = np.int32(1)
+
+
+@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
+def log32(x: np.float32) -> np.float32:
+    """Natural log of a positive normal float32: exponent split, Cephes polynomial.
+
+    Relative error about 1e-7; no libm call and no division, so it vectorises.
+    """
+    bits = _f32_bits(x)
+    e = np.int32((bits >> _I23) - _I127)
+    m = _bits_f32(np.int32((bits & _MANT) | _ONE_BITS))
+    # Branch-free centring on [sqrt(1/2), sqrt(2)) (a branch would stop vectorisation).
+    big = np.int32(m > _F_SQRT2)
+    m = m * (np.float32(1.0) - np.float32(0.5) * np.float32(big))
+    e = np.int32(e + big)
+    y = m - np.float32(1.0)
+    z = y * y
+    p = _LOGF_P[0]
+    p = p * y + _LOGF_P[1]
+    p = p * y + _LOGF_P[2]
+    p = p * y + _LOGF_P[3]
+    p = p * y + _LOGF_P[4]
+    p = p * y + _LOGF_P[5]
+    p = p * y + _LOGF_P[6]
+    p = p * y + _LOGF_P[7]
+    p = p * y + _LOGF_P[8]
+    r = y + (y * z * p - np.float32(0.5) * z)
+    return np.float32(np.float32(e) * _F_LN2 + r)
+
+
+@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
+def rsqrt32(x: np.float32) -> np.float32:
+    """1 / sqrt(x) for a positive normal float32: bit-level guess, two Newton steps.
+
+    Relative error below 5e-6, and without the slow sqrt and divide instructions.
+    """
+    y = _bits_f32(np.int32(_RSQRT_MAGIC - (_f32_bits(x) >> _I1)))
+    h = np.float32(0.5) * x
+    y = y * (np.float32(1.5) - h * y * y)
+    y = y * (np.float32(1.5) - h * y * y)
+    return np.float32(y)
+
+
+@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
+def exp32(x: np.float32) -> np.float32:
+    """exp of a float32, clamped to [-87, 88], by 2^n times a degree-6 polynomial.
+
+    Relative error about 1e-7; no libm call, so it vectorises.
+    """
+    x = min(max(x, np.float32(-87.0)), np.float32(88.0))
+    n = np.floor(x * _F_LOG2E + np.float32(0.5))
+    r = x - n * _F_LN2_HI - n * _F_LN2_LO
+    p = np.float32(1.0) + r * (
+        np.float32(1.0)
+        + r
+        * (
+            np.float32(0.5)
+            + r
+            * (
+                np.float32(1.0 / 6.0)
+                + r
+                * (
+                    np.float32(1.0 / 24.0)
+                    + r * (np.float32(1.0 / 120.0) + r * np.float32(1.0 / 720.0))
+                )
+            )
+        )
+    )
+    return np.float32(p * _bits_f32(np.int32((np.int32(n) + _I127) << _I23)))
+
+
+@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
+def sincos_turns32(x: np.float32) -> tuple[np.float32, np.float32]:
+    """(cos, sin) of 2 pi x, x in [-0.5, 0.5]: Taylor at a quarter angle, doubled."""
+    a = x * _F_QUARTER_TURN
+    a2 = a * a
+    s = a * (
+        np.float32(1.0)
+        - a2
+        * np.float32(1.0 / 6.0)
+        * (
+            np.float32(1.0)
+            - a2
+            * np.float32(1.0 / 20.0)
+            * (np.float32(1.0) - a2 * np.float32(1.0 / 42.0))
+        )
+    )
+    c = np.float32(1.0) - a2 * np.float32(0.5) * (
+        np.float32(1.0)
+        - a2
+        * np.float32(1.0 / 12.0)
+        * (
+            np.float32(1.0)
+            - a2
+            * np.float32(1.0 / 30.0)
+            * (np.float32(1.0) - a2 * np.float32(1.0 / 56.0))
+        )
+    )
+    s, c = np.float32(2.0) * s * c, c * c - s * s
+    s, c = np.float32(2.0) * s * c, c * c - s * s
+    return c, s
+
+
+@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
+def gaussian_pair32(
+    ctr: np.uint32, k0: np.uint32, k1: np.uint32, k2: np.uint32, k3: np.uint32
+) -> tuple[np.float32, np.float32]:
+    """Two N(0, 1) float32 numbers for counter ctr under key (k0..k3), Box-Muller."""
+    # two keyed rounds: a is a bijection of the counter, b a bijection of a
+    a = hash32(np.uint32(np.uint32(ctr ^ k0) + k1))
+    b = hash32(np.uint32(np.uint32(a ^ k2) + k3))
+    u1 = (np.float32(np.int32(a >> _U8)) + _F_HALF_ULP) * _F_2_M24
+    u2 = np.float32(np.int32(b >> _U8)) * _F_2_M24 - np.float32(0.5)
+    q = np.float32(-2.0) * log32(u1)
+    r = q * rsqrt32(q)
+    c, s = sincos_turns32(u2)
+    return r * c, r * s
+
+
+@njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
+def gaussian_array(seed: int, tick: int, out: np.ndarray) -> None:
+    """Fill out (n, 2) f32 with the sampler's Gaussian pairs for counters 0..n-1."""
+    k0, k1, k2, k3 = key_words(seed, tick)
+    for i in range(out.shape[0]):
+        g0, g1 = gaussian_pair32(np.uint32(i), k0, k1, k2, k3)
+        out[i, 0] = g0
+        out[i, 1] = g1
+
+
+@njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
+def math32_array(x: np.ndarray, out: np.ndarray) -> None:
+    """Evaluate the float32 helpers on x (n,) f32: out (n, 4) = exp32, log32, cos, sin.
+
+    log32 is evaluated at |x| (0 maps to the smallest normal number), the sincos
+    at 2 pi x for x in [-0.5, 0.5].
+    """
+    for i in range(x.shape[0]):
+        out[i, 0] = exp32(x[i])
+        out[i, 1] = log32(max(abs(x[i]), np.float32(1.1754944e-38)))
+        c, s = sincos_turns32(x[i])
+        out[i, 2] = c
+        out[i, 3] = s
+
+
+# ---------------------------------------------------------------------------
+# 2. Numba kernels, part 2: the scenarios' state costs, evaluated on blocks of lanes.
+#
+# A scenario's state cost is a ``*_block`` function that adds r(x) of each of LANES
+# sampled joint states to a lane accumulator, in float32, plus (if the scenario has a
+# world that moves inside the rollouts, as the mouse does) an ``advance_*`` function.
+# ``block_state_cost`` and ``block_advance_world`` dispatch on the cost code; adding a
+# scenario adds a branch there and leaves the samplers untouched.
+#
+# Block shapes: px, py, vx, vy (M, LANES) f32; world (W, LANES) f32; out (M, LANES) f32,
+# the cost of each vehicle. Pair terms come from a pair list (P, 2) int64 of (i, j):
+# ``both = 0`` adds a pair's cost to vehicle i only (the exact mode: the sum over
+# vehicles is r), ``both = 1`` to both (the swarm mode's per-vehicle local costs).
+# A hard constraint adds KILL to a lane; the samplers turn a path cost at or above
+# KILLED into +inf (a killed particle, zero weight).
+# ---------------------------------------------------------------------------
+
+COST_HOLDING = 0
+"""r_HP; params: (vmin_mps, vmax_mps, radius_m, c_hit, min_distance_m)."""
+COST_QUADRATIC = 1
+"""r = q_p |p|^2 + q_v |v|^2 summed over vehicles; params: (q_p, q_v)."""
+COST_CAT_MOUSE = 2
+"""r_CM = r_HP + w sum_i |p_i - p_mouse|; params: r_HP's five, vmax_mouse, w;
+world rows: mouse east, north, and two scratch rows."""
+COST_DRUNKEN = 3
+"""w |p - target| + kill inside boxes; params: tx, ty, w, n_boxes, then per box
+(x_min, x_max, y_min, y_max)."""
+
+WORLD_ROWS = 4
+"""Rows of the per-lane world state (the mouse needs four)."""
+KILL = np.float32(1e30)
+KILLED = 1e29
+
+_F_TINY = np.float32(1e-30)
+
+
+@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
+def holding_block(
+    params: np.ndarray,
+    px: np.ndarray,
+    py: np.ndarray,
+    vx: np.ndarray,
+    vy: np.ndarray,
+    pairs: np.ndarray,
+    n_pairs: int,
+    both: np.float32,
+    out: np.ndarray,
+) -> None:
+    """Add r_HP's terms to each vehicle's lane costs (see the module docstring)."""
+    vmin = np.float32(params[0])
+    vmax = np.float32(params[1])
+    radius = np.float32(params[2])
+    c_hit = np.float32(params[3])
+    dmin2 = np.float32(params[4] * params[4])
+    for i in range(px.shape[0]):
+        for ln in range(LANES):
+            v2 = max(vx[i, ln] * vx[i, ln] + vy[i, ln] * vy[i, ln], _F_TINY)
+            p2 = max(px[i, ln] * px[i, ln] + py[i, ln] * py[i, ln], _F_TINY)
+            speed = v2 * rsqrt32(v2)
+            dist = p2 * rsqrt32(p2)
+            out[i, ln] += (
+                exp32(speed - vmax) + exp32(vmin - speed) + exp32(dist - radius)
+            )
+    if both == 0.0:
+        # exact mode: only the sum over vehicles is used, so every pair term goes to
+        # row 0; one accumulator keeps the lane loop a clean SIMD loop (10 % faster)
+        acc = out[0]
+        for q in range(n_pairs):
+            pxi = px[pairs[q, 0]]
+            pxk = px[pairs[q, 1]]
+            pyi = py[pairs[q, 0]]
+            pyk = py[pairs[q, 1]]
+            for ln in range(LANES):
+                dx = pxi[ln] - pxk[ln]
+                dy = pyi[ln] - pyk[ln]
+                d2 = max(dx * dx + dy * dy, dmin2)
+                acc[ln] += c_hit * rsqrt32(d2)
+        return
+    for q in range(n_pairs):
+        i = pairs[q, 0]
+        k = pairs[q, 1]
+        for ln in range(LANES):
+            dx = px[i, ln] - px[k, ln]
+            dy = py[i, ln] - py[k, ln]
+            d2 = max(dx * dx + dy * dy, dmin2)
+            cost = c_hit * rsqrt32(d2)
+            out[i, ln] += cost
+            out[k, ln] += cost
+
+
+@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
+def quadratic_block(
+    params: np.ndarray,
+    px: np.ndarray,
+    py: np.ndarray,
+    vx: np.ndarray,
+    vy: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """Add q_p |p_i|^2 + q_v |v_i|^2 to each vehicle's lane costs."""
+    q_p = np.float32(params[0])
+    q_v = np.float32(params[1])
+    for i in range(px.shape[0]):
+        for ln in range(LANES):
+            out[i, ln] += q_p * (
+                px[i, ln] * px[i, ln] + py[i, ln] * py[i, ln]
+            ) + q_v * (vx[i, ln] * vx[i, ln] + vy[i, ln] * vy[i, ln])
+
+
+@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
+def mouse_distance_block(
+    params: np.ndarray,
+    px: np.ndarray,
+    py: np.ndarray,
+    world: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """Add w |p_i - p_mouse| to each cat's lane costs."""
+    w = np.float32(params[6])
+    for i in range(px.shape[0]):
+        for ln in range(LANES):
+            dx = px[i, ln] - world[0, ln]
+            dy = py[i, ln] - world[1, ln]
+            d2 = max(dx * dx + dy * dy, _F_TINY)
+            out[i, ln] += w * d2 * rsqrt32(d2)
+
+
+@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
+def advance_mouse(
+    params: np.ndarray, px: np.ndarray, py: np.ndarray, world: np.ndarray, dt: float
+) -> None:
+    """Move the mouse of each lane one step by its flee law, from the sampled cats.
+
+    v_mouse = vmax_mouse f / |f|, f = sum_i (p_mouse - p_i) / |p_mouse - p_i|^2: away
+    from the cats, weighted by closeness (the paper's formula points towards them; a
+    fleeing mouse needs this sign).
+    """
+    vm = np.float32(params[5] * dt)
+    for ln in range(LANES):
+        world[2, ln] = 0.0
+        world[3, ln] = 0.0
+    for i in range(px.shape[0]):
+        for ln in range(LANES):
+            dx = world[0, ln] - px[i, ln]
+            dy = world[1, ln] - py[i, ln]
+            inv = np.float32(1.0) / max(dx * dx + dy * dy, _F_TINY)
+            world[2, ln] += dx * inv
+            world[3, ln] += dy * inv
+    for ln in range(LANES):
+        f2 = max(world[2, ln] * world[2, ln] + world[3, ln] * world[3, ln], _F_TINY)
+        g = vm * rsqrt32(f2)
+        world[0, ln] += g * world[2, ln]
+        world[1, ln] += g * world[3, ln]
+
+
+@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
+def drunken_block(
+    params: np.ndarray, px: np.ndarray, py: np.ndarray, out: np.ndarray
+) -> None:
+    """Add w |p_i - target| and KILL for a vehicle inside any box."""
+    tx = np.float32(params[0])
+    ty = np.float32(params[1])
+    w = np.float32(params[2])
+    n_boxes = int(params[3])
+    for i in range(px.shape[0]):
+        for ln in range(LANES):
+            dx = px[i, ln] - tx
+            dy = py[i, ln] - ty
+            d2 = max(dx * dx + dy * dy, _F_TINY)
+            out[i, ln] += w * d2 * rsqrt32(d2)
+        for b in range(n_boxes):
+            x0 = np.float32(params[4 + 4 * b])
+            x1 = np.float32(params[5 + 4 * b])
+            y0 = np.float32(params[6 + 4 * b])
+            y1 = np.float32(params[7 + 4 * b])
+            for ln in range(LANES):
+                x = px[i, ln]
+                y = py[i, ln]
+                inside = (x > x0) & (x < x1) & (y > y0) & (y < y1)
+                out[i, ln] += KILL * np.float32(inside)
+
+
+@njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
+def block_state_cost(
+    kind: int,
+    params: np.ndarray,
+    px: np.ndarray,
+    py: np.ndarray,
+    vx: np.ndarray,
+    vy: np.ndarray,
+    world: np.ndarray,
+    pairs: np.ndarray,
+    n_pairs: int,
+    both: np.float32,
+    out: np.ndarray,
+) -> None:
+    """Add the state cost of every vehicle and lane to out: the scenario dispatch.
+
+    kind: COST_*; params: (P,) packed f64; shapes in the module docstring.
+    A new scenario adds a branch here; the samplers do not change.
+    """
+    if kind == COST_HOLDING:
+        holding_block(params, px, py, vx, vy, pairs, n_pairs, both, out)
+    elif kind == COST_CAT_MOUSE:
+        holding_block(params, px, py, vx, vy, pairs, n_pairs, both, out)
+        mouse_distance_block(params, px, py, world, out)
+    elif kind == COST_DRUNKEN:
+        drunken_block(params, px, py, out)
+    else:
+        quadratic_block(params, px, py, vx, vy, out)
+
+
+@njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
+def block_advance_world(
+    kind: int,
+    params: np.ndarray,
+    px: np.ndarray,
+    py: np.ndarray,
+    world: np.ndarray,
+    dt: float,
+) -> None:
+    """Advance the scenario's moving world one step (the mouse); others: no-op."""
+    if kind == COST_CAT_MOUSE:
+        advance_mouse(params, px, py, world, dt)
+
+
+@njit(cache=True, nogil=True)
+def state_cost(kind: int, params: np.ndarray, p: np.ndarray, v: np.ndarray) -> float:
+    """State cost r(x) of one joint state.
+
+    kind: COST_HOLDING or COST_QUADRATIC; params: (P,) packed (see costs.py)
+    p, v: (M, 2) positions [m] and velocities [m/s]
+    """
+    m_count = p.shape[0]
+    total = 0.0
+    if kind == COST_HOLDING:
+        vmin = params[0]
+        vmax = params[1]
+        radius = params[2]
+        c_hit = params[3]
+        dmin = params[4]
+        for i in range(m_count):
+            speed = math.sqrt(v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
+            dist = math.sqrt(p[i, 0] * p[i, 0] + p[i, 1] * p[i, 1])
+            total += math.exp(speed - vmax) + math.exp(vmin - speed)
+            total += math.exp(dist - radius)
+            for j in range(i + 1, m_count):
+                dx = p[i, 0] - p[j, 0]
+                dy = p[i, 1] - p[j, 1]
+                d = max(math.sqrt(dx * dx + dy * dy), dmin)
+                total += c_hit / d
+    else:
+        q_p = params[0]
+        q_v = params[1]
+        for i in range(m_count):
+            total += q_p * (p[i, 0] * p[i, 0] + p[i, 1] * p[i, 1])
+            total += q_v * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
+    return total
+
+
+@njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
+def state_cost32(
+    kind: int,
+    params: np.ndarray,
+    p: np.ndarray,
+    v: np.ndarray,
+    world0: np.ndarray,
+    pairs: np.ndarray,
+    scratch_state: np.ndarray,
+    scratch_world: np.ndarray,
+    scratch_out: np.ndarray,
+) -> float:
+    """r(x) of one joint state through the samplers' float32 block code.
+
+    p, v: (M, 2) f64; world0: (W,) f64 world state; pairs: (P, 2) all pairs;
+    scratch_state (4, M, LANES), scratch_world (W, LANES), scratch_out (M, LANES) f32.
+    Killed states return +inf.
+    """
+    m_count = p.shape[0]
+    for m in range(m_count):
+        for ln in range(LANES):
+            scratch_state[0, m, ln] = p[m, 0]
+            scratch_state[1, m, ln] = p[m, 1]
+            scratch_state[2, m, ln] = v[m, 0]
+            scratch_state[3, m, ln] = v[m, 1]
+            scratch_out[m, ln] = 0.0
+    for w in range(world0.shape[0]):
+        for ln in range(LANES):
+            scratch_world[w, ln] = world0[w]
+    block_state_cost(
+        kind,
+        params,
+        scratch_state[0],
+        scratch_state[1],
+        scratch_state[2],
+        scratch_state[3],
+        scratch_world,
+        pairs,
+        pairs.shape[0],
+        np.float32(0.0),
+        scratch_out,
+    )
+    total = 0.0
+    for m in range(m_count):
+        total += scratch_out[m, 0]
+    return total if total < KILLED else np.inf
+
+
+# ---------------------------------------------------------------------------
+# 3. Samplers and orchestrator-facing kernels
+# ---------------------------------------------------------------------------
 
 
 @njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")

@@ -140,7 +140,7 @@ def mouse_flee_velocity_mps(
     """The mouse's velocity command from live cat positions (the paper's flee law).
 
     ``vmax f / |f|`` with ``f = sum_i (p_mouse - p_i) / |p_mouse - p_i|^2``, the same
-    law the planner predicts inside its rollouts (kernels_cost.advance_mouse).
+    law the planner predicts inside its rollouts (kernels.advance_mouse).
 
     Args:
         cats_m: (M, 2) cat positions [m]; mouse_m: (2,) mouse position [m].

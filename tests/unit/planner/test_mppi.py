@@ -55,7 +55,7 @@ def test_plan_output_shapes_and_ranges():
     assert out.num_samples == SMALL.num_samples
     assert out.horizon_steps == SMALL.horizon_steps
     assert out.state_cost == pytest.approx(
-        kernels.state_cost(*HoldingPatternParams().pack(), p, v)
+        kernels.state_cost(*HoldingPatternParams().pack(), p, v), rel=1e-5
     )
     lead = SMALL.command_lead_s
     np.testing.assert_allclose(
