@@ -152,9 +152,15 @@ def _run_serve(args: argparse.Namespace) -> int:
 
 def _run_demo(args: argparse.Namespace) -> int:
     from groundstation.demo import DemoOptions, run_demo
+    from groundstation.mission.scenarios import get_scenario
 
     if args.vehicles < 1:
         print("--vehicles must be at least 1", file=sys.stderr)
+        return 2
+    try:
+        get_scenario(args.scenario).check_vehicle_count(args.vehicles)
+    except (KeyError, ValueError) as exc:
+        print(f"groundstation demo: {exc.args[0]}", file=sys.stderr)
         return 2
     return run_demo(
         DemoOptions(

@@ -25,7 +25,7 @@ import uvicorn
 from groundstation.api.app import create_app
 from groundstation.bus import open_router
 from groundstation.mission.report import build_report
-from groundstation.planner.scenarios import takeoff_layout_m
+from groundstation.mission.scenarios import get_scenario
 from groundstation.processes import Child, spawn, stop_all
 from groundstation.protocol import FlightMode, MissionPhase
 from groundstation.protocol.transport import ZenohEndpoints
@@ -81,7 +81,7 @@ class _ApiServer:
 
 
 def _agent_commands(opts: DemoOptions, router: str) -> list[tuple[str, list[str]]]:
-    layout = takeoff_layout_m(opts.vehicles)
+    layout = get_scenario(opts.scenario).layout_m(opts.vehicles)
     common = [
         "--backend",
         "sim",

@@ -31,7 +31,7 @@ from groundstation.api.schemas import (
 )
 from groundstation.bus import CommandError
 from groundstation.mission.control import Mission, MissionError
-from groundstation.mission.scenarios import SCENARIOS
+from groundstation.mission.scenarios import get_scenario, scenario_names
 from groundstation.protocol import Command, CommandKind, MissionPhase
 from groundstation.protocol.keys import validate_vehicle_id
 from groundstation.service import GroundstationService
@@ -50,13 +50,11 @@ def _mission_out(mission: Mission) -> MissionOut:
         mission_id=mission.mission_id,
         scenario=mission.scenario.name,
         phase=mission.phase,
-        parameters={
-            k: float(getattr(mission.params, k))
-            for k in mission.scenario.parameter_schema()
-        },
+        parameters=mission.scenario.parameter_values(mission.params),
         vehicles=mission.vehicles,
         heights_m=mission.heights_m,
         reason=mission.reason,
+        mouse_id=mission.mouse_id,
     )
 
 
@@ -156,7 +154,7 @@ def create_app(service: GroundstationService, api_token: str) -> FastAPI:
             ScenarioOut(
                 name=s.name, description=s.description, parameters=s.parameter_schema()
             )
-            for s in SCENARIOS.values()
+            for s in map(get_scenario, scenario_names())
         ]
 
     @app.post(

@@ -71,6 +71,7 @@ class MissionOut(BaseModel):
     vehicles: list[str]
     heights_m: dict[str, float]
     reason: str
+    mouse_id: str | None = None
 
 
 class VehicleCommandRequest(BaseModel):

@@ -20,9 +20,15 @@ from typing import Any, Protocol
 import numpy as np
 
 from groundstation.mission.recorder import MissionRecorder
-from groundstation.mission.scenarios import MissionScenario, get_scenario
+from groundstation.mission.scenarios import (
+    MissionScenario,
+    get_scenario,
+    scenario_names,
+)
 from groundstation.planner.mppi import PathIntegralPlanner
+from groundstation.planner.scenarios import mouse_flee_velocity_mps
 from groundstation.protocol import (
+    Box,
     Command,
     CommandKind,
     CommandReply,
@@ -96,6 +102,13 @@ class Mission:
     started_wall_s: float = field(default_factory=time.time)
     reason: str = ""
     """Why the mission ended early (empty for a normal stop)."""
+    mouse_id: str | None = None
+    """Cat and mouse: the vehicle flown by the flee law, not by the planner."""
+
+    @property
+    def planned(self) -> list[str]:
+        """The vehicles the planner controls (all but the mouse)."""
+        return [v for v in self.vehicles if v != self.mouse_id]
 
 
 @dataclass(frozen=True)
@@ -179,7 +192,6 @@ class MissionControl:
             MissionError: a mission is already active, or no vehicle is available.
         """
         scenario = get_scenario(scenario_name)
-        params = scenario.parse_parameters(parameters)
         alive = self._bus.alive_vehicles()
         if vehicles is None:
             chosen = alive
@@ -190,6 +202,8 @@ class MissionControl:
             chosen = sorted(set(vehicles))
         if not chosen:
             raise MissionError("no vehicle is alive in this namespace")
+        scenario.check_vehicle_count(len(chosen))
+        params = scenario.parse_parameters(parameters, len(chosen))
         with self._lock:
             if self._mission is not None:
                 raise MissionError(
@@ -204,6 +218,7 @@ class MissionControl:
                 vehicles=chosen,
                 heights_m=dict(zip(chosen, heights, strict=True)),
                 phase_since_s=now_s,
+                mouse_id=chosen[-1] if scenario.has_mouse else None,
             )
             self._mission = mission
             self._broadcast(mission)
@@ -244,14 +259,15 @@ class MissionControl:
             if mission is None:
                 raise MissionError("no mission is active")
             merged = {
-                **{
-                    k: getattr(mission.params, k)
-                    for k in mission.scenario.parameter_schema()
-                },
+                **mission.scenario.parameter_values(mission.params),
                 **parameters,
             }
-            mission.params = mission.scenario.parse_parameters(merged)
-            self._planner_members = ()  # rebuild with the new cost at next tick
+            mission.params = mission.scenario.parse_parameters(
+                merged, len(mission.vehicles)
+            )
+            if self._planner is not None:
+                # Takes effect at the next tick; the kernels need no recompilation.
+                self._planner.set_cost(mission.params)
             self._last_broadcast_s = -1.0e9
             return mission
 
@@ -266,8 +282,14 @@ class MissionControl:
 
     def warm_up(self) -> None:
         """Compile the planner kernels before the loop starts."""
-        scenario = get_scenario("holding")
-        self._planner_factory(scenario, scenario.params_type(), 3)
+        for name in scenario_names():
+            scenario = get_scenario(name)
+            count = 1 if name == "drunken" else 3
+            self._planner_factory(
+                scenario,
+                scenario.default_params(count + 1),
+                scenario.planned_count(count + 1) if scenario.has_mouse else count,
+            )
 
     def close(self) -> None:
         self._pool.shutdown(wait=False, cancel_futures=True)
@@ -412,7 +434,16 @@ class MissionControl:
         members: list[str] = []
         vehicle_states: list[VehicleState] = []
         ages_s: list[float] = []
-        for vehicle_id in mission.vehicles:
+        mouse_m: np.ndarray | None = None
+        if mission.mouse_id is not None:
+            mouse = self._fresh(states, mission.mouse_id, now_s)
+            if mouse is None or mouse.mode not in _FLYING:
+                return None  # no mouse to chase: the cats hold after their ttl
+            age_s = now_s - states[mission.mouse_id].received_monotonic_s
+            mouse_m = np.array(mouse.position_m[:2]) + np.array(
+                mouse.velocity_mps[:2]
+            ) * (min(max(age_s, 0.0), 0.3) + self._latency_s)
+        for vehicle_id in mission.planned:
             state = self._fresh(states, vehicle_id, now_s)
             if state is not None and state.mode in _FLYING:
                 members.append(vehicle_id)
@@ -436,6 +467,8 @@ class MissionControl:
         lead_s = np.asarray(ages_s)[:, None] + self._latency_s
         positions = positions + velocities * lead_s
         started = time.perf_counter()
+        if mouse_m is not None:
+            self._planner.set_world_state(mouse_m)
         out = self._planner.plan(positions, velocities)
         replan_ms = (time.perf_counter() - started) * 1e3
         self._tick += 1
@@ -466,6 +499,8 @@ class MissionControl:
                     ttl_s=self._ttl_s,
                 ),
             )
+        if mouse_m is not None and mission.mouse_id is not None:
+            self._publish_mouse(mission, positions, mouse_m, stamp)
         paths = np.asarray(out.mean_path_m)
         self._bus.put(
             self._keys.planner_plan,
@@ -485,7 +520,15 @@ class MissionControl:
                 ],
             ),
         )
-        self.recorder.sample(now_s, members, positions, replan_ms)
+        if mouse_m is not None and mission.mouse_id is not None:
+            self.recorder.sample(
+                now_s,
+                [*members, mission.mouse_id],
+                np.vstack([positions, mouse_m]),
+                replan_ms,
+            )
+        else:
+            self.recorder.sample(now_s, members, positions, replan_ms)
         return TickReport(
             replan_ms=replan_ms,
             ess=float(out.ess),
@@ -493,6 +536,26 @@ class MissionControl:
             num_samples=int(out.num_samples),
             horizon_steps=int(out.horizon_steps),
             vehicles=len(members),
+        )
+
+    def _publish_mouse(
+        self, mission: Mission, cats_m: np.ndarray, mouse_m: np.ndarray, stamp: float
+    ) -> None:
+        """The mouse flies the paper's flee law from the live cat positions."""
+        assert mission.mouse_id is not None
+        vmax = float(getattr(mission.params, "vmax_mouse_mps", 3.0))
+        velocity = mouse_flee_velocity_mps(cats_m, mouse_m, vmax)
+        self._bus.put(
+            self._keys.setpoint(mission.mouse_id),
+            Setpoint(
+                seq=self._next_seq(),
+                stamp_s=stamp,
+                vehicle_id=mission.mouse_id,
+                mission_id=mission.mission_id,
+                velocity_mps=(float(velocity[0]), float(velocity[1])),
+                height_m=mission.heights_m[mission.mouse_id],
+                ttl_s=self._ttl_s,
+            ),
         )
 
     # -- helpers ------------------------------------------------------------
@@ -560,25 +623,32 @@ class MissionControl:
 
     def _broadcast(self, mission: Mission) -> None:
         stamp = time.time()
-        params = {
-            k: float(getattr(mission.params, k))
-            for k in mission.scenario.parameter_schema()
-        }
+        scenario = mission.scenario
         self._bus.put(
             self._keys.mission,
             MissionState(
                 seq=self._next_seq(),
                 stamp_s=stamp,
                 mission_id=mission.mission_id,
-                scenario=mission.scenario.name,
+                scenario=scenario.name,
                 phase=mission.phase,
-                parameters=params,
+                parameters=scenario.parameter_values(mission.params),
                 vehicles=mission.vehicles,
             ),
         )
         self._bus.put(
             self._keys.world,
-            World(seq=self._next_seq(), stamp_s=stamp, mission_id=mission.mission_id),
+            World(
+                seq=self._next_seq(),
+                stamp_s=stamp,
+                mission_id=mission.mission_id,
+                obstacles=[
+                    Box(name=f"obstacle-{i}", min_m=lo, max_m=hi)
+                    for i, (lo, hi) in enumerate(scenario.obstacle_boxes_m())
+                ],
+                target_m=scenario.target_m,
+                mouse_id=mission.mouse_id,
+            ),
         )
 
     def _next_seq(self) -> int:

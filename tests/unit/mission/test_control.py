@@ -192,3 +192,35 @@ def test_commands_beyond_the_agents_limit_are_cut_keeping_direction():
         assert control.commands_clamped >= 2
     finally:
         control.close()
+
+
+def test_cat_and_mouse_flies_the_mouse_by_the_flee_law(setup):
+    clock, bus, control = setup
+    mission = control.start("cat_mouse", {"vmax_mouse_mps": 2.0}, None, clock.now_s())
+    assert mission.mouse_id == "uav-03"
+    assert mission.planned == ["uav-01", "uav-02"]
+    wait_commands(control, clock, bus)
+    report = control.tick(clock.now_s())
+    assert report is not None
+    assert report.vehicles == 2
+    mouse = [
+        m
+        for m in bus.keys_published("swarm/v1/vehicle/uav-03/setpoint")
+        if isinstance(m, Setpoint)
+    ]
+    assert mouse, "the mouse gets setpoints"
+    # cats at (0,0) and (3,0), mouse at (6,0): it flees east at its top speed
+    assert mouse[-1].velocity_mps == pytest.approx((2.0, 0.0))
+    worlds = [m for m in bus.keys_published("swarm/v1/world")]
+    assert worlds[-1].mouse_id == "uav-03"
+
+
+def test_drunken_quadrotor_world_and_vehicle_count(setup):
+    clock, bus, control = setup
+    with pytest.raises(ValueError, match="exactly one vehicle"):
+        control.start("drunken", {}, None, clock.now_s())
+    control.start("drunken", {"target_weight": 2.0}, ["uav-01"], clock.now_s())
+    world = [m for m in bus.keys_published("swarm/v1/world")][-1]
+    assert world.target_m == (20.0, 0.0)
+    assert len(world.obstacles) == 2
+    assert world.obstacles[0].min_m[:2] == (8.0, -4.0)
