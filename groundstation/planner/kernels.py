@@ -511,7 +511,7 @@ def drunken_block(
                 out[i, ln] += KILL * np.float32(inside)
 
 
-@njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
+@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
 def block_state_cost(
     kind: int,
     params: np.ndarray,
@@ -541,7 +541,7 @@ def block_state_cost(
         quadratic_block(params, px, py, vx, vy, out)
 
 
-@njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
+@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
 def block_advance_world(
     kind: int,
     params: np.ndarray,
@@ -877,11 +877,12 @@ def sample_and_weigh(
                             lane[1, m, ln] = 0.0
             rows = n_veh if per_vehicle else 1
             for g in range(rows):
+                # 1/2 u'R u dt of the group's vehicles (the same for every lane)
+                m_lo = g if per_vehicle else 0
+                m_hi = g + 1 if per_vehicle else n_veh
                 ctrl = 0.0
                 for t in range(n_steps):
-                    for m in range(n_veh):
-                        if per_vehicle and m != g:
-                            continue
+                    for m in range(m_lo, m_hi):
                         ctrl += u[t, m, 0] * u[t, m, 0] + u[t, m, 1] * u[t, m, 1]
                 ctrl *= 0.5 * r_gain * dt
                 for ln in range(LANES):
