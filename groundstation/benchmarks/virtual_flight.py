@@ -36,6 +36,7 @@ from groundstation.protocol import (
 from groundstation.protocol.inbox import Received
 from vehicle_agent.agent import VehicleAgent
 from vehicle_agent.backends.sim import SimWorld
+from vehicle_agent.control import PidGains
 
 AGENT_RATE_HZ = 50.0
 PLANNER_RATE_HZ = 15.0
@@ -162,6 +163,7 @@ def fly(
     parameters: dict[str, float] | None = None,
     planner_factory: PlannerFactory = _default,
     window_s: float = 20.0,
+    gains: PidGains | None = None,
 ) -> FlightResult:
     """Take off, run ``scenario`` for ``duration_s`` of virtual time, report.
 
@@ -171,6 +173,7 @@ def fly(
         seed: seeds the simulated world (wind, sensors, process noise).
         realistic: the full simulated world, or the ideal model.
         window_s: the ring metrics' window at the end of the run [s].
+        gains: the agents' PID gains (their defaults when None).
     """
     started = time.perf_counter()
     vclock = _VirtualClock()
@@ -187,7 +190,7 @@ def fly(
         link = _Link(vehicle_id, bus)
         bus.links[vehicle_id] = link
         bus.agents[vehicle_id] = VehicleAgent(
-            vehicle_id, world.backend(i), link, vclock
+            vehicle_id, world.backend(i), link, vclock, gains=gains
         )
     control = MissionControl(
         bus, 1.0 / PLANNER_RATE_HZ, planner_factory=planner_factory

@@ -64,6 +64,7 @@ def build_report(
         v: (last_states[v].setpoints_rejected if v in last_states else 0)
         for v in run.vehicles
     }
+    report.update(scenario_metrics(str(report.get("scenario", "")), run))
     report["failsafe_events"] = [
         {
             "vehicle_id": e.vehicle_id,
@@ -77,3 +78,42 @@ def build_report(
         in (EventKind.FAILSAFE_ENTERED, EventKind.FAILSAFE_LEFT, EventKind.CRASHED)
     ]
     return report
+
+
+def scenario_metrics(scenario: str, run: RecordedRun) -> dict[str, Any]:
+    """What the scenario itself is judged by (DESIGN §1), from the recorded run.
+
+    cat_mouse: ``mouse_inside_fraction`` (share of samples in which the mouse is
+    inside the cats' polygon: no angular gap of pi or more between the cats seen
+    from the mouse) and ``mean_cat_mouse_distance_m``. drunken: ``route`` (``gap``
+    when the vehicle crosses x = 10 m between the wall and the building, ``around``
+    otherwise, ``none`` if it never crosses) and ``final_distance_to_target_m``.
+    """
+    p = run.positions_m
+    if p.shape[0] == 0:
+        return {}
+    if scenario == "cat_mouse" and p.shape[1] >= 2:
+        cats, mouse = p[:, :-1, :], p[:, -1, :]
+        rel = cats - mouse[:, None, :]
+        angles = np.sort(np.arctan2(rel[..., 1], rel[..., 0]), axis=1)
+        gaps = np.diff(np.concatenate([angles, angles[:, :1] + 2 * np.pi], axis=1))
+        inside = np.max(gaps, axis=1) < np.pi
+        return {
+            "mouse_inside_fraction": float(np.mean(inside)),
+            "mean_cat_mouse_distance_m": float(
+                np.mean(np.hypot(rel[..., 0], rel[..., 1]))
+            ),
+        }
+    if scenario == "drunken" and p.shape[1] == 1:
+        x, y = p[:, 0, 0], p[:, 0, 1]
+        crossing = np.nonzero((x[:-1] < 10.0) & (x[1:] >= 10.0))[0]
+        if crossing.size == 0:
+            route = "none"
+        else:
+            y_cross = float(y[crossing[0]])
+            route = "gap" if -5.5 <= y_cross <= -4.0 else "around"
+        return {
+            "route": route,
+            "final_distance_to_target_m": float(np.hypot(x[-1] - 20.0, y[-1])),
+        }
+    return {}
