@@ -57,6 +57,7 @@ test-fast: setup
 bench: setup
 	mkdir -p artifacts
 	$(BIN)/groundstation bench planner --json artifacts/bench-planner.json
+	$(BIN)/groundstation --log-level WARNING bench flight --vehicles 10 --seeds 0,1,2 --duration 90 --json artifacts/bench-flight.json
 	$(BIN)/simulator bench --vehicles 100 --rate 200 --duration 10 --json artifacts/bench-simulator.json
 
 clean:
