@@ -52,6 +52,7 @@ def _parser() -> argparse.ArgumentParser:
     serve = sub.add_parser("serve", help="planner service and REST API")
     _add_zenoh_args(serve)
     serve.add_argument("--host", default="127.0.0.1")
+    serve.add_argument("--planner-mode", choices=["exact", "swarm"], default="exact")
     serve.add_argument("--port", type=int, default=8000)
     serve.add_argument(
         "--api-token",
@@ -81,6 +82,13 @@ def _parser() -> argparse.ArgumentParser:
         help="run all simulated agents in one process",
     )
     demo.add_argument("--log-dir", type=Path, default=None)
+    demo.add_argument(
+        "--mode",
+        dest="planner_mode",
+        choices=["exact", "swarm"],
+        default="exact",
+        help="planner mode: exact (Algorithm 1) or swarm (large M)",
+    )
     demo.add_argument(
         "--sim-world",
         choices=["realistic", "ideal"],
@@ -129,6 +137,7 @@ def _run_serve(args: argparse.Namespace) -> int:
         api_host=args.host,
         api_port=args.port,
         api_token=token,
+        planner_mode=args.planner_mode,
     )
     service = GroundstationService(settings)
     service.start()
@@ -177,6 +186,7 @@ def _run_demo(args: argparse.Namespace) -> int:
             swarm_process=args.swarm_process,
             log_dir=args.log_dir,
             sim_world=args.sim_world,
+            planner_mode=args.planner_mode,
         )
     )
 

@@ -17,7 +17,7 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import uvicorn
@@ -52,6 +52,8 @@ class DemoOptions:
     swarm_process: bool = False
     """Run all simulated agents in one process (``vehicle-agent --swarm N``)."""
     log_dir: Path | None = None
+    planner_mode: Literal["exact", "swarm"] = "exact"
+    """``exact`` (Algorithm 1) or ``swarm`` (neighbour cut-off, large M)."""
     sim_world: str = "realistic"
     """The agents' simulated world: ``realistic`` (wind, noisy sensors) or ``ideal``."""
 
@@ -179,6 +181,7 @@ def run_demo(opts: DemoOptions) -> int:
             api_host=opts.host,
             api_port=opts.api_port,
             api_token=token,
+            planner_mode=opts.planner_mode,
         )
         service = GroundstationService(settings)
         print("warming up the planner kernels ...", flush=True)

@@ -25,6 +25,8 @@ class GroundstationSettings(BaseSettings):
     """Bearer token for mutating endpoints; the CLI generates one when unset."""
     rate_hz: float = Field(default=15.0, ge=1.0, le=100.0)
     setpoint_ttl_s: float = Field(default=0.5, gt=0.0, le=10.0)
+    planner_mode: Literal["exact", "swarm"] = "exact"
+    """``swarm``: per-vehicle weights with a neighbour cut-off, for large M."""
 
     @field_validator("namespace")
     @classmethod

@@ -9,13 +9,14 @@ setpoints, the planner stats and the plan.
 """
 
 import concurrent.futures
+import dataclasses
 import logging
 import threading
 import time
 import uuid
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Literal, Protocol
 
 import numpy as np
 
@@ -126,14 +127,23 @@ class TickReport:
 PlannerFactory = Callable[[MissionScenario, Any, int], PathIntegralPlanner]
 
 
-def default_planner_factory(
-    scenario: MissionScenario, params: Any, num_vehicles: int
-) -> PathIntegralPlanner:
-    planner = PathIntegralPlanner(
-        scenario.planner_config(num_vehicles), num_vehicles=num_vehicles, cost=params
-    )
-    planner.warm_up()
-    return planner
+def planner_factory_for(mode: Literal["exact", "swarm"] = "exact") -> PlannerFactory:
+    """Planners tuned for each scenario, in ``exact`` or ``swarm`` mode."""
+    if mode not in ("exact", "swarm"):
+        raise ValueError(f"unknown planner mode {mode!r}: exact or swarm")
+
+    def factory(
+        scenario: MissionScenario, params: Any, num_vehicles: int
+    ) -> PathIntegralPlanner:
+        config = dataclasses.replace(scenario.planner_config(num_vehicles), mode=mode)
+        planner = PathIntegralPlanner(config, num_vehicles=num_vehicles, cost=params)
+        planner.warm_up()
+        return planner
+
+    return factory
+
+
+default_planner_factory = planner_factory_for("exact")
 
 
 class MissionControl:

@@ -86,7 +86,7 @@ def stream_key(seed: int, tick: int) -> np.uint64:
     return splitmix64(splitmix64(np.uint64(seed)) ^ np.uint64(tick))
 
 
-LANES = 16
+LANES = 64
 """Samples rolled out together in SIMD lanes (two AVX2 float32 vectors)."""
 
 _H1 = np.uint32(0x7FEB352D)
@@ -183,8 +183,6 @@ _LOGF_P = (
     np.float32(3.3333331174e-1),
 )
 """Cephes logf minimax polynomial for log(1 + x), x in [sqrt(1/2) - 1, sqrt(2) - 1]."""
-_RSQRT_MAGIC = np.int32(0x5F375A86)
-_I1 = np.int32(1)
 
 
 @njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
@@ -217,15 +215,13 @@ def log32(x: np.float32) -> np.float32:
 
 @njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
 def rsqrt32(x: np.float32) -> np.float32:
-    """1 / sqrt(x) for a positive normal float32: bit-level guess, two Newton steps.
+    """1 / sqrt(x) for a positive normal float32.
 
-    Relative error below 5e-6, and without the slow sqrt and divide instructions.
+    Written as a division by sqrt under fastmath: LLVM turns it into the hardware
+    estimate (vrsqrtps, 12 bits) plus one Newton step, relative error about 2e-7,
+    without the slow sqrt and divide instructions, in vectorised loops.
     """
-    y = _bits_f32(np.int32(_RSQRT_MAGIC - (_f32_bits(x) >> _I1)))
-    h = np.float32(0.5) * x
-    y = y * (np.float32(1.5) - h * y * y)
-    y = y * (np.float32(1.5) - h * y * y)
-    return np.float32(y)
+    return np.float32(np.float32(1.0) / np.sqrt(x))
 
 
 @njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")

@@ -224,3 +224,14 @@ def test_drunken_quadrotor_world_and_vehicle_count(setup):
     assert world.target_m == (20.0, 0.0)
     assert len(world.obstacles) == 2
     assert world.obstacles[0].min_m[:2] == (8.0, -4.0)
+
+
+def test_planner_factory_modes():
+    from groundstation.mission.control import planner_factory_for
+    from groundstation.mission.scenarios import get_scenario
+
+    scenario = get_scenario("holding")
+    planner = planner_factory_for("swarm")(scenario, scenario.default_params(3), 3)
+    assert planner.config.mode == "swarm"
+    with pytest.raises(ValueError, match="planner mode"):
+        planner_factory_for("fast")  # type: ignore[arg-type]
