@@ -87,7 +87,8 @@ def stream_key(seed: int, tick: int) -> np.uint64:
 
 
 LANES = 64
-"""Samples rolled out together in SIMD lanes (two AVX2 float32 vectors)."""
+"""Samples rolled out together in SIMD lanes (eight AVX2 float32 vectors: loops this
+long amortise their set-up; at 16 lanes the block loops cost more than the maths)."""
 
 _H1 = np.uint32(0x7FEB352D)
 _H2 = np.uint32(0x846CA68B)
@@ -106,6 +107,7 @@ _F_LOG2E = np.float32(1.0 / math.log(2.0))
 _F_LN2_HI = np.float32(0.693359375)
 _F_LN2_LO = np.float32(-2.12194440e-4)
 _F_QUARTER_TURN = np.float32(math.pi / 2.0)
+_F_TINY_Q = np.float32(1e-30)
 
 intrinsic: Any = extending.intrinsic
 
@@ -294,7 +296,8 @@ def gaussian_pair32(
     b = hash32(np.uint32(np.uint32(a ^ k2) + k3))
     u1 = (np.float32(np.int32(a >> _U8)) + _F_HALF_ULP) * _F_2_M24
     u2 = np.float32(np.int32(b >> _U8)) * _F_2_M24 - np.float32(0.5)
-    q = np.float32(-2.0) * log32(u1)
+    # u1 rounds to 1 for the top counter values: q = 0 would give 0 * inf below
+    q = max(np.float32(-2.0) * log32(u1), _F_TINY_Q)
     r = q * rsqrt32(q)
     c, s = sincos_turns32(u2)
     return r * c, r * s
