@@ -377,20 +377,20 @@ def holding_block(
     out: np.ndarray,
 ) -> None:
     """Add r_HP's terms to each vehicle's lane costs (see the module docstring)."""
-    vmin = np.float32(params[0])
-    vmax = np.float32(params[1])
     radius = np.float32(params[2])
     c_hit = np.float32(params[3])
     dmin2 = np.float32(params[4] * params[4])
+    e_neg_vmax = np.float32(math.exp(-params[1]))
+    e_vmin = np.float32(math.exp(params[0]))
     for i in range(px.shape[0]):
         for ln in range(LANES):
             v2 = max(vx[i, ln] * vx[i, ln] + vy[i, ln] * vy[i, ln], _F_TINY)
             p2 = max(px[i, ln] * px[i, ln] + py[i, ln] * py[i, ln], _F_TINY)
             speed = v2 * rsqrt32(v2)
             dist = p2 * rsqrt32(p2)
-            out[i, ln] += (
-                exp32(speed - vmax) + exp32(vmin - speed) + exp32(dist - radius)
-            )
+            # exp(speed - vmax) + exp(vmin - speed) from one exp and one division
+            e_speed = exp32(speed)
+            out[i, ln] += e_speed * e_neg_vmax + e_vmin / e_speed + exp32(dist - radius)
     if both == 0.0:
         # exact mode: only the sum over vehicles is used, so every pair term goes to
         # row 0; one accumulator keeps the lane loop a clean SIMD loop (10 % faster)
@@ -665,26 +665,53 @@ def _start_block(
 
 
 @njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
-def _step_block(
+def _noise_block(
     b0: int,
-    t: int,
-    u: np.ndarray,
     sig: np.float32,
-    dt32: np.float32,
     stride: np.uint32,
     k0: np.uint32,
     k1: np.uint32,
     k2: np.uint32,
     k3: np.uint32,
+    xi: np.ndarray,
+) -> None:
+    """xi (T, M, 2, LANES) = sig * gaussian_pair32 of samples b0 .. b0 + LANES - 1.
+
+    Sample k, step t, vehicle m uses counter k * stride + t * M + m. Drawn for the
+    whole block before its rollout, so the rollout's lane loops carry no noise code.
+    (Measured: splitting Box-Muller into separate hash, radius and angle passes over
+    the lanes was 50 % slower than this one fused loop.)
+    """
+    n_steps = xi.shape[0]
+    n_veh = xi.shape[1]
+    for t in range(n_steps):
+        for m in range(n_veh):
+            x0 = xi[t, m, 0]
+            x1 = xi[t, m, 1]
+            off = np.uint32(t * n_veh + m)
+            for ln in range(LANES):
+                ctr = np.uint32(np.uint32(b0 + ln) * stride + off)
+                g0, g1 = gaussian_pair32(ctr, k0, k1, k2, k3)
+                x0[ln] = sig * g0
+                x1[ln] = sig * g1
+
+
+@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
+def _step_block(
+    t: int,
+    u: np.ndarray,
+    dt32: np.float32,
     st: np.ndarray,
     xi: np.ndarray,
     lane: np.ndarray,
+    with_cross: bool,
 ) -> None:
-    """Draw step t's noise of samples b0 .. b0 + LANES - 1 and integrate the model.
+    """Integrate the model one step t with the block's noise xi[t] (M, 2, LANES).
 
-    Writes xi[t] (M, 2, LANES); adds u_t' dxi (without R) to lane[1] per vehicle.
-    Two lane loops per vehicle (noise, then dynamics) keep LLVM's alias checks few
-    enough that both vectorise.
+    Adds u_t' dxi (without R) to lane[1] per vehicle if with_cross (gamma > 0;
+    lane[1] stays zero otherwise).
+    The importance-sampling lane loop is separate from the dynamics loop: two short
+    loops keep LLVM's alias checks few enough that both vectorise.
     """
     n_veh = u.shape[1]
     for m in range(n_veh):
@@ -692,17 +719,13 @@ def _step_block(
         uy = np.float32(u[t, m, 1])
         dvx = ux * dt32
         dvy = uy * dt32
-        off = np.uint32(t * n_veh + m)
         xtm = xi[t, m]
-        for ln in range(LANES):
-            ctr = np.uint32(np.uint32(b0 + ln) * stride + off)
-            g0, g1 = gaussian_pair32(ctr, k0, k1, k2, k3)
-            xtm[0, ln] = sig * g0
-            xtm[1, ln] = sig * g1
+        if with_cross:
+            for ln in range(LANES):
+                lane[1, m, ln] += ux * xtm[0, ln] + uy * xtm[1, ln]
         for ln in range(LANES):
             e0 = xtm[0, ln]
             e1 = xtm[1, ln]
-            lane[1, m, ln] += ux * e0 + uy * e1
             st[2, m, ln] += dvx + e0
             st[3, m, ln] += dvy + e1
             st[0, m, ln] += st[2, m, ln] * dt32
@@ -824,6 +847,7 @@ def sample_and_weigh(
     r_gain = lam / noise_variance
     cross = gamma * r_gain
     both = np.float32(1.0) if per_vehicle else np.float32(0.0)
+    with_cross = cross != 0.0  # gamma = 0: the u'R dxi term is skipped
     k0, k1, k2, k3 = key_words(seed, tick)
     stride = np.uint32(n_steps * n_veh)
     for j in prange(n_chunks):
@@ -843,11 +867,12 @@ def sample_and_weigh(
         hi = min(n_samples, lo + chunk)
         for b0 in range(lo, hi, LANES):
             _start_block(p0, v0, world0, st, world, lane)
+            _noise_block(b0, sig, stride, k0, k1, k2, k3, xi)
             for m in range(n_veh + 1):
                 for ln in range(LANES):
                     cost[m, ln] = 0.0
             for t in range(n_steps):
-                _step_block(b0, t, u, sig, dt32, stride, k0, k1, k2, k3, st, xi, lane)
+                _step_block(t, u, dt32, st, xi, lane, with_cross)
                 block_advance_world(kind, params, st[0], st[1], world, dt)
                 block_state_cost(
                     kind,
