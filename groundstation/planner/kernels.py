@@ -47,7 +47,14 @@ from typing import Any
 
 import numpy as np
 from llvmlite import ir  # type: ignore[import-untyped]
-from numba import extending, njit, prange, types
+from numba import (  # type: ignore[attr-defined]
+    config,
+    extending,
+    get_thread_id,
+    njit,
+    prange,
+    types,
+)
 
 # ---------------------------------------------------------------------------
 # 1. Numba kernels, part 1: counter-based noise and vectorisable float32 math.
@@ -829,9 +836,10 @@ def sample_and_weigh(
     pairs: (P, 2) int64 pair list, the first n_pairs used;
     dt: step [s]; noise_variance: sigma_u^2 [m^2/s^3]; lam: temperature lambda;
     gamma: weight of the importance-sampling term; seed, tick: select the noise.
-    scratch_state: (C, 4, M, LANES) f32; scratch_world: (C, W, LANES) f32;
-    scratch_xi: (C, T, M, 2, LANES) f32; scratch_lane: (C, 2, M, LANES) f32;
-    scratch_cost: (C, M + 1, LANES) f64 (all overwritten).
+    scratch_state: (S, 4, M, LANES) f32; scratch_world: (S, W, LANES) f32;
+    scratch_xi: (S, T, M, 2, LANES) f32; scratch_lane: (S, 2, M, LANES) f32;
+    scratch_cost: (S, M + 1, LANES) f64 (all overwritten), with S = C slots (one per
+    chunk) or S >= scratch_slots() (one per worker thread; results are the same).
     out_cost: (K,) S_k (exact) or sum_i S_k^i (swarm); out_acc: (C, T, M, 2) the
     chunks' sums of w dxi; out_stats: (C, G, 3) per chunk and weight group
     (G = 1 exact, M swarm): (minimum S, sum of w, sum of w^2), w = exp(-(S - min)/lam).
@@ -850,12 +858,16 @@ def sample_and_weigh(
     with_cross = cross != 0.0  # gamma = 0: the u'R dxi term is skipped
     k0, k1, k2, k3 = key_words(seed, tick)
     stride = np.uint32(n_steps * n_veh)
+    per_thread = scratch_xi.shape[0] < n_chunks
     for j in prange(n_chunks):
-        st = scratch_state[j]
-        world = scratch_world[j]
-        xi = scratch_xi[j]
-        lane = scratch_lane[j]
-        cost = scratch_cost[j]
+        # scratch is per chunk, or per worker thread when it has fewer slots (the
+        # planner's case: a few MB instead of tens at M = 100, and hot in cache)
+        slot = np.int64(get_thread_id()) if per_thread else np.int64(j)
+        st = scratch_state[slot]
+        world = scratch_world[slot]
+        xi = scratch_xi[slot]
+        lane = scratch_lane[slot]
+        cost = scratch_cost[slot]
         acc = out_acc[j]
         stats = out_stats[j]
         acc[:] = 0.0
@@ -924,6 +936,11 @@ def sample_and_weigh(
                     _weigh_lanes(cost[m], w_row, m, m + 1, xi, lam, stats[m], acc)
             else:
                 _weigh_lanes(cost[0], w_row, 0, n_veh, xi, lam, stats[0], acc)
+
+
+def scratch_slots() -> int:
+    """Scratch slots for one per worker thread: numba's thread ids are below this."""
+    return int(config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
 
 
 @njit(cache=True, nogil=True)
