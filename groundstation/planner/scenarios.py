@@ -25,7 +25,13 @@ from groundstation.planner.costs import (
 from groundstation.planner.mppi import PlannerConfig
 
 TAKEOFF_SPACING_M = 3.0
-"""Neighbour spacing of the take-off layout [m] (at least 2.5 m)."""
+"""Neighbour spacing of the grid and cat-and-mouse layouts [m] (at least 2.5 m)."""
+
+RING_TAKEOFF_SPACING_M = 4.5
+"""Neighbour spacing of the holding pattern's take-off circle [m]: for ten vehicles
+a circle of 7.3 m, the radius the ring settles at, so that no vehicle has to move
+outwards past its neighbours while the ring forms (docs/planner-tuning.md, "On the
+simulated quadrotors in wind"; the point-mass sweep used 3 m)."""
 
 
 def holding_pattern_config(seed: int = 0, num_samples: int = 10_000) -> PlannerConfig:
@@ -44,7 +50,7 @@ def holding_pattern_params(num_vehicles: int) -> HoldingPatternParams:
 
 
 def takeoff_layout_m(
-    num_vehicles: int, spacing_m: float = TAKEOFF_SPACING_M
+    num_vehicles: int, spacing_m: float = RING_TAKEOFF_SPACING_M
 ) -> npt.NDArray[np.float64]:
     """Recommended start positions: a circle around the origin, spacing_m apart.
 
@@ -52,7 +58,9 @@ def takeoff_layout_m(
     is often trapped inside the forming ring (the pairwise repulsion of the others
     holds it there), so the start layout keeps the centre clear: M vehicles on a
     circle of radius spacing / (2 sin(pi / M)), the first on the east axis,
-    counter-clockwise. One vehicle starts at the origin.
+    counter-clockwise. One vehicle starts at the origin. The default spacing puts
+    ten vehicles on the circle the ring settles at (7.3 m): in wind, a start at
+    4.9 m (3 m spacing) left a vehicle trapped inside the ring on some seeds.
 
     Args:
         num_vehicles: M >= 1.
