@@ -35,8 +35,11 @@ def _numeric_fields(params_type: type[Any]) -> list[str]:
 @dataclass(frozen=True)
 class MissionScenario:
     planner: planner_scenarios.Scenario
-    base_height_m: float = 2.0
-    """Height of the lowest vehicle; the others are stacked above it."""
+    base_height_m: float = 5.0
+    """Height of the lowest vehicle; the others are stacked above it. Five metres
+    keeps the lowest vehicle clear of the ground through the barometer's drift
+    (about 1.6 m after a minute in the simulated world, 2.6 m stationary): from
+    2 m, low vehicles touched down while their estimate said they flew."""
     height_step_m: float = 0.5
     """Vertical spacing between assigned heights (as in the paper's real flights)."""
     height_levels: int = 16
