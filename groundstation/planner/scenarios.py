@@ -41,7 +41,10 @@ def holding_pattern_config(seed: int = 0, num_samples: int = 10_000) -> PlannerC
         seed: noise seed.
         num_samples: N (paper: 10^4).
     """
-    return PlannerConfig(num_samples=num_samples, seed=seed)
+    # lambda = 0.2 rather than PlannerConfig's 0.1: on the simulated quadrotors in
+    # wind, 0.1 left one vehicle circling inside the ring on one seed in seven;
+    # 0.2 formed the ring on all seven (docs/planner-tuning.md, "in wind").
+    return PlannerConfig(num_samples=num_samples, seed=seed, temperature=0.2)
 
 
 def holding_pattern_params(num_vehicles: int) -> HoldingPatternParams:
@@ -173,6 +176,7 @@ def cat_mouse_config(seed: int = 0, horizon_s: float = 2.0) -> PlannerConfig:
     return dataclasses.replace(
         base,
         noise_variance=0.5,
+        temperature=0.1,
         horizon_steps=round(horizon_s / base.dt_s),
         initial_swirl_mps2=0.0,
     )
@@ -184,6 +188,7 @@ def drunken_config(seed: int = 0, noise_variance: float = 0.5) -> PlannerConfig:
     return dataclasses.replace(
         base,
         noise_variance=noise_variance,
+        temperature=0.1,
         horizon_steps=round(3.0 / base.dt_s),
         initial_swirl_mps2=0.0,
     )
