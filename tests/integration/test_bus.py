@@ -60,8 +60,13 @@ def test_states_registry_events_and_bad_payloads(bus, router_locator):
         token = agent.liveliness().declare_token(keys.alive("uav-01"))
         wait_for(lambda: bus.alive_vehicles() == ["uav-01"], 5, "the token")
         pub = agent.declare_publisher(keys.state("uav-01"))
-        pub.put(encode(state("uav-01", 1)))
-        wait_for(lambda: "uav-01" in bus.latest_states(), 5, "a state")
+
+        def state_arrived() -> bool:
+            pub.put(encode(state("uav-01", 1)))  # until the route is up
+            time.sleep(0.05)
+            return "uav-01" in bus.latest_states()
+
+        wait_for(state_arrived, 5, "a state")
         # malformed, NaN-carrying and mislabelled payloads are counted, never kept
         pub.put(b"{not json")
         pub.put(encode(state("uav-01", 2)).replace(b"1.0", b"1e999", 1))
@@ -129,7 +134,20 @@ def test_commands_and_planner_token(bus, router_locator):
             kind=CommandKind.TAKEOFF,
             height_m=2.0,
         )
-        reply = bus.send_command(command)
+        replies: list[CommandReply] = []
+
+        def answered() -> bool:
+            # The queryable's declaration reaches the bus through the router
+            # asynchronously: ask until it answers (a real agent declares its
+            # liveliness token only after its queryable for the same reason).
+            try:
+                replies.append(bus.send_command(command, timeout_s=0.5))
+            except CommandError:
+                return False
+            return True
+
+        wait_for(answered, 10, "the queryable to answer")
+        reply = replies[-1]
         assert reply.accepted
         assert reply.mode == FlightMode.TAKEOFF
         with pytest.raises(CommandError, match="no reply"):
@@ -151,27 +169,30 @@ def test_commands_and_planner_token(bus, router_locator):
         stats_sub = agent.declare_subscriber(
             keys.planner_stats, lambda s: got.append(s.payload.to_bytes())
         )
-        time.sleep(0.2)
-        bus.put(
-            keys.planner_stats,
-            PlannerStats(
-                seq=1,
-                stamp_s=time.time(),
-                tick=1,
-                mission_id="m",
-                scenario="holding",
-                vehicles=1,
-                replan_ms=1.0,
-                tick_interval_ms=66.7,
-                ess=10.0,
-                state_cost=1.0,
-                num_samples=10,
-                horizon_steps=15,
-                deadline_misses=0,
-                jitter_ms=0.1,
-            ),
+        stats = PlannerStats(
+            seq=1,
+            stamp_s=time.time(),
+            tick=1,
+            mission_id="m",
+            scenario="holding",
+            vehicles=1,
+            replan_ms=1.0,
+            tick_interval_ms=66.7,
+            ess=10.0,
+            state_cost=1.0,
+            num_samples=10,
+            horizon_steps=15,
+            deadline_misses=0,
+            jitter_ms=0.1,
         )
-        wait_for(lambda: len(got) == 1, 5, "stats")
+
+        def delivered() -> bool:
+            # the subscription reaches the bus's session asynchronously
+            bus.put(keys.planner_stats, stats)
+            time.sleep(0.05)
+            return bool(got)
+
+        wait_for(delivered, 5, "stats")
         assert decode(got[0], PlannerStats).tick == 1
         queryable.undeclare()
         sub.undeclare()
