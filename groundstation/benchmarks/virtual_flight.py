@@ -10,6 +10,7 @@ controller settings are compared on the real vehicles, and what ``groundstation
 bench flight`` reports.
 """
 
+import concurrent.futures
 import math
 import time
 from collections.abc import Callable
@@ -109,21 +110,18 @@ class _Bus:
         return list(self.event_log)
 
 
-class _ImmediatePool:
-    """Runs mission control's command submissions at once (virtual time)."""
+class _ImmediateExecutor(concurrent.futures.Executor):
+    """Runs mission control's commands at once: there is no wall time to wait."""
 
-    def submit(self, fn: Callable[..., Any], *args: Any) -> Any:
-        import concurrent.futures
-
+    def submit(
+        self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any
+    ) -> "concurrent.futures.Future[Any]":
         future: concurrent.futures.Future[Any] = concurrent.futures.Future()
         try:
-            future.set_result(fn(*args))
+            future.set_result(fn(*args, **kwargs))
         except Exception as exc:
             future.set_exception(exc)
         return future
-
-    def shutdown(self, wait: bool = True, cancel_futures: bool = False) -> None:
-        """Nothing runs in the background."""
 
 
 @dataclass(frozen=True)
@@ -193,9 +191,11 @@ def fly(
             vehicle_id, world.backend(i), link, vclock, gains=gains
         )
     control = MissionControl(
-        bus, 1.0 / PLANNER_RATE_HZ, planner_factory=planner_factory
+        bus,
+        1.0 / PLANNER_RATE_HZ,
+        planner_factory=planner_factory,
+        command_executor=_ImmediateExecutor(),
     )
-    control._pool = _ImmediatePool()  # type: ignore[assignment]
     dt_s = 1.0 / AGENT_RATE_HZ
     next_plan_s = 0.0
     ess: list[float] = []

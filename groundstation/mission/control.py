@@ -158,6 +158,7 @@ class MissionControl:
         setpoint_ttl_s: float = 0.5,
         latency_s: float = 0.0,
         max_command_speed_mps: float = 4.5,
+        command_executor: concurrent.futures.Executor | None = None,
     ) -> None:
         self._bus = bus
         self._keys = bus.keys
@@ -174,8 +175,14 @@ class MissionControl:
         self._last: Mission | None = None
         self._planner: PathIntegralPlanner | None = None
         self._planner_members: tuple[str, ...] = ()
-        self._pool = concurrent.futures.ThreadPoolExecutor(
-            max_workers=8, thread_name_prefix="mission-cmd"
+        # Commands go out on a pool so a slow agent never stalls the loop; a
+        # caller on virtual time passes an executor that runs them at once.
+        self._pool: concurrent.futures.Executor = (
+            command_executor
+            if command_executor is not None
+            else concurrent.futures.ThreadPoolExecutor(
+                max_workers=8, thread_name_prefix="mission-cmd"
+            )
         )
         self._pending: list[concurrent.futures.Future[CommandReply]] = []
         self._seq = 0
@@ -432,7 +439,6 @@ class MissionControl:
                 )
             self._enter(mission, MissionPhase.IDLE, now_s)
             self._broadcast(mission)
-            self.recorder.end(now_s)
             self._last = mission
             self._mission = None
             self._planner = None

@@ -63,9 +63,6 @@ class MissionRecorder:
             self._times.append(now_s)
             self._positions.append(np.array(positions_m, dtype=float, copy=True))
 
-    def end(self, now_s: float) -> None:
-        """Nothing to flush: kept so the run stays readable after the mission."""
-
     def snapshot(self) -> RecordedRun:
         with self._lock:
             count = len(self._times)
