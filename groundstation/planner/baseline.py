@@ -49,7 +49,7 @@ class NumpyPathIntegral:
         r = np.sum(
             np.exp(speed - c.vmax_mps)
             + np.exp(c.vmin_mps - speed)
-            + np.exp(dist - c.radius_m),
+            + np.exp(np.abs(dist - c.radius_m) if c.two_sided else dist - c.radius_m),
             axis=-1,
         )
         if self.m > 1:

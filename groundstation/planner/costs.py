@@ -7,9 +7,13 @@ nothing heavier than numpy.
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
+import numpy.typing as npt
 
 COST_HOLDING = 0
 """Must equal kernels.COST_HOLDING (checked by the tests)."""
@@ -42,6 +46,11 @@ class HoldingPatternParams:
     """C_hit: weight of the pairwise 1/distance collision-risk term [cost x m]."""
     min_distance_m: float = 0.01
     """Floor on pair distance in the 1/distance term, so it stays finite [m]."""
+    two_sided: bool = False
+    """Penalise the inside of the ring too: exp(| |p_i| - d |) instead of
+    exp(|p_i| - d). Off for the paper's ten vehicles; holding_pattern_params turns
+    it on beyond ten, where the one-sided wall leaves a large ring's inside flat
+    and a vehicle that falls in stays (docs/planner-tuning.md, "Large swarms")."""
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.vmin_mps < self.vmax_mps:
@@ -58,6 +67,7 @@ class HoldingPatternParams:
                 self.radius_m,
                 self.c_hit,
                 self.min_distance_m,
+                1.0 if self.two_sided else 0.0,
             ],
             dtype=np.float64,
         )
@@ -83,10 +93,11 @@ class QuadraticCostParams:
 
 @dataclass(frozen=True)
 class CatMouseParams:
-    """r_CM = r_HP + w sum_i |p_i - p_mouse| (paper's cat and mouse, its values).
+    """r_CM = r_HP + sum_i (w |p_i - p_mouse| + c_mouse / |p_i - p_mouse|).
 
-    The mouse flees at vmax_mouse_mps away from the cats, weighted by closeness, and
-    the planner predicts it inside every rollout from the sampled cat positions.
+    The paper's cat and mouse with its values, plus the c_mouse term. The mouse
+    flees at vmax_mouse_mps away from the cats, weighted by closeness, and the
+    planner predicts it inside every rollout from the sampled cat positions.
     """
 
     vmin_mps: float = 1.0
@@ -103,6 +114,13 @@ class CatMouseParams:
     """Speed of the fleeing mouse [m/s]."""
     mouse_weight: float = 1.0
     """w, weight of the cat-to-mouse distance [cost / (m s)]."""
+    mouse_c_hit: float = 40.0
+    """c_mouse: weight of a 1/distance term between each cat and the mouse, like
+    C_hit between cats, so that the cats surround the mouse without touching it
+    (the paper: they surround it "to prevent collision"; its r_CM writes no such
+    term). Without it a cat flew into the mouse on the simulated vehicles; 20 held
+    the mouse on 5 of 6 seeds there at H = 2 s, 40 on 6 of 6, at about 7.7 m
+    (docs/planner-tuning.md, "Scenario checks") [cost x m]."""
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.vmin_mps < self.vmax_mps:
@@ -111,6 +129,8 @@ class CatMouseParams:
             raise ValueError("need radius_m > 0, c_hit >= 0, min_distance_m > 0")
         if self.vmax_mouse_mps < 0.0 or self.mouse_weight < 0.0:
             raise ValueError("need vmax_mouse_mps >= 0 and mouse_weight >= 0")
+        if self.mouse_c_hit < 0.0:
+            raise ValueError("need mouse_c_hit >= 0")
 
     def pack(self) -> tuple[int, np.ndarray]:
         """(kind, params) for the kernels."""
@@ -123,9 +143,23 @@ class CatMouseParams:
                 self.min_distance_m,
                 self.vmax_mouse_mps,
                 self.mouse_weight,
+                self.mouse_c_hit,
             ],
             dtype=np.float64,
         )
+
+
+DISTANCE_EUCLIDEAN = 0
+"""Packed flag of ``DrunkenQuadrotorParams``: straight-line distance to the target."""
+DISTANCE_GEODESIC = 1
+"""Packed flag: shortest obstacle-free path length to the target, from a grid."""
+GEODESIC_GRID_STEP_M = 0.25
+"""Spacing of the geodesic distance grid, interpolated bilinearly [m]; the
+default boxes' faces lie on its lines. Not a scenario parameter: the REST API
+must not be able to ask for a grid of millions of points."""
+GEODESIC_GRID_MARGIN_M = 12.0
+"""The grid covers the boxes, the target and the origin plus this margin [m];
+beyond it the distance grows by the straight line to the grid's edge."""
 
 
 @dataclass(frozen=True)
@@ -134,7 +168,17 @@ class DrunkenQuadrotorParams:
 
     Geometry of DESIGN section 5: start (0, 0), target (20, 0), building x in
     [8, 12], y in [-4, 6], wall x in [9.5, 10.5], y in [-12, -5.5]: a 1.5 m gap.
-    r = w |p - target| (+ infinite cost inside an obstacle).
+    r = w dist(p, target) (+ infinite cost inside an obstacle).
+
+    ``dist`` is the length of the shortest path to the target that goes round the
+    boxes (``target_distance="geodesic"``, the default) or the straight line
+    (``"euclidean"``). The paper gives only the hard constraints. With the straight
+    line the receding 3 s horizon meets a saddle at the building's face: the target
+    lies straight ahead, through the building, and north and south are equally bad,
+    so at low noise the vehicle stops there (measured: 4 of 4 seeds at
+    sigma^2 = 1e-3, docs/planner-tuning.md, "Scenario checks"). The path length
+    is what the deterministic optimum (and iLQG in the paper) minimises, so with it
+    the gap is the noise-free choice and the noise alone decides whether to take it.
     """
 
     target_m: tuple[float, float] = (20.0, 0.0)
@@ -143,6 +187,16 @@ class DrunkenQuadrotorParams:
     """w, weight of the distance to the target [cost / (m s)]."""
     obstacles: tuple[Box, ...] = ((8.0, 12.0, -4.0, 6.0), (9.5, 10.5, -12.0, -5.5))
     """Boxes (x_min, x_max, y_min, y_max) [m]: the building, then the wall."""
+    target_distance: Literal["geodesic", "euclidean"] = "geodesic"
+    """How the distance to the target is measured (see the class docstring)."""
+    route_clearance_m: float = 0.7
+    """The geodesic distance is that of the shortest path keeping this far from
+    the boxes [m]. With none the route hugs the building's face and the point
+    masses, at 4.6 m/s, cut its corner between two samples on 20 of 20 seeds at
+    sigma^2 = 1e-3 (the planner kills samples only at its steps); with 0.5 m still
+    on 19 of 20, by about 6 cm; with 0.7 m on none (closest approach 0.55-0.6 m).
+    0.7 m leaves a 0.1 m lane in the middle of the 1.5 m gap; 0.75 m or more
+    closes the gap to the route."""
 
     def __post_init__(self) -> None:
         if self.target_weight < 0.0:
@@ -150,14 +204,198 @@ class DrunkenQuadrotorParams:
         for x0, x1, y0, y1 in self.obstacles:
             if not (x0 < x1 and y0 < y1):
                 raise ValueError("obstacle boxes need x_min < x_max and y_min < y_max")
+        if self.target_distance not in ("geodesic", "euclidean"):
+            raise ValueError("target_distance: 'geodesic' or 'euclidean'")
+        if not 0.0 <= self.route_clearance_m <= 5.0:
+            raise ValueError("route_clearance_m must be in [0, 5]")
 
     def pack(self) -> tuple[int, np.ndarray]:
-        """(kind, params) for the kernels."""
+        """(kind, params) for the kernels.
+
+        Layout: tx, ty, w, n_boxes, 4 numbers per box, then the distance flag
+        (DISTANCE_*) and, for the geodesic distance, x_0, y_0, 1 / step, n_x, n_y
+        and the n_x * n_y grid values, x-major.
+        """
         flat = [v for box in self.obstacles for v in box]
-        return COST_DRUNKEN, np.array(
-            [*self.target_m, self.target_weight, float(len(self.obstacles)), *flat],
-            dtype=np.float64,
+        head = [*self.target_m, self.target_weight, float(len(self.obstacles)), *flat]
+        if self.target_distance == "euclidean":
+            return COST_DRUNKEN, np.array([*head, DISTANCE_EUCLIDEAN], dtype=np.float64)
+        x0, y0, nx, ny, grid = _geodesic_grid(
+            self.target_m,
+            self.obstacles,
+            self.route_clearance_m,
+            GEODESIC_GRID_STEP_M,
+            GEODESIC_GRID_MARGIN_M,
         )
+        return COST_DRUNKEN, np.concatenate(
+            [
+                np.array(
+                    [
+                        *head,
+                        DISTANCE_GEODESIC,
+                        x0,
+                        y0,
+                        1.0 / GEODESIC_GRID_STEP_M,
+                        nx,
+                        ny,
+                    ]
+                ),
+                grid.ravel(),
+            ]
+        )
+
+    def distance_m(self, points_m: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """dist(p, target) of (..., 2) points, exact (no grid) [m]."""
+        pts = np.asarray(points_m, dtype=np.float64)
+        if self.target_distance == "euclidean":
+            return np.asarray(
+                np.hypot(pts[..., 0] - self.target_m[0], pts[..., 1] - self.target_m[1])
+            )
+        return _geodesic_distance(
+            pts, self.target_m, self.obstacles, self.route_clearance_m
+        )
+
+
+_VISIBILITY_SHRINK_M = 1e-6
+"""Boxes shrink by this for the visibility test, so that a segment along a face or
+through a corner is not blocked by rounding [m]."""
+
+
+def _blocked(
+    a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], box: Box
+) -> npt.NDArray[np.bool_]:
+    """Whether segments a -> b ((..., 2) each) cross the open box (Liang-Barsky)."""
+    e = _VISIBILITY_SHRINK_M
+    x0, x1, y0, y1 = box[0] + e, box[1] - e, box[2] + e, box[3] - e
+    d = b - a
+    t0 = np.zeros(np.broadcast_shapes(a.shape[:-1], b.shape[:-1]))
+    t1 = np.ones_like(t0)
+    outside = np.zeros(t0.shape, dtype=bool)
+    for p, q in (
+        (-d[..., 0], a[..., 0] - x0),
+        (d[..., 0], x1 - a[..., 0]),
+        (-d[..., 1], a[..., 1] - y0),
+        (d[..., 1], y1 - a[..., 1]),
+    ):
+        p, q = np.broadcast_arrays(p, q)
+        flat = np.abs(p) < 1e-12
+        outside |= flat & (q <= 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.where(flat, 0.0, q / np.where(flat, 1.0, p))
+        t0 = np.where(~flat & (p < 0.0), np.maximum(t0, r), t0)
+        t1 = np.where(~flat & (p > 0.0), np.minimum(t1, r), t1)
+    return np.asarray(~outside & (t0 < t1))
+
+
+def _inside_box(p: npt.NDArray[np.float64], box: Box) -> npt.NDArray[np.bool_]:
+    x, y = p[..., 0], p[..., 1]
+    return np.asarray((x > box[0]) & (x < box[1]) & (y > box[2]) & (y < box[3]))
+
+
+def _route_nodes(
+    target_m: tuple[float, float], obstacles: tuple[Box, ...]
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """The visibility graph's nodes (target, then the free box corners) and each
+    node's shortest obstacle-free path length to the target (Dijkstra)."""
+    corners = [
+        (x, y) for x0, x1, y0, y1 in obstacles for x in (x0, x1) for y in (y0, y1)
+    ]
+    nodes = [tuple(target_m)] + [
+        c for c in corners if not any(_inside_box(np.array(c), b) for b in obstacles)
+    ]
+    pts = np.array(nodes, dtype=np.float64)
+    n = len(pts)
+    seen = np.ones((n, n), dtype=bool)
+    for box in obstacles:
+        seen &= ~_blocked(pts[:, None, :], pts[None, :, :], box)
+    edge = np.where(seen, np.hypot(*(pts[:, None, :] - pts[None, :, :]).T).T, np.inf)
+    dist = np.full(n, np.inf)
+    dist[0] = 0.0
+    done = np.zeros(n, dtype=bool)
+    for _ in range(n):
+        k = int(np.argmin(np.where(done, np.inf, dist)))
+        if not np.isfinite(dist[k]):
+            break
+        done[k] = True
+        dist = np.minimum(dist, dist[k] + edge[k])
+    return pts, dist
+
+
+CLEARANCE_SLOPE = 4.0
+"""Inside the clearance of a box, the geodesic distance grows by this many metres
+per metre towards the box."""
+
+
+def _inflate(obstacles: tuple[Box, ...], clearance_m: float) -> tuple[Box, ...]:
+    c = clearance_m
+    return tuple((x0 - c, x1 + c, y0 - c, y1 + c) for x0, x1, y0, y1 in obstacles)
+
+
+def _geodesic_distance(
+    points_m: npt.NDArray[np.float64],
+    target_m: tuple[float, float],
+    obstacles: tuple[Box, ...],
+    clearance_m: float = 0.0,
+) -> npt.NDArray[np.float64]:
+    """Length of the shortest path from each point to the target that keeps
+    ``clearance_m`` from every box [m].
+
+    The path runs through the free corners of the boxes grown by the clearance.
+    A point inside a grown box is first moved to the nearest point of its edge,
+    and each metre of that step counts CLEARANCE_SLOPE metres: the distance rises
+    steeply towards a wall, so that the planner does not cut the corners (with
+    a slope of 1 it did, by 0.5 m: the vehicle grazed the building), and the
+    kernels' bilinear grid stays continuous at the faces. If no node can be
+    seen (grown boxes that overlap round a point) the straight line is used.
+    """
+    grown = _inflate(obstacles, clearance_m)
+    nodes, node_dist = _route_nodes(target_m, grown)
+    pts = np.array(points_m, dtype=np.float64)
+    step = np.zeros(pts.shape[:-1])
+    for x0, x1, y0, y1 in grown:
+        inside = _inside_box(pts, (x0, x1, y0, y1))
+        x, y = pts[..., 0], pts[..., 1]
+        gaps = np.stack([x - x0, x1 - x, y - y0, y1 - y], axis=-1)
+        face = np.argmin(gaps, axis=-1)
+        moved = pts.copy()
+        moved[..., 0] = np.where(face == 0, x0, np.where(face == 1, x1, x))
+        moved[..., 1] = np.where(face == 2, y0, np.where(face == 3, y1, y))
+        step = np.where(inside, step + CLEARANCE_SLOPE * np.min(gaps, axis=-1), step)
+        pts = np.where(inside[..., None], moved, pts)
+    ends = pts[..., None, :]
+    seen = np.ones((*pts.shape[:-1], len(nodes)), dtype=bool)
+    for box in grown:
+        seen &= ~_blocked(ends, nodes, box)
+    length = np.hypot(ends[..., 0] - nodes[:, 0], ends[..., 1] - nodes[:, 1])
+    best = np.min(np.where(seen, length + node_dist, np.inf), axis=-1)
+    straight = np.hypot(pts[..., 0] - target_m[0], pts[..., 1] - target_m[1])
+    return np.asarray(step + np.where(np.isfinite(best), best, straight))
+
+
+@functools.lru_cache(maxsize=8)
+def _geodesic_grid(
+    target_m: tuple[float, float],
+    obstacles: tuple[Box, ...],
+    clearance_m: float,
+    step_m: float,
+    margin_m: float,
+) -> tuple[float, float, int, int, npt.NDArray[np.float64]]:
+    """(x_0, y_0, n_x, n_y, values (n_x, n_y)) of the geodesic distance on a grid
+    whose lines are multiples of step_m (so the default boxes' faces lie on them)."""
+    xs = [0.0, target_m[0], *(v for b in obstacles for v in b[:2])]
+    ys = [0.0, target_m[1], *(v for b in obstacles for v in b[2:])]
+    x0 = math.floor((min(xs) - margin_m) / step_m) * step_m
+    y0 = math.floor((min(ys) - margin_m) / step_m) * step_m
+    nx = math.ceil((max(xs) + margin_m - x0) / step_m) + 1
+    ny = math.ceil((max(ys) + margin_m - y0) / step_m) + 1
+    gx, gy = np.meshgrid(
+        x0 + step_m * np.arange(nx), y0 + step_m * np.arange(ny), indexing="ij"
+    )
+    grid = _geodesic_distance(
+        np.stack([gx, gy], axis=-1), target_m, obstacles, clearance_m
+    )
+    grid.setflags(write=False)
+    return x0, y0, nx, ny, grid
 
 
 CostParams = (

@@ -209,15 +209,14 @@ def log32(x: np.float32) -> np.float32:
     e = np.int32(e + big)
     y = m - np.float32(1.0)
     z = y * y
-    p = _LOGF_P[0]
-    p = p * y + _LOGF_P[1]
-    p = p * y + _LOGF_P[2]
-    p = p * y + _LOGF_P[3]
-    p = p * y + _LOGF_P[4]
-    p = p * y + _LOGF_P[5]
-    p = p * y + _LOGF_P[6]
-    p = p * y + _LOGF_P[7]
-    p = p * y + _LOGF_P[8]
+    # Estrin's scheme: four independent pairs, then two levels (a shorter dependency
+    # chain than Horner's nine steps; 5 % faster in the noise loop)
+    z2 = z * z
+    p87 = _LOGF_P[7] * y + _LOGF_P[8]
+    p65 = _LOGF_P[5] * y + _LOGF_P[6]
+    p43 = _LOGF_P[3] * y + _LOGF_P[4]
+    p21 = _LOGF_P[1] * y + _LOGF_P[2]
+    p = ((_LOGF_P[0] * z + p21) * z + p43) * z2 + (p65 * z + p87)
     r = y + (y * z * p - np.float32(0.5) * z)
     return np.float32(np.float32(e) * _F_LN2 + r)
 
@@ -353,15 +352,17 @@ def math32_array(x: np.ndarray, out: np.ndarray) -> None:
 # ---------------------------------------------------------------------------
 
 COST_HOLDING = 0
-"""r_HP; params: (vmin_mps, vmax_mps, radius_m, c_hit, min_distance_m)."""
+"""r_HP; params: (vmin_mps, vmax_mps, radius_m, c_hit, min_distance_m, two_sided)."""
 COST_QUADRATIC = 1
 """r = q_p |p|^2 + q_v |v|^2 summed over vehicles; params: (q_p, q_v)."""
 COST_CAT_MOUSE = 2
-"""r_CM = r_HP + w sum_i |p_i - p_mouse|; params: r_HP's five, vmax_mouse, w;
-world rows: mouse east, north, and two scratch rows."""
+"""r_CM = r_HP + sum_i (w |p_i - p_mouse| + c_mouse / |p_i - p_mouse|); params: r_HP's
+five, vmax_mouse, w, c_mouse; world rows: mouse east, north, and two scratch
+rows."""
 COST_DRUNKEN = 3
-"""w |p - target| + kill inside boxes; params: tx, ty, w, n_boxes, then per box
-(x_min, x_max, y_min, y_max)."""
+"""w dist(p, target) + kill inside boxes; params: tx, ty, w, n_boxes, then per box
+(x_min, x_max, y_min, y_max), then the distance flag (0 straight line, 1 geodesic
+grid: x_0, y_0, 1 / step, n_x, n_y and the n_x * n_y values, x-major)."""
 
 WORLD_ROWS = 4
 """Rows of the per-lane world state (the mouse needs four)."""
@@ -382,8 +383,12 @@ def holding_block(
     n_pairs: int,
     both: np.float32,
     out: np.ndarray,
+    two_sided: bool = False,
 ) -> None:
-    """Add r_HP's terms to each vehicle's lane costs (see the module docstring)."""
+    """Add r_HP's terms to each vehicle's lane costs (see the module docstring).
+
+    two_sided: exp(| |p| - d |) for the ring term (HoldingPatternParams.two_sided).
+    """
     radius = np.float32(params[2])
     c_hit = np.float32(params[3])
     dmin2 = np.float32(params[4] * params[4])
@@ -397,21 +402,20 @@ def holding_block(
             dist = p2 * rsqrt32(p2)
             # exp(speed - vmax) + exp(vmin - speed) from one exp and one division
             e_speed = exp32(speed)
-            out[i, ln] += e_speed * e_neg_vmax + e_vmin / e_speed + exp32(dist - radius)
+            off = abs(dist - radius) if two_sided else dist - radius
+            out[i, ln] += e_speed * e_neg_vmax + e_vmin / e_speed + exp32(off)
     if both == 0.0:
         # exact mode: only the sum over vehicles is used, so every pair term goes to
-        # row 0; one accumulator keeps the lane loop a clean SIMD loop (10 % faster)
-        acc = out[0]
+        # row 0; one accumulator keeps the lane loop a clean SIMD loop (10 % faster),
+        # indexed in 2-D (row views cost a reference count per pair: 10 % slower)
         for q in range(n_pairs):
-            pxi = px[pairs[q, 0]]
-            pxk = px[pairs[q, 1]]
-            pyi = py[pairs[q, 0]]
-            pyk = py[pairs[q, 1]]
+            i = pairs[q, 0]
+            k = pairs[q, 1]
             for ln in range(LANES):
-                dx = pxi[ln] - pxk[ln]
-                dy = pyi[ln] - pyk[ln]
+                dx = px[i, ln] - px[k, ln]
+                dy = py[i, ln] - py[k, ln]
                 d2 = max(dx * dx + dy * dy, dmin2)
-                acc[ln] += c_hit * rsqrt32(d2)
+                out[0, ln] += c_hit * rsqrt32(d2)
         return
     for q in range(n_pairs):
         i = pairs[q, 0]
@@ -452,14 +456,17 @@ def mouse_distance_block(
     world: np.ndarray,
     out: np.ndarray,
 ) -> None:
-    """Add w |p_i - p_mouse| to each cat's lane costs."""
+    """Add w |p_i - p_mouse| + c_mouse / |p_i - p_mouse| to each cat's lane costs."""
     w = np.float32(params[6])
+    c_mouse = np.float32(params[7])
+    dmin2 = np.float32(params[4] * params[4])
     for i in range(px.shape[0]):
         for ln in range(LANES):
             dx = px[i, ln] - world[0, ln]
             dy = py[i, ln] - world[1, ln]
-            d2 = max(dx * dx + dy * dy, _F_TINY)
-            out[i, ln] += w * d2 * rsqrt32(d2)
+            d2 = max(dx * dx + dy * dy, dmin2)
+            inv = rsqrt32(d2)
+            out[i, ln] += w * d2 * inv + c_mouse * inv
 
 
 @njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
@@ -494,17 +501,55 @@ def advance_mouse(
 def drunken_block(
     params: np.ndarray, px: np.ndarray, py: np.ndarray, out: np.ndarray
 ) -> None:
-    """Add w |p_i - target| and KILL for a vehicle inside any box."""
+    """Add w dist(p_i, target) and KILL for a vehicle inside any box.
+
+    dist is the straight line, or the geodesic distance interpolated bilinearly
+    on the grid packed after the boxes (costs.DrunkenQuadrotorParams.pack); past
+    the grid's edge it grows by the straight line to the edge.
+    """
     tx = np.float32(params[0])
     ty = np.float32(params[1])
     w = np.float32(params[2])
     n_boxes = int(params[3])
+    flag = 4 + 4 * n_boxes
+    geodesic = params[flag] == 1.0
     for i in range(px.shape[0]):
-        for ln in range(LANES):
-            dx = px[i, ln] - tx
-            dy = py[i, ln] - ty
-            d2 = max(dx * dx + dy * dy, _F_TINY)
-            out[i, ln] += w * d2 * rsqrt32(d2)
+        if geodesic:
+            gx0 = np.float32(params[flag + 1])
+            gy0 = np.float32(params[flag + 2])
+            inv = np.float32(params[flag + 3])
+            nx = int(params[flag + 4])
+            ny = int(params[flag + 5])
+            base = flag + 6
+            fx_hi = np.float32(nx - 1)
+            fy_hi = np.float32(ny - 1)
+            for ln in range(LANES):
+                fx = (px[i, ln] - gx0) * inv
+                fy = (py[i, ln] - gy0) * inv
+                cx = min(max(fx, np.float32(0.0)), fx_hi)
+                cy = min(max(fy, np.float32(0.0)), fy_hi)
+                ex = (fx - cx) / inv
+                ey = (fy - cy) / inv
+                e2 = ex * ex + ey * ey
+                beyond = e2 * rsqrt32(max(e2, _F_TINY))
+                ix = min(int(cx), nx - 2)
+                iy = min(int(cy), ny - 2)
+                ax = cx - np.float32(ix)
+                ay = cy - np.float32(iy)
+                k = base + ix * ny + iy
+                g00 = np.float32(params[k])
+                g01 = np.float32(params[k + 1])
+                g10 = np.float32(params[k + ny])
+                g11 = np.float32(params[k + ny + 1])
+                lo = g00 + ay * (g01 - g00)
+                hi = g10 + ay * (g11 - g10)
+                out[i, ln] += w * (lo + ax * (hi - lo) + beyond)
+        else:
+            for ln in range(LANES):
+                dx = px[i, ln] - tx
+                dy = py[i, ln] - ty
+                d2 = max(dx * dx + dy * dy, _F_TINY)
+                out[i, ln] += w * d2 * rsqrt32(d2)
         for b in range(n_boxes):
             x0 = np.float32(params[4 + 4 * b])
             x1 = np.float32(params[5 + 4 * b])
@@ -537,7 +582,8 @@ def block_state_cost(
     A new scenario adds a branch here; the samplers do not change.
     """
     if kind == COST_HOLDING:
-        holding_block(params, px, py, vx, vy, pairs, n_pairs, both, out)
+        two_sided = params.shape[0] > 5 and params[5] == 1.0
+        holding_block(params, px, py, vx, vy, pairs, n_pairs, both, out, two_sided)
     elif kind == COST_CAT_MOUSE:
         holding_block(params, px, py, vx, vy, pairs, n_pairs, both, out)
         mouse_distance_block(params, px, py, world, out)
@@ -576,11 +622,12 @@ def state_cost(kind: int, params: np.ndarray, p: np.ndarray, v: np.ndarray) -> f
         radius = params[2]
         c_hit = params[3]
         dmin = params[4]
+        two_sided = params.shape[0] > 5 and params[5] == 1.0
         for i in range(m_count):
             speed = math.sqrt(v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
             dist = math.sqrt(p[i, 0] * p[i, 0] + p[i, 1] * p[i, 1])
             total += math.exp(speed - vmax) + math.exp(vmin - speed)
-            total += math.exp(dist - radius)
+            total += math.exp(abs(dist - radius) if two_sided else dist - radius)
             for j in range(i + 1, m_count):
                 dx = p[i, 0] - p[j, 0]
                 dy = p[i, 1] - p[j, 1]
@@ -680,27 +727,38 @@ def _noise_block(
     k1: np.uint32,
     k2: np.uint32,
     k3: np.uint32,
+    antithetic: bool,
     xi: np.ndarray,
 ) -> None:
-    """xi (T, M, 2, LANES) = sig * gaussian_pair32 of samples b0 .. b0 + LANES - 1.
+    """xi (T, M, 2, LANES) = sig * gaussian_pair32 for the samples b0 .. b0 + LANES - 1.
 
-    Sample k, step t, vehicle m uses counter k * stride + t * M + m. Drawn for the
-    whole block before its rollout, so the rollout's lane loops carry no noise code.
-    (Measured: splitting Box-Muller into separate hash, radius and angle passes over
-    the lanes was 50 % slower than this one fused loop.)
+    Independent draws: sample k, step t, vehicle m uses counter k * stride + t * M + m.
+    Antithetic draws: lane ln < LANES / 2 and lane ln + LANES / 2 form a pair that
+    shares one draw with opposite signs; pair j = b0 / 2 + ln uses counter
+    j * stride + t * M + m (b0 is a multiple of LANES). Drawn for the whole block
+    before its rollout, so the rollout's lane loops carry no noise code. (Measured:
+    splitting Box-Muller into separate hash, radius and angle passes over the lanes
+    was 50 % slower than this one fused loop.)
     """
     n_steps = xi.shape[0]
     n_veh = xi.shape[1]
+    half = LANES // 2
+    first = np.uint32(b0 // 2) if antithetic else np.uint32(b0)
+    drawn = half if antithetic else LANES
     for t in range(n_steps):
         for m in range(n_veh):
             x0 = xi[t, m, 0]
             x1 = xi[t, m, 1]
             off = np.uint32(t * n_veh + m)
-            for ln in range(LANES):
-                ctr = np.uint32(np.uint32(b0 + ln) * stride + off)
+            for ln in range(drawn):
+                ctr = np.uint32(np.uint32(first + np.uint32(ln)) * stride + off)
                 g0, g1 = gaussian_pair32(ctr, k0, k1, k2, k3)
                 x0[ln] = sig * g0
                 x1[ln] = sig * g1
+            if antithetic:
+                for ln in range(half):
+                    x0[half + ln] = -x0[ln]
+                    x1[half + ln] = -x1[ln]
 
 
 @njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
@@ -805,12 +863,14 @@ def sample_and_weigh(
     pairs: np.ndarray,
     n_pairs: int,
     per_vehicle: bool,
+    far_field: np.ndarray,
     dt: float,
     noise_variance: float,
     lam: float,
     gamma: float,
     seed: int,
     tick: int,
+    antithetic: bool,
     scratch_state: np.ndarray,
     scratch_world: np.ndarray,
     scratch_xi: np.ndarray,
@@ -823,8 +883,10 @@ def sample_and_weigh(
     """Roll out K noisy control sequences, cost them, accumulate weighted noise.
 
     Samples run LANES at a time in lock-step (float32, so the loops over lanes are
-    SIMD); chunk j holds samples [j * chunk, (j + 1) * chunk), chunk a multiple of
-    LANES; lanes past K get an infinite cost and no weight.
+    SIMD); the ceil(K / LANES) blocks of LANES samples are dealt out evenly, chunk j
+    holding blocks [j B // C, (j + 1) B // C) (B blocks, C chunks), so the threads'
+    shares differ by at most one block; lanes past K get an infinite cost and no
+    weight.
 
     Exact mode (per_vehicle False): one path cost S_k per joint sample, the pair terms
     counted once, one set of weights for every vehicle. Swarm mode (per_vehicle True):
@@ -834,8 +896,12 @@ def sample_and_weigh(
     p0, v0: (M, 2) start state (f64); world0: (W,) scenario world state (f64);
     u: (T, M, 2) importance control [m/s^2]; kind, params: state cost;
     pairs: (P, 2) int64 pair list, the first n_pairs used;
+    far_field: (M, 2) gradient of each vehicle's pair terms left out of the pair
+    list, at the start positions (far_field_gradient; zeros: none), added as the
+    linear cost g_m . p_m at every step (swarm mode's far pairs);
     dt: step [s]; noise_variance: sigma_u^2 [m^2/s^3]; lam: temperature lambda;
-    gamma: weight of the importance-sampling term; seed, tick: select the noise.
+    gamma: weight of the importance-sampling term; seed, tick: select the noise;
+    antithetic: draw samples in pairs (dxi, -dxi) within each block (see _noise_block).
     scratch_state: (S, 4, M, LANES) f32; scratch_world: (S, W, LANES) f32;
     scratch_xi: (S, T, M, 2, LANES) f32; scratch_lane: (S, 2, M, LANES) f32;
     scratch_cost: (S, M + 1, LANES) f64 (all overwritten), with S = C slots (one per
@@ -848,8 +914,7 @@ def sample_and_weigh(
     n_chunks = out_acc.shape[0]
     n_steps = u.shape[0]
     n_veh = u.shape[1]
-    per_chunk = (n_samples + n_chunks - 1) // n_chunks
-    chunk = ((per_chunk + LANES - 1) // LANES) * LANES
+    n_blocks = (n_samples + LANES - 1) // LANES
     sig = np.float32(math.sqrt(noise_variance * dt))
     dt32 = np.float32(dt)
     r_gain = lam / noise_variance
@@ -859,6 +924,9 @@ def sample_and_weigh(
     k0, k1, k2, k3 = key_words(seed, tick)
     stride = np.uint32(n_steps * n_veh)
     per_thread = scratch_xi.shape[0] < n_chunks
+    with_far = False
+    for m in range(n_veh):
+        with_far = with_far or far_field[m, 0] != 0.0 or far_field[m, 1] != 0.0
     for j in prange(n_chunks):
         # scratch is per chunk, or per worker thread when it has fewer slots (the
         # planner's case: a few MB instead of tens at M = 100, and hot in cache)
@@ -875,11 +943,11 @@ def sample_and_weigh(
             stats[g, 0] = np.inf
             stats[g, 1] = 0.0
             stats[g, 2] = 0.0
-        lo = j * chunk
-        hi = min(n_samples, lo + chunk)
+        lo = (j * n_blocks // n_chunks) * LANES
+        hi = min(n_samples, ((j + 1) * n_blocks // n_chunks) * LANES)
         for b0 in range(lo, hi, LANES):
             _start_block(p0, v0, world0, st, world, lane)
-            _noise_block(b0, sig, stride, k0, k1, k2, k3, xi)
+            _noise_block(b0, sig, stride, k0, k1, k2, k3, antithetic, xi)
             for m in range(n_veh + 1):
                 for ln in range(LANES):
                     cost[m, ln] = 0.0
@@ -899,18 +967,23 @@ def sample_and_weigh(
                     both,
                     lane[0],
                 )
-                if per_vehicle:
+                if with_far:
+                    # far pairs, linearised at plan time: g_m . p per vehicle
                     for m in range(n_veh):
+                        gx = np.float32(far_field[m, 0])
+                        gy = np.float32(far_field[m, 1])
                         for ln in range(LANES):
-                            cost[m, ln] += dt * lane[0, m, ln] + cross * lane[1, m, ln]
-                            lane[0, m, ln] = 0.0
-                            lane[1, m, ln] = 0.0
-                else:
-                    for m in range(n_veh):
-                        for ln in range(LANES):
-                            cost[0, ln] += dt * lane[0, m, ln] + cross * lane[1, m, ln]
-                            lane[0, m, ln] = 0.0
-                            lane[1, m, ln] = 0.0
+                            lane[0, m, ln] += gx * st[0, m, ln] + gy * st[1, m, ln]
+            # the lanes summed r and u'dxi over the steps in float32 (T terms of
+            # similar size: relative error ~T * 6e-8); the path cost is float64
+            if per_vehicle:
+                for m in range(n_veh):
+                    for ln in range(LANES):
+                        cost[m, ln] = dt * lane[0, m, ln] + cross * lane[1, m, ln]
+            else:
+                for m in range(n_veh):
+                    for ln in range(LANES):
+                        cost[0, ln] += dt * lane[0, m, ln] + cross * lane[1, m, ln]
             rows = n_veh if per_vehicle else 1
             for g in range(rows):
                 # 1/2 u'R u dt of the group's vehicles (the same for every lane)
@@ -1025,6 +1098,40 @@ def neighbour_pairs(p: np.ndarray, radius: float, out_pairs: np.ndarray) -> int:
                 out_pairs[q, 1] = j
                 q += 1
     return q
+
+
+@njit(cache=True, nogil=True)
+def far_field_gradient(
+    p: np.ndarray,
+    near_radius: float,
+    c_hit: float,
+    min_distance: float,
+    out_g: np.ndarray,
+) -> None:
+    """Gradient of each vehicle's pair terms c_hit / max(d, d_min) with the vehicles
+    at least near_radius away (those a neighbour cut-off leaves out), at p.
+
+    p: (M, 2) positions [m]; out_g: (M, 2) written, d/dp_i of
+    sum_j c_hit / |p_i - p_j| over the far j. The swarm mode adds g_i . p_i to
+    vehicle i's cost: the far vehicles' push, linearised for the horizon (without
+    it nothing holds a large ring at its radius: the near neighbours lie along the
+    ring and push only along it).
+    """
+    r2 = near_radius * near_radius
+    for i in range(p.shape[0]):
+        gx = 0.0
+        gy = 0.0
+        for j in range(p.shape[0]):
+            dx = p[i, 0] - p[j, 0]
+            dy = p[i, 1] - p[j, 1]
+            d2 = dx * dx + dy * dy
+            if j == i or d2 < r2:
+                continue
+            d = max(math.sqrt(d2), min_distance)
+            gx -= c_hit * dx / (d * d * d)
+            gy -= c_hit * dy / (d * d * d)
+        out_g[i, 0] = gx
+        out_g[i, 1] = gy
 
 
 @njit(cache=True, nogil=True)

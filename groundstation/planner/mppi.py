@@ -31,7 +31,7 @@ import numpy as np
 import numpy.typing as npt
 
 from groundstation.planner import kernels
-from groundstation.planner.costs import CostParams, HoldingPatternParams
+from groundstation.planner.costs import CatMouseParams, CostParams, HoldingPatternParams
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -82,6 +82,10 @@ class PlannerConfig:
     """Swarm mode: pairs farther apart than this at plan time are left out [m]."""
     num_chunks: int = 64
     """Fixed chunks of samples (the unit of parallel work) [count]."""
+    antithetic: bool = True
+    """Draw the samples in antithetic pairs (dxi, -dxi): half the Gaussian draws, each
+    sample still exactly N(0, sigma_u^2 dt) (docs/planner-tuning.md, "Antithetic
+    sampling")."""
 
     def __post_init__(self) -> None:
         checks = [
@@ -217,12 +221,14 @@ class PathIntegralPlanner:
         self._scratch_lane = np.zeros((slots, 2, m, lanes), dtype=np.float32)
         self._scratch_cost = np.zeros((slots, m + 1, lanes))
         self._costs = np.zeros(k)
+        self._last_samples = k
         self._acc = np.zeros((c, t, m, 2))
         self._stats = np.zeros((c, groups, 3))
         self._all_pairs = np.zeros((max(1, m * (m - 1) // 2), 2), dtype=np.int64)
         self._n_all_pairs = kernels.all_pairs(m, self._all_pairs)
         self._pairs = self._all_pairs.copy()
         self._n_pairs = self._n_all_pairs
+        self._far = np.zeros((m, 2))
         self._r_state = np.zeros((4, m, lanes), dtype=np.float32)
         self._r_world = np.zeros((w, lanes), dtype=np.float32)
         self._r_out = np.zeros((m, lanes), dtype=np.float32)
@@ -254,7 +260,7 @@ class PathIntegralPlanner:
     @property
     def sample_costs(self) -> FloatArray:
         """(N,) copy of the path costs S_k of the last replan (swarm: sum_i S_k^i)."""
-        return self._costs.copy()
+        return self._costs[: self._last_samples].copy()
 
     @property
     def num_pairs(self) -> int:
@@ -315,13 +321,18 @@ class PathIntegralPlanner:
         self.reset()
 
     def plan(
-        self, positions_m: npt.ArrayLike, velocities_mps: npt.ArrayLike
+        self,
+        positions_m: npt.ArrayLike,
+        velocities_mps: npt.ArrayLike,
+        num_samples: int | None = None,
     ) -> PlanOutput:
         """One replan from the current joint state.
 
         Args:
             positions_m: (M, 2) east, north positions [m].
             velocities_mps: (M, 2) east, north velocities [m/s].
+            num_samples: N for this replan, 1 .. config.num_samples (a deadline's
+                sample budget); None: config.num_samples.
 
         Returns:
             The plan; see PlanOutput.
@@ -331,6 +342,9 @@ class PathIntegralPlanner:
         """
         started = time.perf_counter()
         cfg = self._config
+        n = cfg.num_samples if num_samples is None else int(num_samples)
+        if not 1 <= n <= cfg.num_samples:
+            raise ValueError(f"num_samples must be in [1, {cfg.num_samples}], got {n}")
         np.copyto(self._p0, positions_m)
         np.copyto(self._v0, velocities_mps)
         if not (kernels.all_finite(self._p0) and kernels.all_finite(self._v0)):
@@ -344,35 +358,8 @@ class PathIntegralPlanner:
             kernels.swirl_control(self._p0, cfg.initial_swirl_mps2, self._u)
             self._prior_pending = False
         self._has_command = True
-        if self._per_vehicle:
-            self._n_pairs = kernels.neighbour_pairs(
-                self._p0, cfg.neighbour_radius_m, self._pairs
-            )
-        kernels.sample_and_weigh(
-            self._p0,
-            self._v0,
-            self._world,
-            self._u,
-            self._kind,
-            self._params,
-            self._pairs,
-            self._n_pairs,
-            self._per_vehicle,
-            cfg.dt_s,
-            cfg.noise_variance,
-            cfg.temperature,
-            cfg.gamma,
-            self._key_seed,
-            self._tick,
-            self._scratch_state,
-            self._scratch_world,
-            self._scratch_xi,
-            self._scratch_lane,
-            self._scratch_cost,
-            self._costs,
-            self._acc,
-            self._stats,
-        )
+        self._last_samples = n
+        self._sample(self._costs[:n])
         ess, cost_min = kernels.combine_chunks(
             self._stats, self._acc, cfg.temperature, cfg.dt_s, self._u, self._ustar
         )
@@ -400,8 +387,58 @@ class PathIntegralPlanner:
             ess=float(ess),
             cost_min=float(cost_min),
             state_cost=float(r_now),
-            num_samples=cfg.num_samples,
+            num_samples=n,
             horizon_steps=cfg.horizon_steps,
             tick=tick,
             compute_time_s=time.perf_counter() - started,
         )
+
+    def _sample(self, costs: FloatArray) -> None:
+        """Sample len(costs) sequences, cost them into costs, weigh them (swarm:
+        per-vehicle weights, neighbour cut-off)."""
+        cfg = self._config
+        if self._per_vehicle:
+            self._n_pairs = kernels.neighbour_pairs(
+                self._p0, cfg.neighbour_radius_m, self._pairs
+            )
+            pair_terms = self._pair_terms()
+            if pair_terms is None:
+                self._far[:] = 0.0
+            else:
+                kernels.far_field_gradient(
+                    self._p0, cfg.neighbour_radius_m, *pair_terms, self._far
+                )
+        kernels.sample_and_weigh(
+            self._p0,
+            self._v0,
+            self._world,
+            self._u,
+            self._kind,
+            self._params,
+            self._pairs,
+            self._n_pairs,
+            self._per_vehicle,
+            self._far,
+            cfg.dt_s,
+            cfg.noise_variance,
+            cfg.temperature,
+            cfg.gamma,
+            self._key_seed,
+            self._tick,
+            cfg.antithetic,
+            self._scratch_state,
+            self._scratch_world,
+            self._scratch_xi,
+            self._scratch_lane,
+            self._scratch_cost,
+            costs,
+            self._acc,
+            self._stats,
+        )
+
+    def _pair_terms(self) -> tuple[float, float] | None:
+        """(c_hit, min distance) of the cost's pair terms, None if it has none."""
+        cost = self._cost
+        if isinstance(cost, HoldingPatternParams | CatMouseParams):
+            return cost.c_hit, cost.min_distance_m
+        return None

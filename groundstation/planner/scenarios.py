@@ -48,8 +48,11 @@ def holding_pattern_config(seed: int = 0, num_samples: int = 10_000) -> PlannerC
 
 
 def holding_pattern_params(num_vehicles: int) -> HoldingPatternParams:
-    """Paper parameters; beyond ten vehicles d = M metres (the paper's scaling run)."""
-    return HoldingPatternParams(radius_m=7.0 if num_vehicles <= 10 else num_vehicles)
+    """Paper parameters; beyond ten vehicles d = M metres (the paper's scaling run)
+    and the ring term two-sided (HoldingPatternParams.two_sided)."""
+    if num_vehicles <= 10:
+        return HoldingPatternParams(radius_m=7.0)
+    return HoldingPatternParams(radius_m=float(num_vehicles), two_sided=True)
 
 
 def takeoff_layout_m(
@@ -182,22 +185,57 @@ def cat_mouse_config(seed: int = 0, horizon_s: float = 2.0) -> PlannerConfig:
     )
 
 
-def drunken_config(seed: int = 0, noise_variance: float = 0.5) -> PlannerConfig:
-    """Drunken quadrotor: N = 2000, H = 3 s, 15 Hz (paper), sigma^2 as given."""
+DRUNKEN_CONTROL_COST = 50.0
+"""R of the drunken quadrotor: lambda = R sigma_u^2 (Sigma_u = lambda R^-1 with R
+fixed, so that the noise level alone changes the problem, as in the paper, which
+"set R quite high"). Measured on the point masses, 20 seeds each: R = 50 took the
+gap 20/20 at sigma^2 = 1e-3 and went around 20/20 at sigma^2 = 1; R = 30: 19/20
+(one crash) and 16/20 (four stalled); a fixed lambda = 0.1: 4/4 gap at 1e-3 but
+4/4 crashes at 1 (docs/planner-tuning.md, "Scenario checks")."""
+
+
+def drunken_config(
+    seed: int = 0,
+    noise_variance: float = 0.5,
+    control_cost: float = DRUNKEN_CONTROL_COST,
+) -> PlannerConfig:
+    """Drunken quadrotor: N = 2000, H = 3 s, 15 Hz, u = 0 at start (paper).
+
+    Args:
+        seed: noise seed.
+        noise_variance: sigma_u^2 [m^2/s^3]; 1e-3 takes the gap, 1 goes around.
+        control_cost: R; the temperature is R sigma_u^2.
+    """
     base = holding_pattern_config(seed, num_samples=2000)
     return dataclasses.replace(
         base,
         noise_variance=noise_variance,
-        temperature=0.1,
+        temperature=control_cost * noise_variance,
         horizon_steps=round(3.0 / base.dt_s),
         initial_swirl_mps2=0.0,
     )
 
 
+CAT_START_RADIUS_M = 6.0
+"""The cats start on a circle of this radius around the mouse [m]."""
+
+
 def cat_mouse_layout_m(num_vehicles: int) -> npt.NDArray[np.float64]:
-    """Cats in a row 15 m south of the origin, 3 m apart (the mouse starts at 0)."""
-    east = (np.arange(num_vehicles) - (num_vehicles - 1) / 2.0) * TAKEOFF_SPACING_M
-    return np.stack([east, np.full(num_vehicles, -15.0)], axis=1)
+    """Cats evenly on a circle of CAT_START_RADIUS_M around the mouse (at 0).
+
+    The first at 45 degrees, counter-clockwise. The paper's two dynamical states
+    then emerge from one start: the cats keep the mouse surrounded (H = 2 s) or
+    lose it (H = 1 s). From the earlier layout, a row 15 m south, the mouse (3 m/s,
+    bounded by nothing) ran out of the cats' 30 m arena before they could get
+    round it: never caught (inside fraction 0, mean distance 42 m in a 40 s demo).
+    6 m is near the distance the cats hold (about 7.7 m): from 4.5 m the point
+    masses lost the mouse on 4 of 6 seeds while the cats spread out
+    (docs/planner-tuning.md, "Scenario checks").
+    """
+    if num_vehicles < 1:
+        raise ValueError("num_vehicles must be >= 1")
+    angles = np.pi / 4.0 + 2.0 * np.pi * np.arange(num_vehicles) / num_vehicles
+    return CAT_START_RADIUS_M * np.stack([np.cos(angles), np.sin(angles)], axis=1)
 
 
 register_scenario(

@@ -103,7 +103,15 @@ def check_hashes():
         )
 
 
-def _sample_args(n_samples=40, n_steps=3, n_veh=2, n_chunks=2, gamma=0.5, swarm=False):
+def _sample_args(
+    n_samples=40,
+    n_steps=3,
+    n_veh=2,
+    n_chunks=2,
+    gamma=0.5,
+    swarm=False,
+    antithetic=False,
+):
     rng = np.random.default_rng(0)
     lanes = kernels.LANES
     p0 = rng.normal(0.0, 3.0, (n_veh, 2))
@@ -124,12 +132,14 @@ def _sample_args(n_samples=40, n_steps=3, n_veh=2, n_chunks=2, gamma=0.5, swarm=
         pairs,
         n_pairs,
         swarm,
+        np.zeros((n_veh, 2)),
         0.1,
         0.1,
         0.2,
         gamma,
         5,
         2,
+        antithetic,
         np.zeros((n_chunks, 4, n_veh, lanes), np.float32),
         np.zeros((n_chunks, w, lanes), np.float32),
         np.zeros((n_chunks, n_steps, n_veh, 2, lanes), np.float32),
@@ -141,10 +151,12 @@ def _sample_args(n_samples=40, n_steps=3, n_veh=2, n_chunks=2, gamma=0.5, swarm=
     )
 
 
-@pytest.mark.parametrize("swarm", [False, True])
-def test_sampler_compiled_equals_py_func(swarm):
-    compiled = _sample_args(swarm=swarm)
-    python = _sample_args(swarm=swarm)
+@pytest.mark.parametrize(
+    ("swarm", "antithetic"), [(False, False), (True, False), (False, True)]
+)
+def test_sampler_compiled_equals_py_func(swarm, antithetic):
+    compiled = _sample_args(swarm=swarm, antithetic=antithetic)
+    python = _sample_args(swarm=swarm, antithetic=antithetic)
     kernels.sample_and_weigh(*compiled)
     with np.errstate(over="ignore"):
         kernels.sample_and_weigh.py_func(*python)
@@ -204,3 +216,19 @@ def test_killed_particles_get_no_weight():
     assert w.sum() == pytest.approx(1.0)
     assert 1.0 <= ess <= 2.0
     assert kernels.normalized_weights(np.full(3, np.inf), 1.0, np.zeros(3)) == 0.0
+
+
+def test_antithetic_noise_pairs_lanes_with_opposite_signs():
+    lanes = kernels.LANES
+    key = kernels.key_words(3, 7)
+    sig = np.float32(0.25)
+    stride = np.uint32(4 * 3)
+    pairs = np.zeros((4, 3, 2, lanes), np.float32)
+    kernels._noise_block(2 * lanes, sig, stride, *key, True, pairs)
+    half = lanes // 2
+    np.testing.assert_array_equal(pairs[..., half:], -pairs[..., :half])
+    # the pair draws are the independent draws of samples b0 / 2 .. b0 / 2 + LANES / 2
+    plain = np.zeros_like(pairs)
+    kernels._noise_block(lanes, sig, stride, *key, False, plain)
+    np.testing.assert_array_equal(pairs[..., :half], plain[..., :half])
+    assert np.all(pairs[..., :half] != 0.0)

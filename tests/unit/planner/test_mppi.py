@@ -220,3 +220,25 @@ def test_gamma_zero_is_biased_by_the_importance_control():
             planner.plan([[2.0, 0.0]], [[-0.5, 0.0]]).first_control_mps2[0, 0]
         )
     assert abs(firsts[1] - firsts[0]) > 0.3
+
+
+def test_a_replan_can_use_fewer_samples_than_configured():
+    planner = PathIntegralPlanner(SMALL, num_vehicles=3)
+    p = np.array([[5.0, 0.0], [-3.0, 4.0], [-3.0, -4.0]])
+    v = np.zeros((3, 2))
+    full = planner.plan(p, v)
+    assert full.num_samples == SMALL.num_samples
+    assert planner.sample_costs.shape == (SMALL.num_samples,)
+    planner.reset()
+    few = planner.plan(p, v, num_samples=300)
+    assert few.num_samples == 300
+    assert planner.sample_costs.shape == (300,)
+    assert np.isfinite(planner.sample_costs).all()
+    assert 1.0 <= few.ess <= 300.0
+    # the first 300 samples are the same draws in both replans (same seed, tick 0)
+    planner.reset()
+    again = planner.plan(p, v, num_samples=300)
+    np.testing.assert_array_equal(again.velocity_command_mps, few.velocity_command_mps)
+    for bad in (0, SMALL.num_samples + 1):
+        with pytest.raises(ValueError, match="num_samples"):
+            planner.plan(p, v, num_samples=bad)
