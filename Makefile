@@ -56,7 +56,12 @@ test-fast: setup
 
 bench: setup
 	mkdir -p artifacts
+	@# the peers extra (torch's CPU build, pytorch-mppi) for the comparison column;
+	@# the bench leaves that column out when it cannot be installed
+	-$(BIN)/python -m pip install --quiet -e '.[peers]' || echo "peers extra not installed: no pytorch-mppi column"
 	$(BIN)/groundstation bench planner --json artifacts/bench-planner.json
+	$(BIN)/groundstation bench planner --agents 100 --samples 10000 --mode swarm --repeat 20 --json artifacts/bench-planner-swarm100.json
+	$(BIN)/groundstation bench planner --table --repeat 10 --json artifacts/bench-planner-table.json
 	$(BIN)/groundstation --log-level WARNING bench flight --vehicles 10 --seeds 0,1,2 --duration 90 --json artifacts/bench-flight.json
 	$(BIN)/simulator bench --vehicles 100 --rate 200 --duration 10 --json artifacts/bench-simulator.json
 

@@ -82,6 +82,20 @@ class _ApiServer:
         self._thread.join(5.0)
 
 
+def geofence_radius_m(scenario_name: str, num_vehicles: int) -> float:
+    """The simulated agents' geofence: 100 m, or room around a larger scenario.
+
+    A ring of d = M metres beyond ten vehicles (the scaling run) flies outside
+    the agents' default 100 m fence; the fence grows to 1.5 times the scenario's
+    extent (its take-off layout, its ring radius) plus 10 m.
+    """
+    scenario = get_scenario(scenario_name)
+    layout = scenario.layout_m(num_vehicles)
+    extent = float(np.max(np.hypot(layout[:, 0], layout[:, 1]))) if len(layout) else 0
+    radius = getattr(scenario.default_params(num_vehicles), "radius_m", 0.0)
+    return max(100.0, 1.5 * max(extent, float(radius)) + 10.0)
+
+
 def _agent_commands(opts: DemoOptions, router: str) -> list[tuple[str, list[str]]]:
     layout = get_scenario(opts.scenario).layout_m(opts.vehicles)
     common = [
@@ -95,6 +109,7 @@ def _agent_commands(opts: DemoOptions, router: str) -> list[tuple[str, list[str]
         router,
         "--sim-world",
         opts.sim_world,
+        f"--geofence-radius-m={geofence_radius_m(opts.scenario, opts.vehicles):.1f}",
     ]
     exe = [sys.executable, "-m", "vehicle_agent"]
     if opts.swarm_process:

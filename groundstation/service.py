@@ -10,6 +10,7 @@ import logging
 import time
 
 from groundstation.bus import GroundstationBus
+from groundstation.mission.budget import SampleBudget
 from groundstation.mission.control import MissionControl, planner_factory_for
 from groundstation.mission.runner import PlannerLoop
 from groundstation.settings import GroundstationSettings
@@ -27,6 +28,11 @@ class GroundstationService:
             period_s=1.0 / settings.rate_hz,
             setpoint_ttl_s=settings.setpoint_ttl_s,
             planner_factory=planner_factory_for(settings.planner_mode),
+            sample_budget=(
+                SampleBudget(1.0 / settings.rate_hz)
+                if settings.adaptive_samples
+                else None
+            ),
         )
         self.loop = PlannerLoop(self.control, rate_hz=settings.rate_hz)
         self._running = False

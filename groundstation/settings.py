@@ -27,6 +27,9 @@ class GroundstationSettings(BaseSettings):
     setpoint_ttl_s: float = Field(default=0.5, gt=0.0, le=10.0)
     planner_mode: Literal["exact", "swarm"] = "exact"
     """``swarm``: per-vehicle weights with a neighbour cut-off, for large M."""
+    adaptive_samples: bool = True
+    """Cut a replan's N below the configured one when ticks get too slow for the
+    rate (groundstation/mission/budget.py); False: always the configured N."""
 
     @field_validator("namespace")
     @classmethod

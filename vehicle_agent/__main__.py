@@ -137,6 +137,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         help="land after hovering this long with no setpoint (60)",
     )
+    p.add_argument(
+        "--geofence-radius-m",
+        dest="geofence_radius_m",
+        type=float,
+        help="horizontal geofence around the origin [m] (100)",
+    )
     p.add_argument("--log-level", dest="log_level", help="logging level (INFO)")
     return p
 
@@ -162,6 +168,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     return run(settings)
 
 
+def failsafe_limits(settings: AgentSettings) -> FailsafeLimits:
+    """The failsafe thresholds the settings choose (the rest are the defaults)."""
+    return FailsafeLimits(
+        idle_hover_s=settings.idle_hover_s,
+        geofence_radius_m=settings.geofence_radius_m,
+    )
+
+
 def run(settings: AgentSettings) -> int:
     """Run the agents of ``settings`` until SIGINT or SIGTERM."""
     # Imported here: the simulator (and numba) load only for the sim backend.
@@ -181,7 +195,7 @@ def run(settings: AgentSettings) -> int:
         realistic=settings.sim_world == "realistic",
     )
     world.advance(0.0)
-    limits = FailsafeLimits(idle_hover_s=settings.idle_hover_s)
+    limits = failsafe_limits(settings)
     config = AgentConfig(
         rate_hz=settings.rate_hz,
         state_rate_hz=min(settings.state_rate_hz, settings.rate_hz),

@@ -52,6 +52,8 @@ class AgentSettings(BaseSettings):
     bare model with perfect sensors, for tests that isolate the control."""
     idle_hover_s: float = Field(default=60.0, gt=0.0)
     """Hover after take-off without any setpoint for this long, then land [s]."""
+    geofence_radius_m: float = Field(default=100.0, gt=2.0, le=10_000.0)
+    """Horizontal geofence around the origin: outside it the vehicle returns [m]."""
     log_level: str = "INFO"
 
     @field_validator("vehicle_id", "id_prefix")

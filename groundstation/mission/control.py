@@ -20,6 +20,7 @@ from typing import Any, Literal, Protocol
 
 import numpy as np
 
+from groundstation.mission.budget import SampleBudget
 from groundstation.mission.recorder import MissionRecorder
 from groundstation.mission.scenarios import (
     MissionScenario,
@@ -159,6 +160,7 @@ class MissionControl:
         latency_s: float = 0.0,
         max_command_speed_mps: float = 4.5,
         command_executor: concurrent.futures.Executor | None = None,
+        sample_budget: SampleBudget | None = None,
     ) -> None:
         self._bus = bus
         self._keys = bus.keys
@@ -168,6 +170,7 @@ class MissionControl:
         self._ttl_s = setpoint_ttl_s
         self._latency_s = latency_s
         self._max_speed_mps = max_command_speed_mps
+        self._budget = sample_budget
         self.commands_clamped = 0
         """Setpoints whose speed was cut to ``max_command_speed_mps``."""
         self._lock = threading.Lock()
@@ -447,6 +450,7 @@ class MissionControl:
     def _run(
         self, mission: Mission, states: dict[str, Received[VehicleState]], now_s: float
     ) -> TickReport | None:
+        tick_started = time.perf_counter()
         members: list[str] = []
         vehicle_states: list[VehicleState] = []
         ages_s: list[float] = []
@@ -475,6 +479,8 @@ class MissionControl:
                 mission.scenario, mission.params, len(members)
             )
             self._planner_members = tuple(members)
+            if self._budget is not None:
+                self._budget.reset()
         positions = np.array([s.position_m[:2] for s in vehicle_states], dtype=float)
         velocities = np.array([s.velocity_mps[:2] for s in vehicle_states], dtype=float)
         # Latency compensation, part one: each state is propagated over its own
@@ -485,7 +491,12 @@ class MissionControl:
         started = time.perf_counter()
         if mouse_m is not None:
             self._planner.set_world_state(mouse_m)
-        out = self._planner.plan(positions, velocities)
+        samples = (
+            self._budget.next_samples(self._planner.config.num_samples)
+            if self._budget is not None
+            else None
+        )
+        out = self._planner.plan(positions, velocities, num_samples=samples)
         replan_ms = (time.perf_counter() - started) * 1e3
         self._tick += 1
         commands = np.array(out.velocity_command_mps, dtype=float)
@@ -542,9 +553,14 @@ class MissionControl:
                 [*members, mission.mouse_id],
                 np.vstack([positions, mouse_m]),
                 replan_ms,
+                out.num_samples,
             )
         else:
-            self.recorder.sample(now_s, members, positions, replan_ms)
+            self.recorder.sample(now_s, members, positions, replan_ms, out.num_samples)
+        if self._budget is not None:
+            self._budget.observe(
+                out.num_samples, replan_ms * 1e-3, time.perf_counter() - tick_started
+            )
         return TickReport(
             replan_ms=replan_ms,
             ess=float(out.ess),

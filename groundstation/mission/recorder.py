@@ -6,7 +6,7 @@ latency-compensated states the planner saw. Memory is bounded (one hour at 15 Hz
 
 import threading
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -24,6 +24,10 @@ class RecordedRun:
     replan_ms: np.ndarray
     """(R,) every replan's duration, including ticks with fewer vehicles."""
     running_since_s: float | None
+    replan_samples: np.ndarray = field(
+        default_factory=lambda: np.zeros(0, dtype=np.int64)
+    )
+    """(R,) every replan's N (below the configured N when the budget cut it)."""
 
 
 class MissionRecorder:
@@ -34,6 +38,7 @@ class MissionRecorder:
         self._times: deque[float] = deque(maxlen=_MAX_SAMPLES)
         self._positions: deque[np.ndarray] = deque(maxlen=_MAX_SAMPLES)
         self._replan_ms: deque[float] = deque(maxlen=_MAX_SAMPLES)
+        self._replan_samples: deque[int] = deque(maxlen=_MAX_SAMPLES)
         self._running_since_s: float | None = None
 
     def begin(self, mission_id: str, vehicles: list[str]) -> None:
@@ -43,6 +48,7 @@ class MissionRecorder:
             self._times.clear()
             self._positions.clear()
             self._replan_ms.clear()
+            self._replan_samples.clear()
             self._running_since_s = None
 
     def running(self, now_s: float) -> None:
@@ -55,9 +61,11 @@ class MissionRecorder:
         members: list[str],
         positions_m: np.ndarray,
         replan_ms: float,
+        num_samples: int = 0,
     ) -> None:
         with self._lock:
             self._replan_ms.append(replan_ms)
+            self._replan_samples.append(num_samples)
             if members != self._vehicles:
                 return
             self._times.append(now_s)
@@ -76,4 +84,5 @@ class MissionRecorder:
                 ),
                 replan_ms=np.array(self._replan_ms, dtype=float),
                 running_since_s=self._running_since_s,
+                replan_samples=np.array(self._replan_samples, dtype=np.int64),
             )

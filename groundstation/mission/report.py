@@ -51,6 +51,9 @@ def build_report(
     replan = run.replan_ms if run.replan_ms.size else np.zeros(1)
     report["replan_ms_p50"] = float(np.percentile(replan, 50))
     report["replan_ms_p99"] = float(np.percentile(replan, 99))
+    samples = run.replan_samples if run.replan_samples.size else np.zeros(1)
+    report["replan_samples_p50"] = int(np.percentile(samples, 50))
+    report["replan_samples_min"] = int(samples.min())
     report["ticks"] = loop.ticks
     report["deadline_misses"] = loop.deadline_misses
     report["deadline_miss_ratio"] = loop.deadline_miss_ratio

@@ -157,7 +157,7 @@ class RunawayPlanner:
     def __init__(self, num_vehicles: int) -> None:
         self.m = num_vehicles
 
-    def plan(self, positions, velocities):
+    def plan(self, positions, velocities, num_samples=None):
         return SimpleNamespace(
             velocity_command_mps=np.tile([10.0, 0.0], (self.m, 1)),
             mean_path_m=np.zeros((self.m, 3, 2)),
