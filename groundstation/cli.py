@@ -98,7 +98,7 @@ def _parser() -> argparse.ArgumentParser:
     )
 
     bench = sub.add_parser("bench", help="benchmarks")
-    bench.add_argument("what", choices=["planner", "flight"])
+    bench.add_argument("what", choices=["planner", "flight", "scenarios"])
     bench.add_argument("rest", nargs=argparse.REMAINDER)
     return parser
 
@@ -197,6 +197,7 @@ def _run_bench(args: argparse.Namespace) -> int:
     module = {
         "planner": "groundstation.planner.bench",
         "flight": "groundstation.benchmarks.flight_bench",
+        "scenarios": "groundstation.benchmarks.scenarios_bench",
     }[args.what]
     bench = importlib.import_module(module)
     return int(bench.main(args.rest) or 0)

@@ -22,7 +22,7 @@ import numpy as np
 from groundstation import metrics
 from groundstation.mission.control import MissionControl, PlannerFactory
 from groundstation.mission.control import default_planner_factory as _default
-from groundstation.planner.scenarios import takeoff_layout_m
+from groundstation.mission.scenarios import get_scenario
 from groundstation.protocol import (
     Command,
     CommandReply,
@@ -176,7 +176,9 @@ def fly(
     started = time.perf_counter()
     vclock = _VirtualClock()
     bus = _Bus(vclock)
-    layout = takeoff_layout_m(num_vehicles)
+    # the scenario's own start layout, as the demo flies it (cat and mouse: the
+    # cats round the mouse at the origin; the holding pattern: takeoff_layout_m)
+    layout = get_scenario(scenario).layout_m(num_vehicles)
     ids = [f"uav-{i + 1:02d}" for i in range(num_vehicles)]
     world = SimWorld(
         [(float(e), float(n)) for e, n in layout],

@@ -1,0 +1,182 @@
+"""Verdicts on flown paths: the drunken route, the cat-and-mouse outcome, the ring.
+
+Pure numpy on recorded positions, reusing the mission report's metrics
+(``metrics.ring_metrics``, ``report.scenario_metrics``), so that a bench run and a
+live mission are judged alike. Used by ``scenario_checks``; tested on hand-made
+paths.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from groundstation.mission.recorder import RecordedRun
+from groundstation.mission.report import scenario_metrics
+from groundstation.planner.costs import DrunkenQuadrotorParams
+
+FloatArray = npt.NDArray[np.float64]
+
+ESCAPE_DISTANCE_M = 15.0
+"""The mouse has escaped once the mean cat-to-mouse distance exceeds this [m]
+(held, the cats keep it at about 7.7 m)."""
+ARRIVED_WITHIN_M = 1.5
+"""A drunken-quadrotor run has arrived within this of the target [m]."""
+
+
+def _recorded(positions_m: FloatArray, period_s: float) -> RecordedRun:
+    p = np.asarray(positions_m, dtype=np.float64)
+    return RecordedRun(
+        mission_id="bench",
+        vehicles=[f"v{i}" for i in range(p.shape[1])],
+        times_s=np.arange(p.shape[0]) * period_s,
+        positions_m=p,
+        replan_ms=np.zeros(0),
+        replan_samples=np.zeros(0),
+        running_since_s=0.0,
+    )
+
+
+def _densify(path_m: FloatArray, step_m: float = 0.05) -> FloatArray:
+    """The path's samples and points every step_m along each segment between them."""
+    if path_m.shape[0] < 2:
+        return path_m
+    pieces = []
+    for a, b in itertools.pairwise(path_m):
+        steps = max(1, math.ceil(float(np.hypot(*(b - a))) / step_m))
+        pieces.append(
+            a + np.linspace(0.0, 1.0, steps, endpoint=False)[:, None] * (b - a)
+        )
+    pieces.append(path_m[-1:])
+    return np.concatenate(pieces)
+
+
+def classify_route(
+    path_m: npt.ArrayLike,
+    params: DrunkenQuadrotorParams | None = None,
+    period_s: float = 1.0 / 15.0,
+) -> dict[str, Any]:
+    """The drunken quadrotor's route from its flown path.
+
+    ``crashed`` if the path enters an obstacle (the segments between samples are
+    checked every 5 cm); else the report's route (``scenario_metrics``): ``gap``
+    if it first crosses the wall's line x = 10 m between the wall and the
+    building, ``around`` if elsewhere, and ``stalled`` if it never crosses.
+
+    Args:
+        path_m: (T, 2) positions [m].
+        params: the scenario (default geometry).
+        period_s: time between samples [s].
+
+    Returns:
+        ``route``; ``arrived`` (within ARRIVED_WITHIN_M of the target at the end,
+        not crashed); ``final_distance_to_target_m``; ``min_clearance_m`` (closest
+        approach to an obstacle, 0 inside one); ``side`` (``north`` or ``south``
+        of the target where it crossed x = 10 m, None if it did not).
+    """
+    geometry = params or DrunkenQuadrotorParams()
+    p = np.asarray(path_m, dtype=np.float64).reshape(-1, 2)
+    target = np.asarray(geometry.target_m)
+    final = float(np.hypot(*(p[-1] - target)))
+    dense = _densify(p)
+    clearance = math.inf
+    for x0, x1, y0, y1 in geometry.obstacles:
+        dx = np.maximum(np.maximum(x0 - dense[:, 0], dense[:, 0] - x1), 0.0)
+        dy = np.maximum(np.maximum(y0 - dense[:, 1], dense[:, 1] - y1), 0.0)
+        clearance = min(clearance, float(np.min(np.hypot(dx, dy))))
+    crashed = clearance <= 0.0
+    report = scenario_metrics("drunken", _recorded(p[:, None, :], period_s))
+    route = str(report.get("route", "none"))
+    crossing = np.nonzero((p[:-1, 0] < 10.0) & (p[1:, 0] >= 10.0))[0]
+    side = None
+    if crossing.size:
+        side = "north" if p[crossing[0], 1] > target[1] else "south"
+    return {
+        "route": "crashed" if crashed else {"none": "stalled"}.get(route, route),
+        "arrived": bool(final <= ARRIVED_WITHIN_M and not crashed),
+        "final_distance_to_target_m": final,
+        "min_clearance_m": clearance,
+        "side": side,
+    }
+
+
+def classify_surround(
+    cats_m: npt.ArrayLike, mouse_m: npt.ArrayLike, period_s: float = 1.0 / 15.0
+) -> dict[str, Any]:
+    """Whether the cats held the mouse, from their paths.
+
+    ``mouse_inside_fraction`` and ``mean_cat_mouse_distance_m`` are the mission
+    report's (``scenario_metrics``: inside = no angular gap of pi or more between
+    the cats seen from the mouse). ``escaped``: the mean cat-to-mouse distance
+    exceeded ESCAPE_DISTANCE_M at some time; ``surrounded``: not escaped and
+    inside most of the time (fraction >= 0.5); else ``chased``.
+
+    Args:
+        cats_m: (T, M, 2) cat positions [m]; mouse_m: (T, 2) mouse positions [m].
+        period_s: time between samples [s].
+    """
+    cats = np.asarray(cats_m, dtype=np.float64)
+    mouse = np.asarray(mouse_m, dtype=np.float64).reshape(-1, 1, 2)
+    run = _recorded(np.concatenate([cats, mouse], axis=1), period_s)
+    report = scenario_metrics("cat_mouse", run)
+    distance = np.mean(np.hypot(*np.moveaxis(cats - mouse, -1, 0)), axis=1)
+    over = np.nonzero(distance > ESCAPE_DISTANCE_M)[0]
+    escaped = bool(over.size)
+    inside = float(report["mouse_inside_fraction"])
+    outcome = "escaped" if escaped else ("surrounded" if inside >= 0.5 else "chased")
+    return {
+        "outcome": outcome,
+        "mouse_inside_fraction": inside,
+        "mean_cat_mouse_distance_m": float(report["mean_cat_mouse_distance_m"]),
+        "max_mean_cat_mouse_distance_m": float(np.max(distance)),
+        "escaped_at_s": float(over[0] * period_s) if escaped else None,
+    }
+
+
+def ring_limits(radius_m: float) -> dict[str, tuple[float, float]]:
+    """Issue 2's ring band, scaled with d: radius in [6/7, 10/7] d, radius std
+    below d / 7, gap CV below 0.35, separation at least 1.5 m (d = 7: the band of
+    ``tuning.RING_LIMITS``)."""
+    return {
+        "radius_mean_m": (radius_m * 6.0 / 7.0, radius_m * 10.0 / 7.0),
+        "radius_std_m": (0.0, radius_m / 7.0),
+        "angular_gap_cv": (0.0, 0.35),
+        "min_separation_m": (1.5, math.inf),
+    }
+
+
+def is_ring(values: dict[str, float], radius_m: float) -> bool:
+    """Every ring metric inside ``ring_limits(radius_m)`` (NaN fails)."""
+    return all(
+        lo <= values.get(name, math.nan) <= hi
+        for name, (lo, hi) in ring_limits(radius_m).items()
+    )
+
+
+RING_UP_TO_VEHICLES = 10
+"""Up to this many vehicles the holding pattern must be a ring (issue 2); beyond,
+with d = M metres, the verdict is the paper's for its scaling run, judged by the
+state cost alone: "a stable formation is reached" (with the paper's one-sided
+r_HP, 30 vehicles spread over the disc rather than a 30 m ring, where they would
+be 6.3 m apart against about 9.7 m over the disc). The ring metrics and the ring
+band are reported for every M."""
+STABLE_COST_REL_STD = 0.05
+"""A formation is stable when the state cost's std over the last window is at
+most this fraction of its mean."""
+
+
+def is_formation(values: dict[str, Any], vehicles: int, radius_m: float) -> bool:
+    """The holding pattern's verdict: a ring (``is_ring``) up to
+    RING_UP_TO_VEHICLES; beyond, a stable formation: separation at least 1.5 m,
+    nobody beyond 10/7 d at the end, state cost steady (STABLE_COST_REL_STD)."""
+    if vehicles <= RING_UP_TO_VEHICLES:
+        return is_ring(values, radius_m)
+    return bool(
+        values.get("min_separation_m", 0.0) >= 1.5
+        and values.get("radius_max_end_m", math.inf) <= radius_m * 10.0 / 7.0
+        and values.get("state_cost_rel_std_end", math.inf) <= STABLE_COST_REL_STD
+    )
