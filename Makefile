@@ -64,6 +64,7 @@ bench: setup
 	$(BIN)/groundstation bench planner --table --repeat 10 --json artifacts/bench-planner-table.json
 	$(BIN)/groundstation --log-level WARNING bench flight --vehicles 10 --seeds 0,1,2 --duration 90 --json artifacts/bench-flight.json
 	$(BIN)/simulator bench --vehicles 100 --rate 200 --duration 10 --json artifacts/bench-simulator.json
+	$(BIN)/groundstation --log-level WARNING bench scenarios --json artifacts/bench-scenarios.json
 
 clean:
 	rm -rf $(VENV) build *.egg-info .mypy_cache .ruff_cache .pytest_cache artifacts
