@@ -48,11 +48,17 @@ def holding_pattern_config(seed: int = 0, num_samples: int = 10_000) -> PlannerC
 
 
 def holding_pattern_params(num_vehicles: int) -> HoldingPatternParams:
-    """Paper parameters; beyond ten vehicles d = M metres (the paper's scaling run)
-    and the ring term two-sided (HoldingPatternParams.two_sided)."""
+    """Paper parameters; beyond ten vehicles d = M metres (the paper's scaling run),
+    the ring term two-sided (HoldingPatternParams.two_sided) and a stronger pair
+    term, c_hit = 20 (M / 10)^0.6: with the paper's 20 the vehicles of a d = M ring
+    fly in bunches (docs/planner-tuning.md, "Large swarms")."""
     if num_vehicles <= 10:
         return HoldingPatternParams(radius_m=7.0)
-    return HoldingPatternParams(radius_m=float(num_vehicles), two_sided=True)
+    return HoldingPatternParams(
+        radius_m=float(num_vehicles),
+        c_hit=20.0 * (num_vehicles / 10.0) ** 0.6,
+        two_sided=True,
+    )
 
 
 def takeoff_layout_m(
