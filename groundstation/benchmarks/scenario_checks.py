@@ -217,6 +217,14 @@ def _ring_values(
     return values
 
 
+def _fractions(
+    runs: Sequence[dict[str, Any]], key: str, labels: Sequence[str]
+) -> dict[str, float]:
+    """Share of the runs whose ``key`` is each label."""
+    found = [r[key] for r in runs]
+    return {label: found.count(label) / len(runs) for label in labels}
+
+
 def _mean(values: Sequence[Any]) -> float:
     arr = np.array([v for v in values if v is not None], dtype=np.float64)
     return float(np.mean(arr)) if arr.size else math.nan
@@ -560,15 +568,13 @@ def check_cat_mouse(model: Model, budget: Budget) -> CheckResult:
             values["seed"] = seed
             values["wall_s"] = time.perf_counter() - started
             runs.append(values)
-        outcomes = [r["outcome"] for r in runs]
         result.cases.append(
             {
                 "horizon_s": horizon,
                 "runs": runs,
-                "summary": {
-                    k: outcomes.count(k) / len(runs)
-                    for k in ("surrounded", "chased", "escaped")
-                }
+                "summary": _fractions(
+                    runs, "outcome", ("surrounded", "chased", "escaped")
+                )
                 | {
                     "mouse_inside_fraction_mean": _mean(
                         [r["mouse_inside_fraction"] for r in runs]
@@ -671,15 +677,13 @@ def check_drunken(model: Model, budget: Budget) -> CheckResult:
             values["seed"] = seed
             values["wall_s"] = time.perf_counter() - started
             runs.append(values)
-        routes = [r["route"] for r in runs]
         result.cases.append(
             {
                 "noise_variance": sigma2,
                 "runs": runs,
-                "summary": {
-                    k: routes.count(k) / len(runs)
-                    for k in ("gap", "around", "stalled", "crashed")
-                }
+                "summary": _fractions(
+                    runs, "route", ("gap", "around", "stalled", "crashed")
+                )
                 | {"arrived": sum(bool(r["arrived"]) for r in runs) / len(runs)},
             }
         )
