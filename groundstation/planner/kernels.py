@@ -232,30 +232,32 @@ def rsqrt32(x: np.float32) -> np.float32:
     return np.float32(np.float32(1.0) / np.sqrt(x))
 
 
+_EXPF_P = (
+    np.float32(1.0000001192092896),
+    np.float32(0.9999997019767761),
+    np.float32(0.4999889135360718),
+    np.float32(0.16667576134204865),
+    np.float32(0.04191562905907631),
+    np.float32(0.00829761940985918),
+)
+"""exp(r) on [-ln2 / 2, ln2 / 2], degree 5: minimax for relative error (Lawson's
+iteration on 4001 Chebyshev points, float64, rounded to float32)."""
+
+
 @njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
 def exp32(x: np.float32) -> np.float32:
-    """exp of a float32, clamped to [-87, 88], by 2^n times a degree-6 polynomial.
+    """exp of a float32, clamped to [-87, 88], by 2^n times a degree-5 polynomial.
 
-    Relative error about 1e-7; no libm call, so it vectorises.
+    The polynomial is the minimax (relative error) fit on [-ln2 / 2, ln2 / 2]: one
+    multiply-add fewer than Taylor's degree 6, as accurate in float32 (relative
+    error 2.1e-7 against 2.4e-7). No libm call, so it vectorises.
     """
     x = min(max(x, np.float32(-87.0)), np.float32(88.0))
     n = np.floor(x * _F_LOG2E + np.float32(0.5))
     r = x - n * _F_LN2_HI - n * _F_LN2_LO
-    p = np.float32(1.0) + r * (
-        np.float32(1.0)
-        + r
-        * (
-            np.float32(0.5)
-            + r
-            * (
-                np.float32(1.0 / 6.0)
-                + r
-                * (
-                    np.float32(1.0 / 24.0)
-                    + r * (np.float32(1.0 / 120.0) + r * np.float32(1.0 / 720.0))
-                )
-            )
-        )
+    p = _EXPF_P[0] + r * (
+        _EXPF_P[1]
+        + r * (_EXPF_P[2] + r * (_EXPF_P[3] + r * (_EXPF_P[4] + r * _EXPF_P[5])))
     )
     return np.float32(p * _bits_f32(np.int32((np.int32(n) + _I127) << _I23)))
 
@@ -745,16 +747,24 @@ def _noise_block(
     half = LANES // 2
     first = np.uint32(b0 // 2) if antithetic else np.uint32(b0)
     drawn = half if antithetic else LANES
+    # two independent Box-Muller chains per iteration (lanes ln and ln + q): one
+    # chain's long dependency (hash, log, 1/sqrt) left the out-of-order core idle,
+    # two are 10 % faster; the counters are u32 inductions, step stride
+    q = drawn // 2
+    q_stride = np.uint32(np.uint32(q) * stride)
     for t in range(n_steps):
         for m in range(n_veh):
             x0 = xi[t, m, 0]
             x1 = xi[t, m, 1]
-            off = np.uint32(t * n_veh + m)
-            for ln in range(drawn):
-                ctr = np.uint32(np.uint32(first + np.uint32(ln)) * stride + off)
+            ctr = np.uint32(first * stride + np.uint32(t * n_veh + m))
+            for ln in range(q):
                 g0, g1 = gaussian_pair32(ctr, k0, k1, k2, k3)
+                h0, h1 = gaussian_pair32(np.uint32(ctr + q_stride), k0, k1, k2, k3)
                 x0[ln] = sig * g0
                 x1[ln] = sig * g1
+                x0[q + ln] = sig * h0
+                x1[q + ln] = sig * h1
+                ctr = np.uint32(ctr + stride)
             if antithetic:
                 for ln in range(half):
                     x0[half + ln] = -x0[ln]
@@ -805,6 +815,7 @@ def _weigh_lanes(
     m_hi: int,
     xi: np.ndarray,
     lam: float,
+    antithetic: bool,
     stats: np.ndarray,
     acc: np.ndarray,
 ) -> None:
@@ -812,7 +823,8 @@ def _weigh_lanes(
 
     stats: (3,) running (c, sum w, sum w^2) with w = exp(-(S - c)/lam), c the running
     minimum; acc: (T, M, 2) running sum of w dxi over vehicles m_lo .. m_hi - 1;
-    w_row: (LANES,) f32 scratch. Killed lanes (S = inf) get weight 0.
+    w_row: (LANES,) f32 scratch; antithetic: the block's lanes ln and ln + LANES / 2
+    hold opposite noise (_noise_block). Killed lanes (S = inf) get weight 0.
     """
     bmin = np.inf
     for ln in range(LANES):
@@ -841,11 +853,18 @@ def _weigh_lanes(
         z2 += float(w * w)
     stats[1] += z0
     stats[2] += z2
+    used = LANES
+    if antithetic:
+        # lane ln + LANES / 2 holds -dxi of lane ln: sum w dxi over the block is
+        # sum over the first half of (w_ln - w_ln+half) dxi_ln, half the work
+        used = LANES // 2
+        for ln in range(used):
+            w_row[ln] -= w_row[used + ln]
     for t in range(acc.shape[0]):
         for m in range(m_lo, m_hi):
             a0 = np.float32(0.0)
             a1 = np.float32(0.0)
-            for ln in range(LANES):
+            for ln in range(used):
                 a0 += w_row[ln] * xi[t, m, 0, ln]
                 a1 += w_row[ln] * xi[t, m, 1, ln]
             acc[t, m, 0] += a0
@@ -1006,9 +1025,13 @@ def sample_and_weigh(
             w_row = cost[n_veh]
             if per_vehicle:
                 for m in range(n_veh):
-                    _weigh_lanes(cost[m], w_row, m, m + 1, xi, lam, stats[m], acc)
+                    _weigh_lanes(
+                        cost[m], w_row, m, m + 1, xi, lam, antithetic, stats[m], acc
+                    )
             else:
-                _weigh_lanes(cost[0], w_row, 0, n_veh, xi, lam, stats[0], acc)
+                _weigh_lanes(
+                    cost[0], w_row, 0, n_veh, xi, lam, antithetic, stats[0], acc
+                )
 
 
 def scratch_slots() -> int:
