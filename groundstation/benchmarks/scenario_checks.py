@@ -36,10 +36,8 @@ from groundstation.benchmarks.point_mass import PointMassRun, fly_point_masses
 from groundstation.benchmarks.scenario_verdicts import (
     ARRIVED_WITHIN_M,
     ESCAPE_DISTANCE_M,
-    RING_UP_TO_VEHICLES,
     classify_route,
     classify_surround,
-    is_formation,
     is_ring,
 )
 from groundstation.mission.report import REPORT_WINDOW_S
@@ -82,14 +80,17 @@ class Budget:
     ring_vehicles: tuple[int, ...] = (2, 3, 5, 10, 30, 100)
     sim_ring_vehicles: tuple[int, ...] = (2, 3, 5, 10)
     """The ring on the simulated vehicles (30 and 100 only on the point masses)."""
-    hundred_ring_samples: int = 2000
-    """N of the rings of 100 or more vehicles (a replan there costs about 86 ms at
-    N = 10^4 on two cores, 18 ms at 2000); 10^4 below (paper)."""
+    hundred_ring_samples: int = 10_000
+    """N of the rings of 100 or more vehicles (the paper's 10^4, issue 3's M = 100
+    target; about 40 ms a replan on two cores); 10^4 below (paper)."""
     large_ring_seeds: tuple[int, ...] = (0, 1)
     """Seeds of the swarm-mode rings (M >= 30) on the point masses."""
     ring_s: float = 60.0
     """Flight time of the ring, samples and ESS checks [s] (paper: one minute)."""
-    large_ring_s: float = 90.0
+    large_ring_s: float = 150.0
+    """Flight time of the swarm-mode rings [s]: from the take-off circle a 100 m
+    ring of 100 vehicles is round within 15 s and evenly spaced after about 100 s
+    (docs/planner-tuning.md, "Large swarms")."""
     samples: tuple[int, ...] = (10, 100, 1000, 10_000)
     noise_variances: tuple[float, ...] = (0.01, 0.1, 0.5, 1.0)
     ess_s: float = 30.0
@@ -199,9 +200,8 @@ def _ring_values(
     run: PointMassRun, cfg: PlannerConfig, budget: Budget, radius_m: float
 ) -> dict[str, Any]:
     period = cfg.replan_period_s
-    vehicles = run.positions_m.shape[1]
     if run.stopped_early or not np.isfinite(run.positions_m).all():
-        return {"diverged": True, "ring": False, "formation": False}
+        return {"diverged": True, "ring": False}
     window = _window(run, budget.window_s, period)
     values: dict[str, Any] = dict(metrics.ring_metrics(run.positions_m[window]))
     values["min_separation_m"] = metrics.min_separation_m(run.positions_m)
@@ -213,7 +213,6 @@ def _ring_values(
     values["ess_median_end"] = float(np.median(run.ess[window]))
     values["replan_ms_median"] = float(np.median(run.compute_time_s) * 1e3)
     values["ring"] = is_ring(values, radius_m)
-    values["formation"] = is_formation(values, vehicles, radius_m)
     return values
 
 
@@ -240,10 +239,9 @@ def check_ring(model: Model, budget: Budget) -> CheckResult:
     result = CheckResult(
         name="ring",
         model=model,
-        expectation="every seed: up to 10 vehicles a ring (radius in [6/7, 10/7] d, "
-        "radius std < d/7, gap CV < 0.35, separation >= 1.5 m; d = 7 m); beyond, "
-        "d = M m, a stable formation (separation >= 1.5 m, all within 10/7 d, "
-        "state cost std < 5 % of its mean over the last window)",
+        expectation="every M and seed a ring: radius in [6/7, 10/7] d, radius std "
+        "< d/7, gap CV < 0.35 over the last window, separation >= 1.5 m over the "
+        "whole flight; d = 7 m up to ten vehicles, d = M m beyond",
         parameters={
             "vehicles": list(vehicles),
             "samples": {str(m): ring_samples(m, budget) for m in vehicles},
@@ -286,15 +284,12 @@ def check_ring(model: Model, budget: Budget) -> CheckResult:
                 values["failsafe_events"] = flight.failsafe_events
                 radius = holding_pattern_params(m).radius_m
                 values["ring"] = is_ring(values, radius)
-                values["formation"] = is_formation(values, m, radius)
             values["seed"] = seed
             values["wall_s"] = time.perf_counter() - started
             runs.append(values)
         rings = sum(bool(r["ring"]) for r in runs)
-        formations = sum(bool(r["formation"]) for r in runs)
         summary = {
             "rings": rings,
-            "formations": formations,
             "runs": len(runs),
             "radius_m": holding_pattern_params(m).radius_m,
             **{
@@ -310,12 +305,9 @@ def check_ring(model: Model, budget: Budget) -> CheckResult:
         result.cases.append(
             {"vehicles": m, "seeds": list(case_seeds), "runs": runs, "summary": summary}
         )
-        if m <= RING_UP_TO_VEHICLES:
-            cells.append(f"M={m} ring {rings}/{len(runs)}")
-        else:
-            cells.append(f"M={m} stable {formations}/{len(runs)} (ring {rings})")
+        cells.append(f"M={m} ring {rings}/{len(runs)}")
     result.passed = all(
-        c["summary"]["formations"] == c["summary"]["runs"] for c in result.cases
+        c["summary"]["rings"] == c["summary"]["runs"] for c in result.cases
     )
     result.summary = ", ".join(cells)
     return result

@@ -155,28 +155,3 @@ def is_ring(values: dict[str, float], radius_m: float) -> bool:
         lo <= values.get(name, math.nan) <= hi
         for name, (lo, hi) in ring_limits(radius_m).items()
     )
-
-
-RING_UP_TO_VEHICLES = 10
-"""Up to this many vehicles the holding pattern must be a ring (issue 2); beyond,
-with d = M metres, the verdict is the paper's for its scaling run, judged by the
-state cost alone: "a stable formation is reached" (with the paper's one-sided
-r_HP, 30 vehicles spread over the disc rather than a 30 m ring, where they would
-be 6.3 m apart against about 9.7 m over the disc). The ring metrics and the ring
-band are reported for every M."""
-STABLE_COST_REL_STD = 0.05
-"""A formation is stable when the state cost's std over the last window is at
-most this fraction of its mean."""
-
-
-def is_formation(values: dict[str, Any], vehicles: int, radius_m: float) -> bool:
-    """The holding pattern's verdict: a ring (``is_ring``) up to
-    RING_UP_TO_VEHICLES; beyond, a stable formation: separation at least 1.5 m,
-    nobody beyond 10/7 d at the end, state cost steady (STABLE_COST_REL_STD)."""
-    if vehicles <= RING_UP_TO_VEHICLES:
-        return is_ring(values, radius_m)
-    return bool(
-        values.get("min_separation_m", 0.0) >= 1.5
-        and values.get("radius_max_end_m", math.inf) <= radius_m * 10.0 / 7.0
-        and values.get("state_cost_rel_std_end", math.inf) <= STABLE_COST_REL_STD
-    )

@@ -47,9 +47,7 @@ class NumpyPathIntegral:
         speed = np.sqrt(np.sum(v * v, axis=-1))
         dist = np.sqrt(np.sum(p * p, axis=-1))
         r = np.sum(
-            np.exp(speed - c.vmax_mps)
-            + np.exp(c.vmin_mps - speed)
-            + np.exp(np.abs(dist - c.radius_m) if c.two_sided else dist - c.radius_m),
+            np.exp(speed - c.vmax_mps) + np.exp(c.vmin_mps - speed) + c.ring_cost(dist),
             axis=-1,
         )
         if self.m > 1:

@@ -183,7 +183,13 @@ def torch_holding_problem(
     first, second = iu[0].contiguous(), iu[1].contiguous()
     vmin, vmax, radius = cost.vmin_mps, cost.vmax_mps, cost.radius_m
     c_hit, dmin2 = cost.c_hit, cost.min_distance_m**2
-    ring = torch.abs if cost.two_sided else torch.positive
+    x0 = cost.ring_exp_up_to_m
+
+    def ring(dist: Tensor) -> Tensor:  # HoldingPatternParams.ring_cost
+        if not cost.two_sided:
+            return torch.exp(dist - radius)
+        off = torch.abs(dist - radius)
+        return torch.exp(torch.clamp_max(off, x0)) * (1.0 + torch.relu(off - x0))
 
     def dynamics(state: Tensor, action: Tensor) -> Tensor:
         vel = torch.add(state[:, 2 * m :], action, alpha=dt_s)
@@ -193,9 +199,7 @@ def torch_holding_problem(
         x, y = state[:, :m], state[:, m : 2 * m]
         speed = torch.hypot(state[:, 2 * m : 3 * m], state[:, 3 * m :])
         r = (
-            torch.exp(speed - vmax)
-            + torch.exp(vmin - speed)
-            + torch.exp(ring(torch.hypot(x, y) - radius))
+            torch.exp(speed - vmax) + torch.exp(vmin - speed) + ring(torch.hypot(x, y))
         ).sum(dim=1)
         if m > 1:
             dx = x.index_select(1, first) - x.index_select(1, second)

@@ -51,12 +51,29 @@ class HoldingPatternParams:
     exp(|p_i| - d). Off for the paper's ten vehicles; holding_pattern_params turns
     it on beyond ten, where the one-sided wall leaves a large ring's inside flat
     and a vehicle that falls in stays (docs/planner-tuning.md, "Large swarms")."""
+    ring_exp_up_to_m: float = 1e9
+    """x0: with two_sided, the ring term grows linearly beyond x0 metres off the
+    ring, exp(x0) (1 + | |p_i| - d | - x0), continuous with its slope [m]. A
+    vehicle far off a large ring (100 m ring, take-off at 72 m: exp(28)) made
+    every sample's weight hang on its radial noise alone, and the neighbours'
+    spacing drifted at random (docs/planner-tuning.md, "Large swarms")."""
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.vmin_mps < self.vmax_mps:
             raise ValueError("need 0 <= vmin_mps < vmax_mps")
         if self.radius_m <= 0.0 or self.c_hit < 0.0 or self.min_distance_m <= 0.0:
             raise ValueError("need radius_m > 0, c_hit >= 0, min_distance_m > 0")
+        if not 0.0 < self.ring_exp_up_to_m <= 1e9:
+            raise ValueError("need 0 < ring_exp_up_to_m <= 1e9")
+
+    def ring_cost(self, dist_m: np.ndarray) -> np.ndarray:
+        """The ring term at distances dist_m from the origin (NumPy, float64)."""
+        if not self.two_sided:
+            return np.asarray(np.exp(dist_m - self.radius_m))
+        off = np.abs(dist_m - self.radius_m)
+        x0 = self.ring_exp_up_to_m
+        tail = 1.0 + np.maximum(off - x0, 0.0)
+        return np.asarray(np.exp(np.minimum(off, x0)) * tail)
 
     def pack(self) -> tuple[int, np.ndarray]:
         """(kind, params) for the kernels."""
@@ -68,6 +85,7 @@ class HoldingPatternParams:
                 self.c_hit,
                 self.min_distance_m,
                 1.0 if self.two_sided else 0.0,
+                self.ring_exp_up_to_m,
             ],
             dtype=np.float64,
         )

@@ -354,7 +354,8 @@ def math32_array(x: np.ndarray, out: np.ndarray) -> None:
 # ---------------------------------------------------------------------------
 
 COST_HOLDING = 0
-"""r_HP; params: (vmin_mps, vmax_mps, radius_m, c_hit, min_distance_m, two_sided)."""
+"""r_HP; params: (vmin_mps, vmax_mps, radius_m, c_hit, min_distance_m, two_sided,
+ring_exp_up_to_m)."""
 COST_QUADRATIC = 1
 """r = q_p |p|^2 + q_v |v|^2 summed over vehicles; params: (q_p, q_v)."""
 COST_CAT_MOUSE = 2
@@ -389,9 +390,12 @@ def holding_block(
 ) -> None:
     """Add r_HP's terms to each vehicle's lane costs (see the module docstring).
 
-    two_sided: exp(| |p| - d |) for the ring term (HoldingPatternParams.two_sided).
+    two_sided: exp(| |p| - d |) for the ring term (HoldingPatternParams.two_sided),
+    growing linearly beyond x0 = params[6] metres off the ring:
+    exp(x0) (1 + |x| - x0) (HoldingPatternParams.ring_exp_up_to_m).
     """
     radius = np.float32(params[2])
+    x0 = np.float32(params[6]) if two_sided else np.float32(0.0)
     c_hit = np.float32(params[3])
     dmin2 = np.float32(params[4] * params[4])
     e_neg_vmax = np.float32(math.exp(-params[1]))
@@ -404,8 +408,13 @@ def holding_block(
             dist = p2 * rsqrt32(p2)
             # exp(speed - vmax) + exp(vmin - speed) from one exp and one division
             e_speed = exp32(speed)
-            off = abs(dist - radius) if two_sided else dist - radius
-            out[i, ln] += e_speed * e_neg_vmax + e_vmin / e_speed + exp32(off)
+            if two_sided:
+                off = abs(dist - radius)
+                tail = np.float32(1.0) + max(off - x0, np.float32(0.0))
+                ring = exp32(min(off, x0)) * tail
+            else:
+                ring = exp32(dist - radius)
+            out[i, ln] += e_speed * e_neg_vmax + e_vmin / e_speed + ring
     if both == 0.0:
         # exact mode: only the sum over vehicles is used, so every pair term goes to
         # row 0; one accumulator keeps the lane loop a clean SIMD loop (10 % faster),
@@ -629,7 +638,12 @@ def state_cost(kind: int, params: np.ndarray, p: np.ndarray, v: np.ndarray) -> f
             speed = math.sqrt(v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])
             dist = math.sqrt(p[i, 0] * p[i, 0] + p[i, 1] * p[i, 1])
             total += math.exp(speed - vmax) + math.exp(vmin - speed)
-            total += math.exp(abs(dist - radius) if two_sided else dist - radius)
+            if two_sided:
+                off = abs(dist - radius)
+                x0 = params[6]
+                total += math.exp(min(off, x0)) * (1.0 + max(off - x0, 0.0))
+            else:
+                total += math.exp(dist - radius)
             for j in range(i + 1, m_count):
                 dx = p[i, 0] - p[j, 0]
                 dy = p[i, 1] - p[j, 1]

@@ -27,6 +27,10 @@ from groundstation.planner.mppi import PlannerConfig
 TAKEOFF_SPACING_M = 3.0
 """Neighbour spacing of the grid and cat-and-mouse layouts [m] (at least 2.5 m)."""
 
+RING_EXP_UP_TO_M = 3.0
+"""Beyond ten vehicles, the ring term grows linearly beyond this distance off the
+ring (HoldingPatternParams.ring_exp_up_to_m) [m]."""
+
 RING_TAKEOFF_SPACING_M = 4.5
 """Neighbour spacing of the holding pattern's take-off circle [m]: for ten vehicles
 a circle of 7.3 m, the radius the ring settles at, so that no vehicle has to move
@@ -58,6 +62,7 @@ def holding_pattern_params(num_vehicles: int) -> HoldingPatternParams:
         radius_m=float(num_vehicles),
         c_hit=20.0 * (num_vehicles / 10.0) ** 0.6,
         two_sided=True,
+        ring_exp_up_to_m=RING_EXP_UP_TO_M,
     )
 
 

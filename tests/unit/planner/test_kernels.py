@@ -36,7 +36,16 @@ def _holding_reference(p, v, prm):
     for i in range(len(p)):
         speed = math.hypot(*v[i])
         total += math.exp(speed - prm.vmax_mps) + math.exp(prm.vmin_mps - speed)
-        total += math.exp(math.hypot(*p[i]) - prm.radius_m)
+        off = math.hypot(*p[i]) - prm.radius_m
+        if prm.two_sided:
+            # exp(|x|) up to x0, then the tangent line: exp(x0) (1 + |x| - x0)
+            x0 = prm.ring_exp_up_to_m
+            if abs(off) <= x0:
+                total += math.exp(abs(off))
+            else:
+                total += math.exp(x0) * (1 + abs(off) - x0)
+        else:
+            total += math.exp(off)
         for j in range(i + 1, len(p)):
             d = max(math.hypot(*(p[i] - p[j])), prm.min_distance_m)
             total += prm.c_hit / d
@@ -44,7 +53,13 @@ def _holding_reference(p, v, prm):
 
 
 @pytest.mark.parametrize(
-    "cost", [HoldingPatternParams(), QuadraticCostParams(2.0, 0.5)]
+    "cost",
+    [
+        HoldingPatternParams(),
+        HoldingPatternParams(radius_m=6.0, two_sided=True),
+        HoldingPatternParams(radius_m=6.0, two_sided=True, ring_exp_up_to_m=2.0),
+        QuadraticCostParams(2.0, 0.5),
+    ],
 )
 def test_state_cost_compiled_equals_py_func_and_float32_block(cost):
     rng = np.random.default_rng(3)
@@ -232,3 +247,18 @@ def test_antithetic_noise_pairs_lanes_with_opposite_signs():
     kernels._noise_block(lanes, sig, stride, *key, False, plain)
     np.testing.assert_array_equal(pairs[..., :half], plain[..., :half])
     assert np.all(pairs[..., :half] != 0.0)
+
+
+def test_capped_ring_term_is_continuous_with_its_slope():
+    cost = HoldingPatternParams(radius_m=100.0, two_sided=True, ring_exp_up_to_m=3.0)
+    h = 1e-6
+    for edge in (97.0, 103.0):
+        below, at, above = cost.ring_cost(np.array([edge - h, edge, edge + h]))
+        assert at == pytest.approx(math.exp(3.0), rel=1e-12)
+        assert abs(above - at) / h == pytest.approx(abs(at - below) / h, rel=1e-4)
+    # the take-off circle of 100 vehicles, 28.4 m inside: a slope, not exp(28)
+    assert cost.ring_cost(np.array([71.6]))[0] == pytest.approx(math.exp(3.0) * 26.4)
+    paper = HoldingPatternParams(radius_m=7.0)
+    np.testing.assert_allclose(paper.ring_cost(np.array([5.0, 9.0])), np.exp([-2, 2]))
+    with pytest.raises(ValueError, match="ring_exp_up_to_m"):
+        HoldingPatternParams(ring_exp_up_to_m=0.0)
