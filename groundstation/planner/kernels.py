@@ -263,6 +263,27 @@ def exp32(x: np.float32) -> np.float32:
 
 
 @njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
+def exp_pair32(x: np.float32) -> tuple[np.float32, np.float32]:
+    """(exp(x), exp(-x)) of a float32 clamped to [-87, 87], from one range reduction.
+
+    exp32's polynomial split into its even and odd parts, p(r) = e(r^2) + r o(r^2):
+    p(-r) = e - r o is the same fit for exp(-r) on the same symmetric interval, so
+    both have exp32's accuracy, and the pair costs one exp and three operations
+    instead of an exp and a division (whose latency sat on the speed term's chain).
+    """
+    x = min(max(x, np.float32(-87.0)), np.float32(87.0))
+    n = np.floor(x * _F_LOG2E + np.float32(0.5))
+    r = x - n * _F_LN2_HI - n * _F_LN2_LO
+    r2 = r * r
+    even = _EXPF_P[0] + r2 * (_EXPF_P[2] + r2 * _EXPF_P[4])
+    odd = r * (_EXPF_P[1] + r2 * (_EXPF_P[3] + r2 * _EXPF_P[5]))
+    ni = np.int32(n)
+    up = _bits_f32(np.int32((ni + _I127) << _I23))
+    down = _bits_f32(np.int32((_I127 - ni) << _I23))
+    return np.float32((even + odd) * up), np.float32((even - odd) * down)
+
+
+@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
 def sincos_turns32(x: np.float32) -> tuple[np.float32, np.float32]:
     """(cos, sin) of 2 pi x, x in [-0.5, 0.5]: Taylor at a quarter angle, doubled."""
     a = x * _F_QUARTER_TURN
@@ -323,7 +344,8 @@ def gaussian_array(seed: int, tick: int, out: np.ndarray) -> None:
 
 @njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
 def math32_array(x: np.ndarray, out: np.ndarray) -> None:
-    """Evaluate the float32 helpers on x (n,) f32: out (n, 4) = exp32, log32, cos, sin.
+    """Evaluate the float32 helpers on x (n,) f32: out (n, 6) = exp32, log32, cos,
+    sin, and exp_pair32's exp(x), exp(-x).
 
     log32 is evaluated at |x| (0 maps to the smallest normal number), the sincos
     at 2 pi x for x in [-0.5, 0.5].
@@ -334,6 +356,9 @@ def math32_array(x: np.ndarray, out: np.ndarray) -> None:
         c, s = sincos_turns32(x[i])
         out[i, 2] = c
         out[i, 3] = s
+        up, down = exp_pair32(x[i])
+        out[i, 4] = up
+        out[i, 5] = down
 
 
 # ---------------------------------------------------------------------------
@@ -345,8 +370,9 @@ def math32_array(x: np.ndarray, out: np.ndarray) -> None:
 # ``block_state_cost`` and ``block_advance_world`` dispatch on the cost code; adding a
 # scenario adds a branch there and leaves the samplers untouched.
 #
-# Block shapes: px, py, vx, vy (M, LANES) f32; world (W, LANES) f32; out (M, LANES) f32,
-# the cost of each vehicle. Pair terms come from a pair list (P, 2) int64 of (i, j):
+# Block shapes: px, py, vx, vy (M, LANES) f32; world (WORLD_ROWS, LANES) f32 (its rows
+# from SCRATCH_ROW are the state costs' scratch); out (M, LANES) f32, the cost of each
+# vehicle. Pair terms come from a pair list (P, 2) int64 of (i, j):
 # ``both = 0`` adds a pair's cost to vehicle i only (the exact mode: the sum over
 # vehicles is r), ``both = 1`` to both (the swarm mode's per-vehicle local costs).
 # A hard constraint adds KILL to a lane; the samplers turn a path cost at or above
@@ -367,8 +393,12 @@ COST_DRUNKEN = 3
 (x_min, x_max, y_min, y_max), then the distance flag (0 straight line, 1 geodesic
 grid: x_0, y_0, 1 / step, n_x, n_y and the n_x * n_y values, x-major)."""
 
-WORLD_ROWS = 4
-"""Rows of the per-lane world state (the mouse needs four)."""
+WORLD_ROWS = 6
+"""Rows of the per-lane world block: the scenario's moving world (the mouse needs
+four, rows 0-3) and, from SCRATCH_ROW, two scratch rows for the state costs."""
+SCRATCH_ROW = 4
+"""First of the world block's two state-cost scratch rows (holding_block's speeds
+and distances of one vehicle)."""
 KILL = np.float32(1e30)
 KILLED = 1e29
 
@@ -386,10 +416,12 @@ def holding_block(
     n_pairs: int,
     both: np.float32,
     out: np.ndarray,
+    scratch: np.ndarray,
     two_sided: bool = False,
 ) -> None:
     """Add r_HP's terms to each vehicle's lane costs (see the module docstring).
 
+    scratch: (2, LANES) f32, overwritten (the world block's scratch rows).
     two_sided: exp(| |p| - d |) for the ring term (HoldingPatternParams.two_sided),
     growing linearly beyond x0 = params[6] metres off the ring:
     exp(x0) (1 + |x| - x0) (HoldingPatternParams.ring_exp_up_to_m).
@@ -400,21 +432,27 @@ def holding_block(
     dmin2 = np.float32(params[4] * params[4])
     e_neg_vmax = np.float32(math.exp(-params[1]))
     e_vmin = np.float32(math.exp(params[0]))
+    speeds = scratch[0]
+    dists = scratch[1]
     for i in range(px.shape[0]):
+        # two passes: the square roots of every lane, then the exps. In one loop the
+        # scheduler laid out the speed term's whole chain before the ring term's, and
+        # the reorder buffer held too few lanes to hide it: 24 % faster at M = 10
         for ln in range(LANES):
             v2 = max(vx[i, ln] * vx[i, ln] + vy[i, ln] * vy[i, ln], _F_TINY)
             p2 = max(px[i, ln] * px[i, ln] + py[i, ln] * py[i, ln], _F_TINY)
-            speed = v2 * rsqrt32(v2)
-            dist = p2 * rsqrt32(p2)
-            # exp(speed - vmax) + exp(vmin - speed) from one exp and one division
-            e_speed = exp32(speed)
+            speeds[ln] = v2 * rsqrt32(v2)
+            dists[ln] = p2 * rsqrt32(p2)
+        for ln in range(LANES):
+            # exp(speed - vmax) + exp(vmin - speed) from one exp pair
+            e_up, e_down = exp_pair32(speeds[ln])
             if two_sided:
-                off = abs(dist - radius)
+                off = abs(dists[ln] - radius)
                 tail = np.float32(1.0) + max(off - x0, np.float32(0.0))
                 ring = exp32(min(off, x0)) * tail
             else:
-                ring = exp32(dist - radius)
-            out[i, ln] += e_speed * e_neg_vmax + e_vmin / e_speed + ring
+                ring = exp32(dists[ln] - radius)
+            out[i, ln] += e_up * e_neg_vmax + e_down * e_vmin + ring
     if both == 0.0:
         # exact mode: only the sum over vehicles is used, so every pair term goes to
         # row 0; one accumulator keeps the lane loop a clean SIMD loop (10 % faster),
@@ -594,9 +632,13 @@ def block_state_cost(
     """
     if kind == COST_HOLDING:
         two_sided = params.shape[0] > 5 and params[5] == 1.0
-        holding_block(params, px, py, vx, vy, pairs, n_pairs, both, out, two_sided)
+        scratch = world[SCRATCH_ROW:]
+        holding_block(
+            params, px, py, vx, vy, pairs, n_pairs, both, out, scratch, two_sided
+        )
     elif kind == COST_CAT_MOUSE:
-        holding_block(params, px, py, vx, vy, pairs, n_pairs, both, out)
+        scratch = world[SCRATCH_ROW:]
+        holding_block(params, px, py, vx, vy, pairs, n_pairs, both, out, scratch)
         mouse_distance_block(params, px, py, world, out)
     elif kind == COST_DRUNKEN:
         drunken_block(params, px, py, out)

@@ -76,7 +76,7 @@ def test_state_cost_compiled_equals_py_func_and_float32_block(cost):
 
 def test_float32_math_helpers_are_accurate():
     x = np.linspace(-0.5, 0.5, 2001).astype(np.float32)
-    out = np.zeros((x.size, 4), np.float32)
+    out = np.zeros((x.size, 6), np.float32)
     kernels.math32_array(x, out)
     xd = x.astype(np.float64)
     np.testing.assert_allclose(out[:, 0], np.exp(xd), rtol=1e-6)
@@ -85,9 +85,13 @@ def test_float32_math_helpers_are_accurate():
     np.testing.assert_allclose(out[:, 2], np.cos(2 * np.pi * xd), atol=3e-6)
     np.testing.assert_allclose(out[:, 3], np.sin(2 * np.pi * xd), atol=3e-6)
     wide = np.linspace(-80.0, 80.0, 4001).astype(np.float32)
-    out = np.zeros((wide.size, 4), np.float32)
+    out = np.zeros((wide.size, 6), np.float32)
     kernels.math32_array(wide, out)
-    np.testing.assert_allclose(out[:, 0], np.exp(wide.astype(np.float64)), rtol=1e-6)
+    wd = wide.astype(np.float64)
+    np.testing.assert_allclose(out[:, 0], np.exp(wd), rtol=1e-6)
+    # the pair: one range reduction, exp32's accuracy both ways
+    np.testing.assert_allclose(out[:, 4], np.exp(wd), rtol=1e-6)
+    np.testing.assert_allclose(out[:, 5], np.exp(-wd), rtol=1e-6)
 
 
 def test_counter_gaussians_are_standard_normal_and_seeded():
