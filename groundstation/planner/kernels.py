@@ -93,9 +93,12 @@ def stream_key(seed: int, tick: int) -> np.uint64:
     return splitmix64(splitmix64(np.uint64(seed)) ^ np.uint64(tick))
 
 
-LANES = 64
-"""Samples rolled out together in SIMD lanes (eight AVX2 float32 vectors: loops this
-long amortise their set-up; at 16 lanes the block loops cost more than the maths)."""
+LANES = 128
+"""Samples rolled out together in SIMD lanes (sixteen AVX2 float32 vectors: loops
+this long amortise their set-up; at 16 lanes the block loops cost more than the
+maths). Measured at M = 10, N = 10^4, two threads: 32 lanes 4.8 ms, 64 4.0-4.3,
+128 3.4-3.7, 256 3.7; at M = 100 swarm 45.8, 37.5, 35.3, 43.0 ms. The set of samples
+does not depend on it (antithetic pairs are numbered across blocks)."""
 
 _H1 = np.uint32(0x7FEB352D)
 _H2 = np.uint32(0x846CA68B)
@@ -788,21 +791,22 @@ def _noise_block(
     antithetic: bool,
     xi: np.ndarray,
 ) -> None:
-    """xi (T, M, 2, LANES) = sig * gaussian_pair32 for the samples b0 .. b0 + LANES - 1.
+    """xi = sig * gaussian_pair32 for the samples b0 .. b0 + LANES - 1.
 
-    Independent draws: sample k, step t, vehicle m uses counter k * stride + t * M + m.
-    Antithetic draws: lane ln < LANES / 2 and lane ln + LANES / 2 form a pair that
-    shares one draw with opposite signs; pair j = b0 / 2 + ln uses counter
-    j * stride + t * M + m (b0 is a multiple of LANES). Drawn for the whole block
-    before its rollout, so the rollout's lane loops carry no noise code. (Measured:
-    splitting Box-Muller into separate hash, radius and angle passes over the lanes
-    was 50 % slower than this one fused loop.)
+    Independent draws: xi (T, M, 2, LANES); sample k, step t, vehicle m uses counter
+    k * stride + t * M + m. Antithetic draws: xi (T, M, 2, LANES / 2): lane ln <
+    LANES / 2 and lane ln + LANES / 2 form a pair that shares one draw with opposite
+    signs, and only the first is stored (the rollout and the weights negate it:
+    half the noise block's memory traffic, which at M = 100 no longer fits in L2);
+    pair j = b0 / 2 + ln uses counter j * stride + t * M + m (b0 is a multiple of
+    LANES). Drawn for the whole block before its rollout, so the rollout's lane loops
+    carry no noise code. (Measured: splitting Box-Muller into separate hash, radius
+    and angle passes over the lanes was 50 % slower than this one fused loop.)
     """
     n_steps = xi.shape[0]
     n_veh = xi.shape[1]
-    half = LANES // 2
     first = np.uint32(b0 // 2) if antithetic else np.uint32(b0)
-    drawn = half if antithetic else LANES
+    drawn = LANES // 2 if antithetic else LANES
     # two independent Box-Muller chains per iteration (lanes ln and ln + q): one
     # chain's long dependency (hash, log, 1/sqrt) left the out-of-order core idle,
     # two are 10 % faster; the counters are u32 inductions, step stride
@@ -821,10 +825,6 @@ def _noise_block(
                 x0[q + ln] = sig * h0
                 x1[q + ln] = sig * h1
                 ctr = np.uint32(ctr + stride)
-            if antithetic:
-                for ln in range(half):
-                    x0[half + ln] = -x0[ln]
-                    x1[half + ln] = -x1[ln]
 
 
 @njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
@@ -837,14 +837,16 @@ def _step_block(
     lane: np.ndarray,
     with_cross: bool,
 ) -> None:
-    """Integrate the model one step t with the block's noise xi[t] (M, 2, LANES).
+    """Integrate the model one step t with the block's noise xi[t] (M, 2, L).
 
+    L = LANES, or LANES / 2 for antithetic noise (lane L + ln gets -xi[..., ln]).
     Adds u_t' dxi (without R) to lane[1] per vehicle if with_cross (gamma > 0;
     lane[1] stays zero otherwise).
     The importance-sampling lane loop is separate from the dynamics loop: two short
     loops keep LLVM's alias checks few enough that both vectorise.
     """
     n_veh = u.shape[1]
+    stored = xi.shape[3]
     for m in range(n_veh):
         ux = np.float32(u[t, m, 0])
         uy = np.float32(u[t, m, 1])
@@ -852,15 +854,23 @@ def _step_block(
         dvy = uy * dt32
         xtm = xi[t, m]
         if with_cross:
-            for ln in range(LANES):
+            for ln in range(stored):
                 lane[1, m, ln] += ux * xtm[0, ln] + uy * xtm[1, ln]
-        for ln in range(LANES):
-            e0 = xtm[0, ln]
-            e1 = xtm[1, ln]
-            st[2, m, ln] += dvx + e0
-            st[3, m, ln] += dvy + e1
+            if stored < LANES:
+                for ln in range(stored):
+                    lane[1, m, stored + ln] -= ux * xtm[0, ln] + uy * xtm[1, ln]
+        for ln in range(stored):
+            st[2, m, ln] += dvx + xtm[0, ln]
+            st[3, m, ln] += dvy + xtm[1, ln]
             st[0, m, ln] += st[2, m, ln] * dt32
             st[1, m, ln] += st[3, m, ln] * dt32
+        if stored < LANES:
+            for ln in range(stored):
+                k = stored + ln
+                st[2, m, k] += dvx - xtm[0, ln]
+                st[3, m, k] += dvy - xtm[1, ln]
+                st[0, m, k] += st[2, m, k] * dt32
+                st[1, m, k] += st[3, m, k] * dt32
 
 
 @njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
@@ -879,8 +889,9 @@ def _weigh_lanes(
 
     stats: (3,) running (c, sum w, sum w^2) with w = exp(-(S - c)/lam), c the running
     minimum; acc: (T, M, 2) running sum of w dxi over vehicles m_lo .. m_hi - 1;
-    w_row: (LANES,) f32 scratch; antithetic: the block's lanes ln and ln + LANES / 2
-    hold opposite noise (_noise_block). Killed lanes (S = inf) get weight 0.
+    w_row: (LANES,) f32 scratch; xi: the block's noise (T, M, 2, LANES), or
+    (T, M, 2, LANES / 2) if antithetic: lanes ln and ln + LANES / 2 hold opposite
+    noise, the first stored (_noise_block). Killed lanes (S = inf) get weight 0.
     """
     bmin = np.inf
     for ln in range(LANES):
@@ -978,7 +989,9 @@ def sample_and_weigh(
     gamma: weight of the importance-sampling term; seed, tick: select the noise;
     antithetic: draw samples in pairs (dxi, -dxi) within each block (see _noise_block).
     scratch_state: (S, 4, M, LANES) f32; scratch_world: (S, W, LANES) f32;
-    scratch_xi: (S, T, M, 2, LANES) f32; scratch_lane: (S, 2, M, LANES) f32;
+    scratch_xi: (S, T, M, 2, L) f32, L = LANES (antithetic: L >= LANES / 2, the
+    slot's first T M LANES numbers hold its packed block);
+    scratch_lane: (S, 2, M, LANES) f32;
     scratch_cost: (S, M + 1, LANES) f64 (all overwritten), with S = C slots (one per
     chunk) or S >= scratch_slots() (one per worker thread; results are the same).
     out_cost: (K,) S_k (exact) or sum_i S_k^i (swarm); out_acc: (C, T, M, 2) the
@@ -1009,6 +1022,10 @@ def sample_and_weigh(
         st = scratch_state[slot]
         world = scratch_world[slot]
         xi = scratch_xi[slot]
+        if antithetic:
+            # the first halves of the pairs only, packed (see _noise_block)
+            half_size = n_steps * n_veh * LANES
+            xi = xi.reshape(-1)[:half_size].reshape((n_steps, n_veh, 2, LANES // 2))
         lane = scratch_lane[slot]
         cost = scratch_cost[slot]
         acc = out_acc[j]

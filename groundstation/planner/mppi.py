@@ -217,7 +217,8 @@ class PathIntegralPlanner:
         slots = min(c, kernels.scratch_slots())  # one scratch per worker thread
         self._scratch_state = np.zeros((slots, 4, m, lanes), dtype=np.float32)
         self._scratch_world = np.zeros((slots, w, lanes), dtype=np.float32)
-        self._scratch_xi = np.zeros((slots, t, m, 2, lanes), dtype=np.float32)
+        xi_lanes = lanes // 2 if cfg.antithetic else lanes  # antithetic: one of a pair
+        self._scratch_xi = np.zeros((slots, t, m, 2, xi_lanes), dtype=np.float32)
         self._scratch_lane = np.zeros((slots, 2, m, lanes), dtype=np.float32)
         self._scratch_cost = np.zeros((slots, m + 1, lanes))
         self._costs = np.zeros(k)

@@ -239,18 +239,29 @@ def test_killed_particles_get_no_weight():
 
 def test_antithetic_noise_pairs_lanes_with_opposite_signs():
     lanes = kernels.LANES
+    half = lanes // 2
     key = kernels.key_words(3, 7)
     sig = np.float32(0.25)
     stride = np.uint32(4 * 3)
-    pairs = np.zeros((4, 3, 2, lanes), np.float32)
+    # antithetic blocks store the first lane of each pair only
+    pairs = np.zeros((4, 3, 2, half), np.float32)
     kernels._noise_block(2 * lanes, sig, stride, *key, True, pairs)
-    half = lanes // 2
-    np.testing.assert_array_equal(pairs[..., half:], -pairs[..., :half])
     # the pair draws are the independent draws of samples b0 / 2 .. b0 / 2 + LANES / 2
-    plain = np.zeros_like(pairs)
+    plain = np.zeros((4, 3, 2, lanes), np.float32)
     kernels._noise_block(lanes, sig, stride, *key, False, plain)
-    np.testing.assert_array_equal(pairs[..., :half], plain[..., :half])
-    assert np.all(pairs[..., :half] != 0.0)
+    np.testing.assert_array_equal(pairs, plain[..., :half])
+    assert np.all(pairs != 0.0)
+    # the rollout gives lane half + ln the opposite noise of lane ln
+    dt = np.float32(0.1)
+    u = np.full((4, 3, 2), 0.5)
+    for xi in (pairs, plain):
+        st = np.zeros((4, 3, lanes), np.float32)
+        lane = np.zeros((2, 3, lanes), np.float32)
+        kernels._step_block(0, u, dt, st, xi, lane, True)
+        noise = np.concatenate((xi[0], -xi[0]), axis=-1) if xi is pairs else xi[0]
+        np.testing.assert_allclose(st[2:], 0.05 + noise.transpose(1, 0, 2), rtol=1e-6)
+        np.testing.assert_allclose(st[:2], dt * st[2:], rtol=1e-6)
+        np.testing.assert_allclose(lane[1], 0.5 * noise.sum(axis=1), rtol=1e-5)
 
 
 def test_capped_ring_term_is_continuous_with_its_slope():
