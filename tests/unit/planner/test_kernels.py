@@ -183,6 +183,41 @@ def test_sampler_compiled_equals_py_func(swarm, antithetic):
         np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-6)
 
 
+@pytest.mark.parametrize("antithetic", [False, True])
+def test_far_field_adds_its_linear_cost_along_every_sample(antithetic):
+    """The far field's g_m . p_m per step (folded into the noise-linear term and a
+    noise-free shift) against a float64 rollout of each sample's own noise."""
+    n_samples, n_steps, n_veh = 300, 4, 3
+    plain = _sample_args(n_samples, n_steps, n_veh, swarm=True, antithetic=antithetic)
+    far = _sample_args(n_samples, n_steps, n_veh, swarm=True, antithetic=antithetic)
+    g = np.array([[0.3, -0.2], [0.0, 0.5], [-0.4, 0.1]])
+    far[9][:] = g
+    kernels.sample_and_weigh(*plain)
+    kernels.sample_and_weigh(*far)
+    p0, v0, u = plain[0], plain[1], plain[3]
+    dt, variance, seed, tick = plain[10], plain[11], plain[14], plain[15]
+    stride = n_steps * n_veh
+    draws = np.zeros((n_samples * stride, 2), np.float32)
+    kernels.gaussian_array(seed, tick, draws)
+    lanes, half = kernels.LANES, kernels.LANES // 2
+    sig = np.float32(np.sqrt(variance * dt))
+    expected = np.zeros(n_samples)
+    for k in range(n_samples):
+        index, sign = k, 1.0
+        if antithetic:
+            b0, ln = k - k % lanes, k % lanes
+            index, sign = b0 // 2 + ln % half, (1.0 if ln < half else -1.0)
+        xi = sign * (sig * draws[index * stride : (index + 1) * stride]).reshape(
+            n_steps, n_veh, 2
+        )
+        p, v = p0.copy(), v0.copy()
+        for t in range(n_steps):
+            v = v + u[t] * dt + xi[t]
+            p = p + v * dt
+            expected[k] += dt * np.sum(g * p)
+    np.testing.assert_allclose(far[-3] - plain[-3], expected, rtol=1e-4, atol=1e-5)
+
+
 def test_combine_and_weights_agree_with_direct_computation():
     args = _sample_args(n_samples=40, n_chunks=3)
     kernels.sample_and_weigh(*args)
