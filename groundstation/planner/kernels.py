@@ -1089,12 +1089,13 @@ def sample_and_weigh(
                 for ln in range(LANES):
                     s = cost[g, ln] + ctrl
                     cost[g, ln] = s if s < KILLED and b0 + ln < hi else np.inf
-            for ln in range(LANES):
-                if b0 + ln < hi:
-                    total = 0.0
-                    for g in range(rows):
-                        total += cost[g, ln]
-                    out_cost[b0 + ln] = total
+            # row by row (a lane's sum over the rows strides through memory)
+            valid = min(LANES, hi - b0)
+            block_cost = out_cost[b0 : b0 + valid]
+            block_cost[:] = 0.0
+            for g in range(rows):
+                for ln in range(valid):
+                    block_cost[ln] += cost[g, ln]
             # float32 weights (a float64 row made the weighted-noise sums float64,
             # half as wide); the world block's scratch is free after the rollout
             w_row = world[SCRATCH_ROW]
