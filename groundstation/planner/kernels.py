@@ -889,7 +889,7 @@ def _weigh_lanes(
 
     stats: (3,) running (c, sum w, sum w^2) with w = exp(-(S - c)/lam), c the running
     minimum; acc: (T, M, 2) running sum of w dxi over vehicles m_lo .. m_hi - 1;
-    w_row: (LANES,) f32 scratch; xi: the block's noise (T, M, 2, LANES), or
+    w_row: (LANES,) f64 scratch; xi: the block's noise (T, M, 2, LANES), or
     (T, M, 2, LANES / 2) if antithetic: lanes ln and ln + LANES / 2 hold opposite
     noise, the first stored (_noise_block). Killed lanes (S = inf) get weight 0.
     """
@@ -992,7 +992,7 @@ def sample_and_weigh(
     scratch_xi: (S, T, M, 2, L) f32, L = LANES (antithetic: L >= LANES / 2, the
     slot's first T M LANES numbers hold its packed block);
     scratch_lane: (S, 2, M, LANES) f32;
-    scratch_cost: (S, M, LANES) f64 (all overwritten), with S = C slots (one per
+    scratch_cost: (S, M + 1, LANES) f64 (all overwritten), with S = C slots (one per
     chunk) or S >= scratch_slots() (one per worker thread; results are the same).
     out_cost: (K,) S_k (exact) or sum_i S_k^i (swarm); out_acc: (C, T, M, 2) the
     chunks' sums of w dxi; out_stats: (C, G, 3) per chunk and weight group
@@ -1040,7 +1040,7 @@ def sample_and_weigh(
         for b0 in range(lo, hi, LANES):
             _start_block(p0, v0, world0, st, world, lane)
             _noise_block(b0, sig, stride, k0, k1, k2, k3, antithetic, xi)
-            for m in range(n_veh):
+            for m in range(n_veh + 1):
                 for ln in range(LANES):
                     cost[m, ln] = 0.0
             for t in range(n_steps):
@@ -1096,9 +1096,7 @@ def sample_and_weigh(
             for g in range(rows):
                 for ln in range(valid):
                     block_cost[ln] += cost[g, ln]
-            # float32 weights (a float64 row made the weighted-noise sums float64,
-            # half as wide); the world block's scratch is free after the rollout
-            w_row = world[SCRATCH_ROW]
+            w_row = cost[n_veh]
             if per_vehicle:
                 for m in range(n_veh):
                     _weigh_lanes(

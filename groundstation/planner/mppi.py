@@ -220,7 +220,7 @@ class PathIntegralPlanner:
         xi_lanes = lanes // 2 if cfg.antithetic else lanes  # antithetic: one of a pair
         self._scratch_xi = np.zeros((slots, t, m, 2, xi_lanes), dtype=np.float32)
         self._scratch_lane = np.zeros((slots, 2, m, lanes), dtype=np.float32)
-        self._scratch_cost = np.zeros((slots, m, lanes))
+        self._scratch_cost = np.zeros((slots, m + 1, lanes))
         self._costs = np.zeros(k)
         self._last_samples = k
         self._acc = np.zeros((c, t, m, 2))

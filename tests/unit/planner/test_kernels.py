@@ -163,7 +163,7 @@ def _sample_args(
         np.zeros((n_chunks, w, lanes), np.float32),
         np.zeros((n_chunks, n_steps, n_veh, 2, lanes), np.float32),
         np.zeros((n_chunks, 2, n_veh, lanes), np.float32),
-        np.zeros((n_chunks, n_veh, lanes)),
+        np.zeros((n_chunks, n_veh + 1, lanes)),
         np.zeros(n_samples),
         np.zeros((n_chunks, n_steps, n_veh, 2)),
         np.zeros((n_chunks, groups, 3)),
