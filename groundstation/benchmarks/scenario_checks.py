@@ -75,7 +75,11 @@ class Budget:
     cat_mouse_seeds: tuple[int, ...] = (0, 1, 2, 3, 4, 5)
     drunken_seeds: tuple[int, ...] = tuple(range(20))
     sim_seeds: tuple[int, ...] = (0, 1, 2, 3)
-    """Seeds of the simulated cat and mouse and drunken checks."""
+    """Seeds of the simulated drunken check."""
+    sim_cat_mouse_seeds: tuple[int, ...] = tuple(range(8))
+    """Seeds of the simulated cat and mouse: with four, one seed was a quarter of
+    the held fraction, and float32 rounding in the weights tipped one (0.75 ->
+    0.50; docs/planner-tuning.md, fifth pass)."""
     sim_ring_seeds: tuple[int, ...] = (0, 1)
     ring_vehicles: tuple[int, ...] = (2, 3, 5, 10, 30, 100)
     sim_ring_vehicles: tuple[int, ...] = (2, 3, 5, 10)
@@ -109,6 +113,7 @@ QUICK = Budget(
     cat_mouse_seeds=(0, 1),
     drunken_seeds=(0, 1, 2, 3),
     sim_seeds=(0,),
+    sim_cat_mouse_seeds=(0,),
     sim_ring_seeds=(0,),
     large_ring_seeds=(0,),
     ring_vehicles=(3, 10, 30),
@@ -504,8 +509,9 @@ def check_cat_mouse(model: Model, budget: Budget) -> CheckResult:
     """Four cats and the mouse, H = 2 s against H = 1 s."""
     from groundstation.benchmarks.virtual_flight import fly
 
-    seeds = budget.cat_mouse_seeds if model == "point_mass" else budget.sim_seeds
-    duration = budget.cat_mouse_s if model == "point_mass" else budget.sim_cat_mouse_s
+    point_mass = model == "point_mass"
+    seeds = budget.cat_mouse_seeds if point_mass else budget.sim_cat_mouse_seeds
+    duration = budget.cat_mouse_s if point_mass else budget.sim_cat_mouse_s
     cost = CatMouseParams()
     result = CheckResult(
         name="cat_mouse",

@@ -106,6 +106,7 @@ def budget_from(args: argparse.Namespace) -> Budget:
             "cat_mouse_seeds",
             "drunken_seeds",
             "sim_seeds",
+            "sim_cat_mouse_seeds",
             "sim_ring_seeds",
             "large_ring_seeds",
         ):
