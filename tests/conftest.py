@@ -17,6 +17,10 @@ from pathlib import Path
 
 import pytest
 
+# before anything imports numba: the planner package sets numba's CPU features (its
+# docstring), and one feature set keeps one compiled copy of every kernel in the cache
+import groundstation.planner  # noqa: F401
+
 REPO = Path(__file__).resolve().parents[1]
 
 

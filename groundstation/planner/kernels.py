@@ -56,6 +56,8 @@ from numba import (  # type: ignore[attr-defined]
     types,
 )
 
+from groundstation.planner import simd
+
 # ---------------------------------------------------------------------------
 # 1. Numba kernels, part 1: counter-based noise and vectorisable float32 math.
 #
@@ -93,11 +95,20 @@ def stream_key(seed: int, tick: int) -> np.uint64:
     return splitmix64(splitmix64(np.uint64(seed)) ^ np.uint64(tick))
 
 
-LANES = 128
-"""Samples rolled out together in SIMD lanes (sixteen AVX2 float32 vectors: loops
-this long amortise their set-up; at 16 lanes the block loops cost more than the
-maths). Measured at M = 10, N = 10^4, two threads: 32 lanes 4.8 ms, 64 4.0-4.3,
-128 3.4-3.7, 256 3.7; at M = 100 swarm 45.8, 37.5, 35.3, 43.0 ms. The set of samples
+def _compiled_features() -> str:
+    """The feature string numba's CPU target compiles with (part of its cache key)."""
+    from numba.core.registry import cpu_target
+
+    return str(cpu_target.target_context.codegen().magic_tuple()[2])
+
+
+LANES = 16 * simd.vector_bits(_compiled_features()) // 32
+"""Samples rolled out together in SIMD lanes: sixteen float32 vectors, 128 lanes with
+AVX2 and 256 with AVX-512 (loops this long amortise their set-up; at 16 lanes the
+block loops cost more than the maths). Measured at M = 10, N = 10^4, two threads,
+AVX2 (AMD EPYC): 32 lanes 4.8 ms, 64 4.0-4.3, 128 3.4-3.7, 256 3.7; at M = 100 swarm
+45.8, 37.5, 35.3, 43.0 ms. AVX-512 (Xeon), side by side in one process: 64 lanes
+1.24 times the time of 128, 256 lanes 0.92 (M = 100 swarm: 0.95). The set of samples
 does not depend on it (antithetic pairs are numbered across blocks)."""
 
 _H1 = np.uint32(0x7FEB352D)

@@ -282,9 +282,11 @@ def test_antithetic_noise_pairs_lanes_with_opposite_signs():
     pairs = np.zeros((4, 3, 2, half), np.float32)
     kernels._noise_block(2 * lanes, sig, stride, *key, True, pairs)
     # the pair draws are the independent draws of samples b0 / 2 .. b0 / 2 + LANES / 2
+    # (to an ulp: the noise loop's two Box-Muller chains may be contracted differently
+    # under fastmath, and a lane sits in the other chain in the other layout)
     plain = np.zeros((4, 3, 2, lanes), np.float32)
     kernels._noise_block(lanes, sig, stride, *key, False, plain)
-    np.testing.assert_array_equal(pairs, plain[..., :half])
+    np.testing.assert_allclose(pairs, plain[..., :half], rtol=1e-6, atol=1e-7)
     assert np.all(pairs != 0.0)
     # the rollout gives lane half + ln the opposite noise of lane ln
     dt = np.float32(0.1)

@@ -70,7 +70,8 @@ def test_reported_ess_matches_weights_of_sample_costs():
     out = planner.plan(p, np.zeros_like(p))
     w = np.zeros(SMALL.num_samples)
     ess = kernels.normalized_weights(planner.sample_costs, SMALL.temperature, w)
-    assert out.ess == pytest.approx(ess, rel=1e-9)
+    # the kernels' weights come from exp32 (relative error 2.1e-7), summed in float64
+    assert out.ess == pytest.approx(ess, rel=1e-6)
     assert w.min() >= 0.0
     assert w.sum() == pytest.approx(1.0)
 
