@@ -531,7 +531,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows = []
     for m, n in cases:
         work = n * args.horizon_steps * m * m
-        repeat = max(3, min(args.repeat, int(3e9 / max(work, 1))))
+        # the table caps the repeats of its big cases (exact mode: N T M^2 work);
+        # a single case runs the repeats asked for
+        capped = max(3, min(args.repeat, int(3e9 / max(work, 1))))
+        repeat = capped if args.table else args.repeat
         row = run_case(
             m,
             n,

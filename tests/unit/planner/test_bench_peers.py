@@ -164,3 +164,12 @@ def test_without_the_extra_the_torch_column_is_nan_with_a_note(monkeypatch, caps
     out = capsys.readouterr().out
     assert "torch not run (nan): not installed (pip install '.[peers]')" in out
     assert out.splitlines()[1].split()[-3:] == ["nan", "nan", "*"]
+
+
+def test_a_single_case_runs_the_repeats_asked_for(tmp_path):
+    # N T M^2 = 6e8: the table would cap this case at 5 repeats (3e9 / work)
+    out = tmp_path / "swarm.json"
+    args = ["--agents", "100", "--samples", "4096", "--mode", "swarm"]
+    assert bench.main([*args, "--repeat", "7", "--json", str(out)]) == 0
+    (row,) = json.loads(out.read_text())["rows"]
+    assert row["numba"]["repeat"] == 7
