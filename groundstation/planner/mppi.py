@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -34,6 +34,24 @@ from groundstation.planner import kernels
 from groundstation.planner.costs import CatMouseParams, CostParams, HoldingPatternParams
 
 FloatArray = npt.NDArray[np.float64]
+
+CACHE_LINE_BYTES = 64
+"""Alignment of the kernels' lane buffers: one AVX-512 vector, one cache line."""
+
+
+def aligned_zeros(
+    shape: tuple[int, ...], dtype: type[np.generic] = np.float64
+) -> npt.NDArray[Any]:
+    """np.zeros(shape, dtype) starting on a cache line.
+
+    numpy's large arrays start 16 bytes into a page (malloc's header), so every
+    64-byte vector load of a lane loop spanned two cache lines: the kernels ran about
+    10 % slower, by an amount that changed with each allocation.
+    """
+    size = int(np.prod(shape)) * np.dtype(dtype).itemsize
+    raw = np.zeros(size + CACHE_LINE_BYTES, dtype=np.uint8)
+    start = -raw.ctypes.data % CACHE_LINE_BYTES
+    return raw[start : start + size].view(dtype).reshape(shape)
 
 
 @dataclass(frozen=True)
@@ -215,13 +233,13 @@ class PathIntegralPlanner:
         self._u = np.zeros((t, m, 2))
         self._ustar = np.zeros((t, m, 2))
         slots = min(c, kernels.scratch_slots())  # one scratch per worker thread
-        self._scratch_state = np.zeros((slots, 4, m, lanes), dtype=np.float32)
-        self._scratch_world = np.zeros((slots, w, lanes), dtype=np.float32)
+        self._scratch_state = aligned_zeros((slots, 4, m, lanes), np.float32)
+        self._scratch_world = aligned_zeros((slots, w, lanes), np.float32)
         xi_lanes = lanes // 2 if cfg.antithetic else lanes  # antithetic: one of a pair
-        self._scratch_xi = np.zeros((slots, t, m, 2, xi_lanes), dtype=np.float32)
-        self._scratch_lane = np.zeros((slots, 2, m, lanes), dtype=np.float32)
-        self._scratch_cost = np.zeros((slots, m + 1, lanes))
-        self._costs = np.zeros(k)
+        self._scratch_xi = aligned_zeros((slots, t, m, 2, xi_lanes), np.float32)
+        self._scratch_lane = aligned_zeros((slots, 2, m, lanes), np.float32)
+        self._scratch_cost = aligned_zeros((slots, m + 1, lanes))
+        self._costs = aligned_zeros((k,))
         self._last_samples = k
         self._acc = np.zeros((c, t, m, 2))
         self._stats = np.zeros((c, groups, 3))
@@ -230,9 +248,9 @@ class PathIntegralPlanner:
         self._pairs = self._all_pairs.copy()
         self._n_pairs = self._n_all_pairs
         self._far = np.zeros((m, 2))
-        self._r_state = np.zeros((4, m, lanes), dtype=np.float32)
-        self._r_world = np.zeros((w, lanes), dtype=np.float32)
-        self._r_out = np.zeros((m, lanes), dtype=np.float32)
+        self._r_state = aligned_zeros((4, m, lanes), np.float32)
+        self._r_world = aligned_zeros((w, lanes), np.float32)
+        self._r_out = aligned_zeros((m, lanes), np.float32)
         self._path = np.zeros((m, t + 1, 2))
         self._command = np.zeros((m, 2))
         self._last_command = np.zeros((m, 2))

@@ -9,7 +9,12 @@ import pytest
 from groundstation.planner import kernels
 from groundstation.planner.costs import HoldingPatternParams, QuadraticCostParams
 from groundstation.planner.model import PointMassModel
-from groundstation.planner.mppi import PathIntegralPlanner, PlannerConfig
+from groundstation.planner.mppi import (
+    CACHE_LINE_BYTES,
+    PathIntegralPlanner,
+    PlannerConfig,
+    aligned_zeros,
+)
 from groundstation.planner.scenarios import takeoff_layout_m
 
 SMALL = PlannerConfig(num_samples=2000, temperature=0.1)
@@ -243,3 +248,19 @@ def test_a_replan_can_use_fewer_samples_than_configured():
     for bad in (0, SMALL.num_samples + 1):
         with pytest.raises(ValueError, match="num_samples"):
             planner.plan(p, v, num_samples=bad)
+
+
+def test_lane_buffers_start_on_cache_lines():
+    for dtype in (np.float32, np.float64, np.uint8):
+        for shape in ((3,), (2, 5, 7), (1000, 33)):
+            a = aligned_zeros(shape, dtype)
+            assert a.shape == shape
+            assert a.dtype == dtype
+            assert not a.any()
+            assert a.ctypes.data % CACHE_LINE_BYTES == 0
+            assert a.flags.c_contiguous
+            assert a.flags.writeable
+    planner = PathIntegralPlanner(SMALL, 3)
+    buffers = [a for name, a in vars(planner).items() if name.startswith("_scratch")]
+    assert len(buffers) == 5
+    assert all(a.ctypes.data % CACHE_LINE_BYTES == 0 for a in buffers)

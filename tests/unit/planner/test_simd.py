@@ -17,8 +17,8 @@ def test_wide_features_drop_the_256_bit_preference_only_with_avx512():
 
 
 def test_lane_blocks_are_sixteen_vectors_of_the_compiled_width():
-    bits = simd.vector_bits(kernels._compiled_features())
-    assert kernels.LANES == 16 * bits // 32
+    vectors = kernels.LANES * 32 // simd.vector_bits(kernels._compiled_features())
+    assert vectors == 16
 
 
 def _lanes_in_child(env: dict[str, str], numba_first: bool) -> int:
@@ -27,9 +27,8 @@ def _lanes_in_child(env: dict[str, str], numba_first: bool) -> int:
         f"{first}import groundstation.planner, os; "
         "from groundstation.planner import kernels; print(kernels.LANES)"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
-    )
+    argv = [sys.executable, "-c", code]
+    out = subprocess.run(argv, env=env, capture_output=True, text=True, check=True)
     return int(out.stdout.strip())
 
 
