@@ -20,7 +20,7 @@ from dataclasses import dataclass
 class SampleBudgetConfig:
     """Tunables of the sample budget."""
 
-    target_fraction: float = 0.6
+    target_fraction: float = 0.5
     """Predicted tick work as a fraction of the period [1]."""
     min_fraction: float = 0.1
     """Fewest samples, as a fraction of the configured N [1]."""
