@@ -67,7 +67,7 @@ def holding_pattern_params(num_vehicles: int) -> HoldingPatternParams:
 
 
 def takeoff_layout_m(
-    num_vehicles: int, spacing_m: float = RING_TAKEOFF_SPACING_M
+    num_vehicles: int, spacing_m: float | None = None
 ) -> npt.NDArray[np.float64]:
     """Recommended start positions: a circle around the origin, spacing_m apart.
 
@@ -79,9 +79,18 @@ def takeoff_layout_m(
     ten vehicles on the circle the ring settles at (7.3 m): in wind, a start at
     4.9 m (3 m spacing) left a vehicle trapped inside the ring on some seeds.
 
+    Beyond ten vehicles, where the ring's radius is d = M metres
+    (holding_pattern_params), the default puts them on the ring itself, 2 d sin(pi /
+    M) apart (6.3 m at M = 100). From a smaller circle the expansion to the ring
+    bunched them. On point masses at M = 100, N = 3000, seed 1, the angular gap CV
+    was 0.98 after 120 s from the 4.5 m circle (radius 71.6 m) and 0.033 from the
+    ring (docs/planner-tuning.md, "Large swarms").
+
     Args:
         num_vehicles: M >= 1.
-        spacing_m: distance between neighbours on the circle [m].
+        spacing_m: distance between neighbours on the circle [m]; None: the
+            default above (RING_TAKEOFF_SPACING_M up to ten vehicles, the ring
+            beyond).
 
     Returns:
         (M, 2) east, north positions [m].
@@ -90,7 +99,11 @@ def takeoff_layout_m(
         raise ValueError("num_vehicles must be >= 1")
     if num_vehicles == 1:
         return np.zeros((1, 2))
-    radius = spacing_m / (2.0 * math.sin(math.pi / num_vehicles))
+    chord = 2.0 * math.sin(math.pi / num_vehicles)
+    if spacing_m is None and num_vehicles > 10:
+        radius = holding_pattern_params(num_vehicles).radius_m
+    else:
+        radius = (RING_TAKEOFF_SPACING_M if spacing_m is None else spacing_m) / chord
     ang = 2.0 * np.pi * np.arange(num_vehicles) / num_vehicles
     return radius * np.stack([np.cos(ang), np.sin(ang)], axis=1)
 

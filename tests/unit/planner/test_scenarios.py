@@ -131,3 +131,22 @@ def test_numpy_baseline_estimates_the_same_control():
     np.testing.assert_allclose(
         np.mean(numba_u, axis=0), np.mean(numpy_u, axis=0), atol=0.08
     )
+
+
+def _neighbour_spacing_m(p):
+    return float(np.linalg.norm(p[1] - p[0]))
+
+
+def test_takeoff_circle_is_the_ring_beyond_ten_vehicles():
+    # up to ten vehicles: 4.5 m apart (ten on the 7.3 m circle the ring settles at)
+    ten = takeoff_layout_m(10)
+    assert _neighbour_spacing_m(ten) == pytest.approx(4.5)
+    np.testing.assert_allclose(np.hypot(*ten.T), 4.5 / (2 * np.sin(np.pi / 10)))
+    # beyond ten the ring has d = M metres, and they start on it, evenly
+    for m in (11, 30, 100):
+        p = takeoff_layout_m(m)
+        np.testing.assert_allclose(np.hypot(*p.T), float(m))
+        assert _neighbour_spacing_m(p) == pytest.approx(2 * m * np.sin(np.pi / m))
+    # an explicit spacing is kept at any size
+    assert _neighbour_spacing_m(takeoff_layout_m(100, 4.5)) == pytest.approx(4.5)
+    assert takeoff_layout_m(1).tolist() == [[0.0, 0.0]]
