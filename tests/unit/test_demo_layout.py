@@ -1,5 +1,7 @@
 """The demo gives its simulated agents a geofence that fits the scenario."""
 
+import pytest
+
 from groundstation.demo import DemoOptions, _agent_commands, geofence_radius_m
 
 
@@ -9,8 +11,9 @@ def test_geofence_is_the_default_for_small_scenarios() -> None:
 
 
 def test_geofence_grows_with_the_scaling_ring() -> None:
-    # 100 vehicles: the ring has d = 100 m; the fence leaves half of it again
-    assert geofence_radius_m("holding", 100) == 160.0
+    # 100 vehicles: the ring has d = 100 m, and they take off on it; the fence
+    # leaves half of it again
+    assert geofence_radius_m("holding", 100) == pytest.approx(160.0)
 
 
 def test_agent_commands_carry_the_geofence() -> None:
