@@ -107,9 +107,10 @@ LANES = 16 * simd.vector_bits(_compiled_features()) // 32
 AVX2 and 256 with AVX-512 (loops this long amortise their set-up; at 16 lanes the
 block loops cost more than the maths). Measured at M = 10, N = 10^4, two threads,
 AVX2 (AMD EPYC): 32 lanes 4.8 ms, 64 4.0-4.3, 128 3.4-3.7, 256 3.7; at M = 100 swarm
-45.8, 37.5, 35.3, 43.0 ms. AVX-512 (Xeon), side by side in one process: 64 lanes
-1.24 times the time of 128, 256 lanes 0.92 (M = 100 swarm: 0.95). The set of samples
-does not depend on it (antithetic pairs are numbered across blocks)."""
+45.8, 37.5, 35.3, 43.0 ms. AVX-512 (Xeon), side by side in one process with
+aligned buffers: 128 lanes 1.064 times the time of 256 (M = 100 swarm: 1.011 and
+0.994). The set of samples does not depend on it (antithetic pairs are numbered
+across blocks)."""
 
 _H1 = np.uint32(0x7FEB352D)
 _H2 = np.uint32(0x846CA68B)

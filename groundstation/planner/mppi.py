@@ -45,8 +45,9 @@ def aligned_zeros(
     """np.zeros(shape, dtype) starting on a cache line.
 
     numpy's large arrays start 16 bytes into a page (malloc's header), so every
-    64-byte vector load of a lane loop spanned two cache lines: the kernels ran about
-    10 % slower, by an amount that changed with each allocation.
+    64-byte vector load of a lane loop spanned two cache lines: at that offset the
+    replan took 1.15-1.17 times as long (M = 10 exact, M = 100 swarm; AVX-512), and
+    the loss changed with each allocation's offset.
     """
     size = int(np.prod(shape)) * np.dtype(dtype).itemsize
     raw = np.zeros(size + CACHE_LINE_BYTES, dtype=np.uint8)

@@ -2,13 +2,14 @@
 
 On a CPU with AVX-512, LLVM's tuning for Intel cores prefers 256-bit vectors
 (``prefer-256-bit``, against the frequency drop of the first AVX-512 parts). The
-kernels' lane loops are arithmetic-bound, and on the 2-core Xeon of this project's
-machines 512-bit vectors ran them 10-20 % faster, so :func:`configure` passes the
-host's features to numba without that preference (``NUMBA_CPU_FEATURES``). A
-deployment that sets ``NUMBA_CPU_FEATURES`` itself keeps its own. The features
-must be in the environment before numba is imported: numba fixes its target when
-it loads, so a process that imported numba first compiles at numba's default
-width (the results are the same to float32 rounding, only slower).
+kernels' lane loops are arithmetic-bound, and on the 2-core Xeon of this
+project's machines 512-bit vectors ran a replan 6-19 % faster on one thread, so
+:func:`configure` passes the host's features to numba without that preference
+(``NUMBA_CPU_FEATURES``). A deployment that sets ``NUMBA_CPU_FEATURES`` itself
+keeps its own. The features must be in the environment before numba is
+imported: numba fixes its target when it loads, so a process that imported numba
+first compiles at numba's default width (the results are the same to float32
+rounding, only slower).
 
 Measurements: docs/planner-tuning.md, "Speed" (sixth pass).
 """
