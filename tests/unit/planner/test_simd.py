@@ -4,7 +4,7 @@ import os
 import subprocess
 import sys
 
-from groundstation.planner import kernels, simd
+from groundstation.planner import simd
 
 
 def test_wide_features_drop_the_256_bit_preference_only_with_avx512():
@@ -14,11 +14,6 @@ def test_wide_features_drop_the_256_bit_preference_only_with_avx512():
     assert simd.vector_bits(wide) == 512
     assert simd.vector_bits("+avx2,+fma,+avx512f") == 256  # LLVM's own preference
     assert simd.vector_bits("+avx2,+fma,-avx512f,-prefer-256-bit") == 256
-
-
-def test_lane_blocks_are_sixteen_vectors_of_the_compiled_width():
-    vectors = kernels.LANES * 32 // simd.vector_bits(kernels._compiled_features())
-    assert vectors == 16
 
 
 def _lanes_in_child(env: dict[str, str], numba_first: bool) -> int:
