@@ -52,6 +52,8 @@ class FlightMode(enum.StrEnum):
     TRACKING = "tracking"
     HOLD = "hold"
     LANDING = "landing"
+    RETURNING = "returning"
+    """Flying back to its launch point to land there (battery low, operator RTL)."""
     CRASHED = "crashed"
 
 
@@ -68,6 +70,12 @@ class Failsafe(enum.StrEnum):
     EMERGENCY = "emergency"
     IDLE_TIMEOUT = "idle_timeout"
     """Hovered after take-off without ever receiving a setpoint: landing."""
+    POSITION_INVALID = "position_invalid"
+    """The position estimate is invalid (EKF flags, no GPS fix, NaN or stale)."""
+    AGENT_FAULT = "agent_fault"
+    """The agent's own control tick failed: holding on the last good reading."""
+    DUPLICATE_ID = "duplicate_id"
+    """Another agent process claims this vehicle id: not flown until resolved."""
 
 
 class EventKind(enum.StrEnum):
@@ -90,6 +98,8 @@ class CommandKind(enum.StrEnum):
     """Disarm in the air: the operator's last resort."""
     RESET = "reset"
     """Clear a latched land failsafe once the vehicle is on the ground."""
+    RTL = "rtl"
+    """Return to the launch point and land there."""
 
 
 class MissionPhase(enum.StrEnum):
@@ -143,6 +153,14 @@ class VehicleState(_Message, frozen=True, kw_only=True, tag="vehicle_state"):
     setpoints_received: Count = 0
     setpoints_rejected: Count = 0
     target_height_m: Height_m | None = None
+    setpoints_not_current: Count = 0
+    """Setpoints refused as not current (older mission, sequence not above the
+    last, stamp too far from the agent's clock); also in ``setpoints_rejected``."""
+    position_valid: bool = True
+    """The vehicle's position estimate is usable (EKF, GPS fix, finite, fresh)."""
+    instance_id: Name = ""
+    """A random id of the agent process, new at each start: two instance ids on one
+    vehicle id mean two agents claim the vehicle."""
 
 
 class Setpoint(_Message, frozen=True, kw_only=True, tag="setpoint"):

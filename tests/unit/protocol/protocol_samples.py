@@ -43,6 +43,9 @@ SAMPLES: dict[str, Message] = {
         setpoints_received=1200,
         setpoints_rejected=3,
         target_height_m=2.5,
+        setpoints_not_current=1,
+        position_valid=True,
+        instance_id="5f3a9c01",
     ),
     "setpoint": Setpoint(
         seq=7,
