@@ -17,12 +17,21 @@ The behaviour follows ArduCopter 4.x where the brief asks for it:
   come for ``guided_velocity_timeout_s``, attitude targets level it (zero climb
   rate) after ``guided_attitude_timeout_s``: both 3 s, ArduCopter 4.1+'s
   ``GUID_TIMEOUT`` (``ModeGuided::get_timeout_ms``);
-- the ground-station failsafe (``FS_GCS_ENABLE``, here "land"): once a GCS
-  heartbeat has been seen, ``gcs_timeout_s`` without one while armed lands the
-  vehicle (or disarms it if it is on the ground);
-- LAND descends at ``LAND_SPEED`` below ``LAND_ALT_LOW`` and disarms when the land
-  detector fires; RTL climbs to ``RTL_ALT``, returns home and lands; an armed
-  vehicle left on the ground disarms after ``DISARM_DELAY``.
+- SET_ATTITUDE_TARGET's thrust is a climb rate (0.5 holds height) unless
+  ``GUID_OPTIONS`` bit 3 makes it collective thrust, applied directly as the
+  throttle; a positive climb rate or thrust takes a landed vehicle off, and after
+  the timeout the vehicle levels and holds its height on the climb-rate
+  controller (``ModeGuided::angle_control_run``);
+- the ground-station failsafe (``FS_GCS_ENABLE``: land or RTL): once a heartbeat
+  from system ``SYSID_MYGCS`` has been seen (of any MAV_TYPE; no other system
+  counts, ``GCS_MAVLINK::handle_heartbeat``), ``FS_GCS_TIMEOUT`` without one while
+  armed lands the vehicle or returns it (or disarms it if it is on the ground);
+- LAND descends at ``LAND_SPEED`` below ``LAND_ALT_LOW`` and disarms once the land
+  detector says it is down (at once if it already was, ``ModeLand::gps_run``);
+  RTL climbs to ``RTL_ALT``, returns home and lands; an armed vehicle left on the
+  ground disarms after ``DISARM_DELAY``.
+
+:meth:`CopterAutopilot.reconfigure` changes the parameters at run time (PARAM_SET).
 
 STABILIZE has no pilot here: the simulated sticks are centred (level attitude,
 mid throttle, which ArduCopter maps to the hover throttle), idle on the ground.
@@ -38,7 +47,7 @@ import math
 from dataclasses import replace
 
 from simulator.params import PelicanParams
-from simulator.sitl.config import AutopilotConfig
+from simulator.sitl.config import AutopilotConfig, GcsFailsafeAction
 from simulator.sitl.control import FlightController, NavEstimate, Vec3
 from simulator.sitl.estimate import GpsFix, SensorBoot
 from simulator.sitl.modes import MODE_TRAITS, CopterMode, mode_from_number
@@ -107,12 +116,24 @@ class CopterAutopilot:
         self._velocity_target_s = -math.inf
         self._attitude_target: AttitudeTarget | None = None
         self._attitude_target_s = -math.inf
+        self._attitude_thrust = False
         self._gcs_seen = False
         self._gcs_last_s = -math.inf
         self._gcs_failsafe = False
         self._origin: Vec3 | None = None
 
     # ---------------------------------------------------------------- read-outs
+    @property
+    def config(self) -> AutopilotConfig:
+        """The parameters in force."""
+        return self._cfg
+
+    def reconfigure(self, config: AutopilotConfig) -> None:
+        """Put new parameters in force (a PARAM_SET); timeouts and the failsafe
+        use them from the next update. The flight controller keeps its limits
+        and gains."""
+        self._cfg = config
+
     @property
     def mode(self) -> CopterMode:
         """The flight mode."""
@@ -331,15 +352,26 @@ class CopterAutopilot:
             return False
         self._attitude_target = target
         self._attitude_target_s = now_s
-        if self._landed and self._climb_of(target) <= 0.0:
+        # ArduCopter reads GUID_OPTIONS when the message arrives.
+        self._attitude_thrust = self._cfg.thrust_as_thrust
+        if self._landed and not self._lifts(target):
             return True
         if self._guidance != _Guidance.ATTITUDE:
             self._guidance = _Guidance.ATTITUDE
             if self._landed and self._est is not None:
                 self._ctl.reset(self._est)
+            # Positive climb rate or thrust: ArduCopter clears land_complete once
+            # the motors have spooled up (at once here).
             self._landed = False
             self._ground_since_s = None
         return True
+
+    def _lifts(self, target: AttitudeTarget) -> bool:
+        """The target asks a landed vehicle to take off: a positive thrust (as
+        thrust) or a positive climb rate."""
+        if self._attitude_thrust:
+            return target.thrust > 0.0
+        return self._climb_of(target) > 0.0
 
     def _climb_of(self, target: AttitudeTarget) -> float:
         """ArduCopter's reading of the thrust: a climb rate, 0.5 holds height."""
@@ -348,8 +380,11 @@ class CopterAutopilot:
             return (target.thrust - 0.5) * 2.0 * lim.climb_mps
         return (target.thrust - 0.5) * 2.0 * lim.descent_mps
 
-    def gcs_heartbeat(self, now_s: float) -> None:
-        """A HEARTBEAT from a ground station arrived."""
+    def gcs_heartbeat(self, system_id: int, now_s: float) -> None:
+        """A HEARTBEAT from ``system_id`` arrived (of any MAV_TYPE); it counts as
+        the ground station's only when ``system_id`` is ``SYSID_MYGCS``."""
+        if system_id != self._cfg.gcs_sysid:
+            return
         self._gcs_seen = True
         self._gcs_last_s = now_s
         if self._gcs_failsafe:
@@ -371,7 +406,13 @@ class CopterAutopilot:
         self._say(Severity.CRITICAL, "GCS Failsafe")
         if self._landed:
             self._disarm_now()
-        elif self._mode != CopterMode.LAND:
+            return
+        if (
+            cfg.gcs_failsafe_action == GcsFailsafeAction.RTL
+            and self.set_mode(CopterMode.RTL, now_s) == MavResult.ACCEPTED
+        ):
+            return
+        if self._mode != CopterMode.LAND:
             self._enter(CopterMode.LAND)
 
     def _update_land_detector(self, est: NavEstimate, now_s: float) -> None:
@@ -416,11 +457,11 @@ class CopterAutopilot:
             # the reported lat/lon carry the GPS's own error.
             self._origin = estimate.position_enu_m
             self._say(Severity.INFO, "EKF3 IMU0 is using GPS")
-            estimate = self._local(estimate)
-            self._ctl.reset(estimate, keep_velocity=True)
-            self._hold_point = estimate.position_enu_m
+            local = self._local(estimate)
+            self._ctl.reset(local, keep_velocity=True)
+            self._hold_point = local.position_enu_m
             if self._home is None:
-                self._set_home(estimate.position_enu_m)
+                self._set_home(local.position_enu_m)
         estimate = self._local(estimate)
         self._est = estimate
         if estimate.crashed and self._armed:
@@ -428,6 +469,8 @@ class CopterAutopilot:
             self._disarm_now()
         self._check_gcs(now_s)
         self._update_land_detector(estimate, now_s)
+        if self._armed and self._landed and self._mode == CopterMode.LAND:
+            self._disarm_now()
         if (
             self._armed
             and self._landed
@@ -504,10 +547,16 @@ class CopterAutopilot:
         target = self._attitude_target
         fresh = now_s - self._attitude_target_s <= self._cfg.guided_attitude_timeout_s
         if target is None or not fresh:
-            # ArduCopter levels the vehicle and holds its height after the timeout.
+            # ArduCopter levels the vehicle and holds its height after the timeout,
+            # on the climb-rate controller (use_thrust cleared).
+            self._attitude_thrust = False
+            if self._landed:
+                return self._idle_on_ground(est)
             return self._ctl.attitude(
                 est, dt_s, 0.0, 0.0, self._yaw_hold_ned_rad, 0.0, 0.0
             )
+        if self._landed and not self._lifts(target):
+            return self._idle_on_ground(est)
         if target.yaw_rate_ned_radps is not None:
             self._yaw_hold_ned_rad = None
             yaw: float | None = None
@@ -516,6 +565,10 @@ class CopterAutopilot:
             yaw = target.yaw_ned_rad
             self._yaw_hold_ned_rad = yaw
             rate = 0.0
+        if self._attitude_thrust:
+            return self._ctl.attitude_at_throttle(
+                est, dt_s, target.roll_rad, target.pitch_rad, yaw, rate, target.thrust
+            )
         return self._ctl.attitude(
             est,
             dt_s,
@@ -525,6 +578,12 @@ class CopterAutopilot:
             rate,
             self._climb_of(target),
         )
+
+    def _idle_on_ground(self, est: NavEstimate) -> AttitudeCommand:
+        """Landed, nothing lifts it: idle motors (``make_safe_ground_handling``)."""
+        self._guidance = _Guidance.GROUND
+        self._ctl.reset(est)
+        return AttitudeCommand()
 
     def _descend(self, est: NavEstimate, dt_s: float) -> AttitudeCommand:
         cfg = self._cfg

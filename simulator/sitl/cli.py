@@ -18,7 +18,7 @@ import math
 import signal
 import sys
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from types import FrameType
 from typing import Any
 
@@ -62,6 +62,23 @@ def _non_negative_float(text: str) -> float:
     if not math.isfinite(value) or value < 0.0:
         raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
     return value
+
+
+def _fraction(text: str) -> float:
+    value = float(text)
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be 0..1, got {text}")
+    return value
+
+
+def _int_in(low: int, high: int) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        value = int(text)
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"must be {low}..{high}, got {value}")
+        return value
+
+    return parse
 
 
 def _home(text: str) -> GeodeticPoint:
@@ -130,6 +147,30 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--no-gcs-failsafe", action="store_true", help="switch the GCS failsafe off"
     )
     parser.add_argument(
+        "--gcs-sysid",
+        type=_int_in(1, 255),
+        default=255,
+        metavar="N",
+        help="SYSID_MYGCS: the system id whose heartbeats (any MAV_TYPE) keep the "
+        "GCS failsafe quiet (default 255)",
+    )
+    parser.add_argument(
+        "--guid-options",
+        type=_int_in(0, 255),
+        default=0,
+        metavar="N",
+        help="GUID_OPTIONS bitmask; 8: SET_ATTITUDE_TARGET's thrust is collective "
+        "thrust, not a climb rate (default 0)",
+    )
+    parser.add_argument(
+        "--battery-initial",
+        type=_fraction,
+        default=1.0,
+        metavar="FRACTION",
+        help="charge of every pack at start, 0..1 (default 1); below 1 the ideal "
+        "world's pack drains too",
+    )
+    parser.add_argument(
         "--guided-timeout",
         type=_positive_float,
         default=3.0,
@@ -185,6 +226,7 @@ def config_from_args(args: argparse.Namespace) -> SitlConfig:
         seed=args.seed,
         process_noise=not args.no_process_noise,
         realistic=args.world == "realistic",
+        battery_initial=args.battery_initial,
         boot=BootConfig(
             gps_detect_s=min(0.5, args.gps_fix),
             gps_fix_s=args.gps_fix,
@@ -195,6 +237,8 @@ def config_from_args(args: argparse.Namespace) -> SitlConfig:
             guided_attitude_timeout_s=args.guided_timeout,
             gcs_failsafe=not args.no_gcs_failsafe,
             gcs_timeout_s=args.gcs_timeout,
+            gcs_sysid=args.gcs_sysid,
+            guided_options=args.guid_options,
             land_speed_mps=args.land_speed,
         ),
     )

@@ -1,19 +1,43 @@
 """Settings of a SITL run: the process, and each simulated ArduCopter's parameters.
 
 Kept apart from :mod:`simulator.sitl.server` so that the command line can build
-and validate a configuration without loading pymavlink.
+and validate a configuration without loading pymavlink. ArduPilot names refer to
+ArduCopter's parameter reference (https://ardupilot.org/copter/docs/parameters.html).
 """
 
 from __future__ import annotations
 
+import enum
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
+from simulator.config import BatteryConfig, SimConfig
 from simulator.sitl.control import ControllerGains, FlightLimits
 from simulator.sitl.estimate import BootConfig
 from simulator.sitl.geodetic import GeodeticPoint
 
-__all__ = ["DEFAULT_HOME", "AutopilotConfig", "SitlConfig"]
+__all__ = [
+    "DEFAULT_HOME",
+    "GUIDED_THRUST_AS_THRUST",
+    "AutopilotConfig",
+    "GcsFailsafeAction",
+    "SitlConfig",
+]
+
+GUIDED_THRUST_AS_THRUST = 8
+"""``GUID_OPTIONS`` bit 3, "SetAttitudeTarget interprets Thrust As Thrust": the
+thrust of SET_ATTITUDE_TARGET is collective thrust 0..1, not a climb rate."""
+GUIDED_OPTIONS_MAX = 255
+"""``GUID_OPTIONS`` takes bits 0..7 (ArduCopter 4.5's bitmask)."""
+
+
+class GcsFailsafeAction(enum.IntEnum):
+    """The ``FS_GCS_ENABLE`` values whose action the SITL flies."""
+
+    RTL = 1
+    """"RTL" (LAND when RTL cannot be entered, as ArduCopter falls back)."""
+    LAND = 5
+    """"Land"."""
 
 
 @dataclass(frozen=True)
@@ -26,9 +50,16 @@ class AutopilotConfig:
     """Attitude targets older than this level it (``GUID_TIMEOUT`` too; ArduCopter
     before 4.1 used a fixed 1 s) [s]."""
     gcs_failsafe: bool = True
-    """Ground-station failsafe on (``FS_GCS_ENABLE``, action: land)."""
+    """Ground-station failsafe on (``FS_GCS_ENABLE`` not 0)."""
+    gcs_failsafe_action: GcsFailsafeAction = GcsFailsafeAction.LAND
+    """What it does in flight (``FS_GCS_ENABLE``'s value when on)."""
     gcs_timeout_s: float = 5.0
-    """GCS heartbeat silence that triggers it (``FS_GCS_TIMEOUT``) [s]."""
+    """GCS heartbeat silence that triggers it (``FS_GCS_TIMEOUT``, 2..120) [s]."""
+    gcs_sysid: int = 255
+    """System id whose heartbeats are "the GCS" (``SYSID_MYGCS``, 1..255; renamed
+    ``MAV_GCS_SYSID`` in 4.7): heartbeats of any type from it count, others never."""
+    guided_options: int = 0
+    """``GUID_OPTIONS`` bitmask; the SITL acts on :data:`GUIDED_THRUST_AS_THRUST`."""
     disarm_delay_s: float = 10.0
     """Armed on the ground without taking off: disarm after this (``DISARM_DELAY``)."""
     land_speed_mps: float = 0.5
@@ -69,6 +100,16 @@ class AutopilotConfig:
                 raise ValueError(f"AutopilotConfig.{name} must be > 0, got {value}")
         if not self.disarm_delay_s >= 0.0 or not self.rtl_alt_m >= 0.0:
             raise ValueError("disarm_delay_s and rtl_alt_m must be >= 0")
+        if not 1 <= self.gcs_sysid <= 255:
+            raise ValueError(f"gcs_sysid must be 1..255, got {self.gcs_sysid}")
+        if not 0 <= self.guided_options <= GUIDED_OPTIONS_MAX:
+            raise ValueError(f"guided_options must be 0..255: {self.guided_options}")
+        GcsFailsafeAction(self.gcs_failsafe_action)
+
+    @property
+    def thrust_as_thrust(self) -> bool:
+        """SET_ATTITUDE_TARGET's thrust is collective thrust (``GUID_OPTIONS`` 8)."""
+        return bool(self.guided_options & GUIDED_THRUST_AS_THRUST)
 
 
 DEFAULT_HOME = GeodeticPoint(-35.363261, 149.165230, 584.0)
@@ -106,6 +147,9 @@ class SitlConfig:
     realistic: bool = True
     """The spec's world (wind, noisy sensors and estimator, a draining battery,
     collisions: ``SimConfig()``); False flies ``SimConfig.ideal()``."""
+    battery_initial: float = 1.0
+    """Charge of every vehicle's pack at start, 0..1 (``BatteryConfig.
+    initial_fraction``); below 1 the ideal world gets a draining pack too."""
     boot: BootConfig = field(default_factory=BootConfig)
     """GPS and EKF start-up times."""
     autopilot: AutopilotConfig = field(default_factory=AutopilotConfig)
@@ -123,6 +167,25 @@ class SitlConfig:
                 raise ValueError(f"{name} must be > 0, got {value}")
         if self.rate_hz < self.control_rate_hz:
             raise ValueError("rate_hz must be >= control_rate_hz")
+        if not 0.0 <= self.battery_initial <= 1.0:
+            raise ValueError(f"battery_initial must be 0..1: {self.battery_initial}")
+
+    def world(self) -> SimConfig:
+        """The simulated world: the spec's (``realistic``) or the ideal one, with
+        the packs charged to ``battery_initial``.
+
+        The ideal world's pack is endless (always full); asking for less than a
+        full one there switches its battery model on, so the charge is reported
+        and runs down.
+        """
+        if self.realistic:
+            world = SimConfig()
+        elif self.battery_initial < 1.0:
+            world = replace(SimConfig.ideal(), battery=BatteryConfig())
+        else:
+            return SimConfig.ideal()
+        pack = replace(world.battery, initial_fraction=self.battery_initial)
+        return replace(world, battery=pack)
 
     def port(self, index: int) -> int:
         """TCP port of vehicle ``index``."""

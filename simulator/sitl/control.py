@@ -370,6 +370,31 @@ class FlightController:
             yaw_rate_radps,
         )
 
+    def attitude_at_throttle(
+        self,
+        estimate: NavEstimate,
+        dt_s: float,
+        roll_rad: float,
+        pitch_rad: float,
+        yaw_ned_rad: float | None,
+        yaw_rate_radps: float,
+        throttle: float,
+    ) -> AttitudeCommand:
+        """Fly a given attitude at a given throttle, 0..1 (guided attitude with
+        thrust as thrust). The reference follows the vehicle, so that a later
+        height hold starts from where it is (``init_z_controller``)."""
+        del dt_s
+        lean = self._limits.lean_max_rad
+        self.reset(estimate, keep_velocity=True)
+        return AttitudeCommand(
+            pitch_rad=_clamp(pitch_rad, -lean, lean) / self._angle_gain,
+            roll_rad=_clamp(roll_rad, -lean, lean) / self._angle_gain,
+            throttle=_clamp(throttle, 0.0, 1.0),
+            yaw_rate_rad_s=self._yaw_rate_command(
+                estimate, yaw_ned_rad, yaw_rate_radps
+            ),
+        )
+
     def _attitude_out(
         self,
         estimate: NavEstimate,

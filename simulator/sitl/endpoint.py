@@ -16,11 +16,21 @@ What a client gets for what it sends, following ArduCopter:
 - COMMAND_LONG / COMMAND_INT: always a COMMAND_ACK on the same channel, with
   ``MAV_RESULT_UNSUPPORTED`` for a command the SITL does not implement;
 - SET_MODE: a COMMAND_ACK for MAV_CMD_DO_SET_MODE (ArduPilot does the same);
+- HEARTBEAT: from system ``SYSID_MYGCS``, whatever its MAV_TYPE, it is the
+  ground station's (the GCS failsafe's clock); from any other system, nothing;
+- MAV_CMD_COMPONENT_ARM_DISARM: param2 2989 or 21196 forces arming, only 21196
+  forces disarming (``GCS.h`` ``magic_force_arm_value``,
+  ``magic_force_arm_disarm_value``);
 - SET_POSITION_TARGET_LOCAL_NED, SET_ATTITUDE_TARGET: no answer; honoured only in
   GUIDED and only for the masks :mod:`simulator.sitl.setpoints` decodes;
 - PARAM_REQUEST_LIST / _READ: PARAM_VALUE from :mod:`simulator.sitl.parameters`
-  (an unknown name: silence); PARAM_SET: the unchanged value (read-only);
-- MISSION_REQUEST_LIST: MISSION_COUNT 0 (the SITL flies no missions).
+  (an unknown name: silence); PARAM_SET of a writable parameter: the new value on
+  every channel (``GCS::send_parameter_value``), in force at once; of any other
+  parameter, or with a value out of range or not finite: the unchanged value, on
+  the channel that asked;
+- MISSION_REQUEST_LIST: MISSION_COUNT 0 (the SITL flies no missions);
+- GPS_GLOBAL_ORIGIN: sent on every channel once the EKF origin is set, and on
+  MAV_CMD_REQUEST_MESSAGE.
 
 A handler that raises is logged and the message dropped: one bad message must not
 bring down the other vehicles of the process. pymavlink is used here and in
@@ -40,7 +50,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from simulator.sitl.autopilot import CopterAutopilot
 from simulator.sitl.modes import FLAG_CUSTOM_MODE_ENABLED, CopterMode
-from simulator.sitl.parameters import Parameter
+from simulator.sitl.parameters import apply_parameter, parameters_for
 from simulator.sitl.setpoints import decode_attitude_target, decode_velocity_target
 from simulator.sitl.telemetry import (
     REQUESTABLE,
@@ -48,7 +58,7 @@ from simulator.sitl.telemetry import (
     TelemetrySource,
     VehicleSnapshot,
 )
-from simulator.sitl.wire import FORCE_MAGIC, MavResult
+from simulator.sitl.wire import FORCE_ARM_MAGIC, FORCE_MAGIC, MavResult
 
 __all__ = ["Channel", "VehicleEndpoint"]
 
@@ -61,6 +71,8 @@ MAX_OUTPUT_BYTES = 256 * 1024
 radio link), it does not stall the simulation."""
 MAX_CLIENTS = 8
 """Connections served at once per vehicle; more are refused (closed)."""
+PARAM_INDEX_UNKNOWN = 65535
+"""PARAM_VALUE's ``param_index`` when answering a PARAM_SET (ArduPilot's -1)."""
 
 _DATA_STREAMS: dict[int, tuple[int, ...]] = {
     mavlink2.MAV_DATA_STREAM_EXTENDED_STATUS: (
@@ -173,7 +185,9 @@ class VehicleEndpoint:
         telemetry: its telemetry source.
         host: address to listen on.
         port: TCP port (5760 + 10 index by convention).
-        parameters: what PARAM_REQUEST_LIST and PARAM_REQUEST_READ return.
+
+    The parameters it serves are those of ``autopilot.config``
+    (:func:`~simulator.sitl.parameters.parameters_for`).
     """
 
     def __init__(
@@ -183,15 +197,15 @@ class VehicleEndpoint:
         telemetry: TelemetrySource,
         host: str,
         port: int,
-        parameters: list[Parameter] | None = None,
     ) -> None:
         self.system_id = system_id
-        self._params = list(parameters or [])
-        self._param_index = {p.name: k for k, p in enumerate(self._params)}
         self.autopilot = autopilot
+        self._params = parameters_for(system_id, autopilot.config)
+        self._param_index = {p.name: k for k, p in enumerate(self._params)}
         self.telemetry = telemetry
         self.channels: list[Channel] = []
         self._home_announced = 0
+        self._origin_announced = False
         listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
@@ -285,8 +299,7 @@ class VehicleEndpoint:
 
     def _on_heartbeat(self, channel: Channel, msg: Any, now_s: float) -> None:
         del channel
-        if msg.type == mavlink2.MAV_TYPE_GCS:
-            self.autopilot.gcs_heartbeat(now_s)
+        self.autopilot.gcs_heartbeat(int(msg.get_srcSystem()), now_s)
 
     def _ack(self, channel: Channel, msg: Any, command: int, result: MavResult) -> None:
         channel.send(
@@ -387,11 +400,17 @@ class VehicleEndpoint:
                 channel.schedule.set_interval(msg_id, interval_us, now_s)
 
     # -------------------------------------------------------------- parameters
-    def _send_param(self, channel: Channel, index: int) -> None:
+    def _send_param(
+        self, channel: Channel, index: int, reported_index: int | None = None
+    ) -> None:
         p = self._params[index]
         channel.send(
             channel.mav.param_value_encode(
-                p.name.encode(), p.value, p.param_type, len(self._params), index
+                p.name.encode(),
+                p.value,
+                p.param_type,
+                len(self._params),
+                index if reported_index is None else reported_index,
             )
         )
 
@@ -421,10 +440,22 @@ class VehicleEndpoint:
         del now_s
         if not self._for_me(msg):
             return
-        index = self._param_index.get(self._param_name(msg.param_id))
-        if index is not None:
-            # Read-only: the unchanged value tells the client the set did not take.
-            self._send_param(channel, index)
+        name = self._param_name(msg.param_id)
+        index = self._param_index.get(name)
+        if index is None:
+            return
+        config = apply_parameter(self.autopilot.config, name, float(msg.param_value))
+        if config is None:
+            # The unchanged value tells the client the set did not take.
+            self._send_param(channel, index, PARAM_INDEX_UNKNOWN)
+            return
+        self.autopilot.reconfigure(config)
+        self._params = parameters_for(self.system_id, config)
+        _log.info(
+            "vehicle %d: %s set to %g", self.system_id, name, self._params[index].value
+        )
+        for other in self.channels:
+            self._send_param(other, index, PARAM_INDEX_UNKNOWN)
 
     def _on_mission_request_list(
         self, channel: Channel, msg: Any, now_s: float
@@ -446,11 +477,11 @@ class VehicleEndpoint:
         self, channel: Channel, p: list[float], now_s: float
     ) -> MavResult:
         del channel
-        force = p[1] == FORCE_MAGIC
         if p[0] == 1.0:
-            return self.autopilot.arm(now_s, force=force)
+            force_arm = p[1] in (FORCE_ARM_MAGIC, FORCE_MAGIC)
+            return self.autopilot.arm(now_s, force=force_arm)
         if p[0] == 0.0:
-            return self.autopilot.disarm(now_s, force=force)
+            return self.autopilot.disarm(now_s, force=p[1] == FORCE_MAGIC)
         return MavResult.UNSUPPORTED
 
     def _cmd_takeoff(self, channel: Channel, p: list[float], now_s: float) -> MavResult:
@@ -512,6 +543,10 @@ class VehicleEndpoint:
         texts = self.autopilot.take_status_texts()
         announce_home = self.autopilot.home_changes != self._home_announced
         self._home_announced = self.autopilot.home_changes
+        announce_origin = (
+            not self._origin_announced and self.autopilot.ekf_origin_enu_m is not None
+        )
+        self._origin_announced |= announce_origin
         for channel in self.channels:
             mav = channel.mav
             for text in texts:
@@ -521,6 +556,8 @@ class VehicleEndpoint:
             due = channel.schedule.due(snap.now_s)
             if announce_home:
                 due.append(mavlink2.MAVLINK_MSG_ID_HOME_POSITION)
+            if announce_origin:
+                due.append(mavlink2.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN)
             for msg_id in due:
                 msg = self.telemetry.build(msg_id, mav, snap)
                 if msg is not None:

@@ -1,11 +1,16 @@
-"""The ArduCopter parameters a ground station can read from the SITL.
+"""The ArduCopter parameters a ground station can read, and the few it can set.
 
 Ground stations fetch the parameter list on connection (MAVProxy, QGroundControl)
 and some read single values (``FS_GCS_TIMEOUT``, ``SYSID_THISMAV``) to adapt to the
-vehicle. The SITL publishes the few that describe how it behaves, derived from its
-configuration and in ArduPilot's names and units; they are read-only here (a
-PARAM_SET is answered with the unchanged value, so the client sees it did not
-take), since the configuration is fixed when the process starts.
+vehicle. The SITL publishes the ones that describe how it behaves, derived from its
+:class:`~simulator.sitl.config.AutopilotConfig` in ArduPilot's names and units
+(https://ardupilot.org/copter/docs/parameters.html).
+
+:func:`apply_parameter` is PARAM_SET: the parameters in :data:`WRITABLE` take a
+new value within ArduCopter's documented range and return the new configuration;
+every other parameter, a value out of range or one that is not finite leaves the
+configuration as it was (None), and the caller answers with the unchanged value.
+An integer parameter truncates a fractional value as ``AP_Param::set_float`` does.
 
 Leaf module apart from the SITL's own configuration types.
 """
@@ -13,19 +18,35 @@ Leaf module apart from the SITL's own configuration types.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 
-from simulator.sitl.config import AutopilotConfig
+from simulator.sitl.config import (
+    GUIDED_OPTIONS_MAX,
+    AutopilotConfig,
+    GcsFailsafeAction,
+)
 
-__all__ = ["PARAM_INT32", "PARAM_REAL32", "Parameter", "parameters_for"]
+__all__ = [
+    "PARAM_INT32",
+    "PARAM_REAL32",
+    "WRITABLE",
+    "Parameter",
+    "apply_parameter",
+    "parameters_for",
+]
 
 PARAM_INT32 = 6
 """MAV_PARAM_TYPE_INT32."""
 PARAM_REAL32 = 9
 """MAV_PARAM_TYPE_REAL32."""
 
-_FS_GCS_LAND = 5
-"""``FS_GCS_ENABLE`` value "Enabled always Land"."""
+FS_GCS_TIMEOUT_RANGE_S = (2.0, 120.0)
+"""``FS_GCS_TIMEOUT``'s documented range [s]."""
+GUID_TIMEOUT_RANGE_S = (0.1, 5.0)
+"""``GUID_TIMEOUT``'s documented range [s]."""
+SYSID_MYGCS_RANGE = (1, 255)
+"""``SYSID_MYGCS``'s documented range."""
 
 
 @dataclass(frozen=True)
@@ -40,6 +61,10 @@ class Parameter:
     """MAV_PARAM_TYPE."""
 
 
+def _fs_gcs_enable(config: AutopilotConfig) -> int:
+    return int(config.gcs_failsafe_action) if config.gcs_failsafe else 0
+
+
 def parameters_for(system_id: int, config: AutopilotConfig) -> list[Parameter]:
     """The parameter list of the vehicle with ``system_id``, sorted by name."""
     lim = config.limits
@@ -52,13 +77,13 @@ def parameters_for(system_id: int, config: AutopilotConfig) -> list[Parameter]:
 
     params = [
         i("SYSID_THISMAV", system_id),
-        i("SYSID_MYGCS", 255),
+        i("SYSID_MYGCS", config.gcs_sysid),
         i("FRAME_CLASS", 1),
         i("FRAME_TYPE", 1),
-        i("FS_GCS_ENABLE", _FS_GCS_LAND if config.gcs_failsafe else 0),
+        i("FS_GCS_ENABLE", _fs_gcs_enable(config)),
         f("FS_GCS_TIMEOUT", config.gcs_timeout_s),
         f("GUID_TIMEOUT", config.guided_velocity_timeout_s),
-        i("GUID_OPTIONS", 0),
+        i("GUID_OPTIONS", config.guided_options),
         i("DISARM_DELAY", config.disarm_delay_s),
         i("LAND_SPEED", config.land_speed_mps * 100.0),
         i("LAND_SPEED_HIGH", config.land_speed_high_mps * 100.0),
@@ -74,3 +99,69 @@ def parameters_for(system_id: int, config: AutopilotConfig) -> list[Parameter]:
         i("PILOT_SPEED_DN", lim.descent_mps * 100.0),
     ]
     return sorted(params, key=lambda p: p.name)
+
+
+def _as_int(value: float) -> int:
+    """``AP_Param::set_float`` for an integer parameter: nudge, then truncate."""
+    return int(value + math.copysign(0.01, value))
+
+
+def _set_sysid_mygcs(config: AutopilotConfig, value: float) -> AutopilotConfig | None:
+    sysid = _as_int(value)
+    low, high = SYSID_MYGCS_RANGE
+    return replace(config, gcs_sysid=sysid) if low <= sysid <= high else None
+
+
+def _set_fs_gcs_enable(config: AutopilotConfig, value: float) -> AutopilotConfig | None:
+    number = _as_int(value)
+    if number == 0:
+        return replace(config, gcs_failsafe=False)
+    if number in {a.value for a in GcsFailsafeAction}:
+        action = GcsFailsafeAction(number)
+        return replace(config, gcs_failsafe=True, gcs_failsafe_action=action)
+    return None  # an action the SITL does not fly (SmartRTL, Brake, ...)
+
+
+def _set_fs_gcs_timeout(
+    config: AutopilotConfig, value: float
+) -> AutopilotConfig | None:
+    low, high = FS_GCS_TIMEOUT_RANGE_S
+    return replace(config, gcs_timeout_s=value) if low <= value <= high else None
+
+
+def _set_guid_timeout(config: AutopilotConfig, value: float) -> AutopilotConfig | None:
+    low, high = GUID_TIMEOUT_RANGE_S
+    if not low <= value <= high:
+        return None
+    return replace(
+        config, guided_velocity_timeout_s=value, guided_attitude_timeout_s=value
+    )
+
+
+def _set_guid_options(config: AutopilotConfig, value: float) -> AutopilotConfig | None:
+    options = _as_int(value)
+    if not 0 <= options <= GUIDED_OPTIONS_MAX:
+        return None
+    return replace(config, guided_options=options)
+
+
+WRITABLE: dict[str, Callable[[AutopilotConfig, float], AutopilotConfig | None]] = {
+    "SYSID_MYGCS": _set_sysid_mygcs,
+    "FS_GCS_ENABLE": _set_fs_gcs_enable,
+    "FS_GCS_TIMEOUT": _set_fs_gcs_timeout,
+    "GUID_TIMEOUT": _set_guid_timeout,
+    "GUID_OPTIONS": _set_guid_options,
+}
+"""Parameters PARAM_SET can change at run time, and how each changes the
+configuration (None: the value is out of range or not flown here)."""
+
+
+def apply_parameter(
+    config: AutopilotConfig, name: str, value: float
+) -> AutopilotConfig | None:
+    """PARAM_SET of ``name`` to ``value``: the new configuration, or None when the
+    parameter is read-only here or the value is not finite or out of range."""
+    setter = WRITABLE.get(name)
+    if setter is None or not math.isfinite(value):
+        return None
+    return setter(config, float(value))

@@ -31,7 +31,6 @@ import time
 
 import numpy as np
 
-from simulator.config import SimConfig
 from simulator.dynamics import PelicanSwarm
 from simulator.params import PelicanParams
 from simulator.sitl.autopilot import CopterAutopilot
@@ -40,7 +39,6 @@ from simulator.sitl.control import Vec3
 from simulator.sitl.endpoint import Channel, VehicleEndpoint
 from simulator.sitl.estimate import SensorBoot, battery_reading, estimate_from_sensed
 from simulator.sitl.geodetic import enu_to_geodetic
-from simulator.sitl.parameters import parameters_for
 from simulator.sitl.telemetry import TelemetrySource, VehicleSnapshot
 
 __all__ = ["SitlServer"]
@@ -71,7 +69,7 @@ class SitlServer:
             rate_hz=config.rate_hz,
             seed=config.seed,
             process_noise=config.process_noise,
-            config=SimConfig() if config.realistic else SimConfig.ideal(),
+            config=config.world(),
         )
         # Load (or compile) the kernels before any client can connect.
         self._swarm.step(1.0 / config.rate_hz)
@@ -101,7 +99,6 @@ class SitlServer:
                     TelemetrySource(ap, geo),
                     config.host,
                     config.port(i),
-                    parameters_for(1 + i, config.autopilot),
                 )
                 self._autopilots.append(ap)
                 self._endpoints.append(endpoint)

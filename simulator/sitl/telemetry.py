@@ -9,7 +9,9 @@ MAVLink's NED and to WGS84 through :mod:`simulator.sitl.geodetic`.
 
 Position messages (LOCAL_POSITION_NED, GLOBAL_POSITION_INT) are sent only once
 the EKF has a position, as ArduPilot does for the local one: a ground station
-never sees a made-up position.
+never sees a made-up position. LOCAL_POSITION_NED is relative to the EKF origin,
+which GPS_GLOBAL_ORIGIN gives in WGS84 (``GCS_MAVLINK::send_gps_global_origin``);
+HOME_POSITION carries home in WGS84 and, in x, y, z, relative to that origin.
 
 pymavlink is used here and in :mod:`simulator.sitl.endpoint` only.
 """
@@ -50,9 +52,11 @@ STREAMS: dict[int, float | None] = {
     mavlink2.MAVLINK_MSG_ID_BATTERY_STATUS: 1.0,
     mavlink2.MAVLINK_MSG_ID_EKF_STATUS_REPORT: 1.0,
     mavlink2.MAVLINK_MSG_ID_HOME_POSITION: None,
+    mavlink2.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: None,
 }
 """Streamable messages and their default intervals [s]; None: only on request
-(HOME_POSITION is also sent whenever home is set)."""
+(HOME_POSITION is also sent whenever home is set, GPS_GLOBAL_ORIGIN when the EKF
+origin is)."""
 
 REQUESTABLE = frozenset({*STREAMS, mavlink2.MAVLINK_MSG_ID_AUTOPILOT_VERSION})
 """Messages MAV_CMD_REQUEST_MESSAGE can ask for."""
@@ -217,6 +221,7 @@ class TelemetrySource:
             mavlink2.MAVLINK_MSG_ID_BATTERY_STATUS: self._battery_status,
             mavlink2.MAVLINK_MSG_ID_EKF_STATUS_REPORT: self._ekf_status,
             mavlink2.MAVLINK_MSG_ID_HOME_POSITION: self.home_position,
+            mavlink2.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: self.gps_global_origin,
             mavlink2.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self._autopilot_version,
         }
 
@@ -413,6 +418,19 @@ class TelemetrySource:
             0.0,
             0.0,
             0.0,
+            max(0, int((snap.now_s - snap.boot_s) * 1e6)),
+        )
+
+    def gps_global_origin(self, mav: Any, snap: VehicleSnapshot) -> Any | None:
+        """GPS_GLOBAL_ORIGIN: the EKF origin (LOCAL_POSITION_NED's zero) in WGS84,
+        altitude AMSL [mm]; None while the EKF has no origin."""
+        if self._ap.ekf_origin_enu_m is None:
+            return None
+        geo = self._geodetic(0.0, 0.0, 0.0)
+        return mav.gps_global_origin_encode(
+            _deg_e7(geo.lat_deg),
+            _deg_e7(geo.lon_deg),
+            round(geo.alt_m * 1000.0),
             max(0, int((snap.now_s - snap.boot_s) * 1e6)),
         )
 

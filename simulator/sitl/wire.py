@@ -12,10 +12,22 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
-__all__ = ["FORCE_MAGIC", "MavResult", "Severity", "StatusText", "SystemStatus"]
+__all__ = [
+    "FORCE_ARM_MAGIC",
+    "FORCE_MAGIC",
+    "MavResult",
+    "Severity",
+    "StatusText",
+    "SystemStatus",
+]
 
 FORCE_MAGIC = 21196.0
-"""ArduPilot's "force" value for param2 of MAV_CMD_COMPONENT_ARM_DISARM."""
+"""ArduPilot's "force" value for param2 of MAV_CMD_COMPONENT_ARM_DISARM: arming
+without the checks, or disarming in flight (``GCS.h``
+``magic_force_arm_disarm_value``)."""
+FORCE_ARM_MAGIC = 2989.0
+"""ArduPilot's other force value, for arming only (``GCS.h``
+``magic_force_arm_value``)."""
 
 
 class MavResult(enum.IntEnum):

@@ -19,8 +19,11 @@ from simulator.sitl.estimate import BootConfig, SensorBoot, read_estimate
 from simulator.sitl.modes import CopterMode
 from simulator.sitl.setpoints import AttitudeTarget, VelocityTarget
 from simulator.sitl.wire import MavResult
+from simulator.vehicle import AttitudeCommand
 
 DT_S = 0.02
+GCS = 255
+"""SYSID_MYGCS's default: the system id of "the" ground station."""
 
 
 class Flight:
@@ -38,6 +41,8 @@ class Flight:
             0.0,
         )
         self._texts: list[str] = []
+        self.command = AttitudeCommand()
+        """The autopilot's last command to the model."""
 
     @property
     def texts(self) -> list[str]:
@@ -49,12 +54,13 @@ class Flight:
     def now(self) -> float:
         return self.swarm.time_s
 
-    def run(self, seconds: float, each: Callable[[], None] | None = None) -> None:
+    def run(self, seconds: float, each: Callable[[], object] | None = None) -> None:
         for _ in range(round(seconds / DT_S)):
             if each is not None:
                 each()
             est = read_estimate(self.swarm, 0, (0.0, 0.0, 0.0))
-            self.swarm.set_command(0, self.ap.update(est, self.now, DT_S))
+            self.command = self.ap.update(est, self.now, DT_S)
+            self.swarm.set_command(0, self.command)
             self.swarm.step(DT_S)
 
     def position(self) -> tuple[float, float, float]:
@@ -245,11 +251,11 @@ def test_armed_on_the_ground_disarms_after_the_delay() -> None:
 
 def test_gcs_failsafe_lands_after_silence() -> None:
     f = Flight(AutopilotConfig(gcs_timeout_s=2.0))
-    f.ap.gcs_heartbeat(f.now)
+    f.ap.gcs_heartbeat(GCS, f.now)
     f.ready_and_flying(3.0)
     assert f.ap.mode == CopterMode.LAND  # no heartbeat for 7 s: it has fired
     assert "GCS Failsafe" in f.texts
-    f.ap.gcs_heartbeat(f.now)
+    f.ap.gcs_heartbeat(GCS, f.now)
     assert not f.ap.gcs_failsafe_active
     assert f.ap.mode == CopterMode.LAND  # the mode stays
 
@@ -258,7 +264,7 @@ def test_gcs_failsafe_waits_for_a_first_gcs_and_holds_while_it_beats() -> None:
     f = Flight(AutopilotConfig(gcs_timeout_s=2.0))
     f.ready_and_flying(3.0)
     assert f.ap.mode == CopterMode.GUIDED  # no GCS ever: no failsafe
-    f.run(5.0, each=lambda: f.ap.gcs_heartbeat(f.now))
+    f.run(5.0, each=lambda: f.ap.gcs_heartbeat(GCS, f.now))
     assert f.ap.mode == CopterMode.GUIDED
     f.run(2.5)
     assert f.ap.mode == CopterMode.LAND
@@ -266,7 +272,7 @@ def test_gcs_failsafe_waits_for_a_first_gcs_and_holds_while_it_beats() -> None:
 
 def test_gcs_failsafe_can_be_switched_off() -> None:
     f = Flight(AutopilotConfig(gcs_failsafe=False, gcs_timeout_s=1.0))
-    f.ap.gcs_heartbeat(f.now)
+    f.ap.gcs_heartbeat(GCS, f.now)
     f.ready_and_flying(3.0)
     assert f.ap.mode == CopterMode.GUIDED
 
@@ -292,7 +298,7 @@ def test_rtl_climbs_returns_and_lands_at_home() -> None:
 def test_gcs_failsafe_on_the_ground_disarms() -> None:
     f = Flight(AutopilotConfig(gcs_timeout_s=2.0, disarm_delay_s=0.0))
     f.run(2.0)
-    f.ap.gcs_heartbeat(f.now)
+    f.ap.gcs_heartbeat(GCS, f.now)
     assert f.ap.set_mode(CopterMode.GUIDED, f.now) == MavResult.ACCEPTED
     assert f.ap.arm(f.now) == MavResult.ACCEPTED
     f.run(2.5)

@@ -24,6 +24,11 @@ def test_defaults_are_arducopter_sitls() -> None:
     assert config.autopilot.gcs_failsafe
     assert config.autopilot.gcs_timeout_s == 5.0
     assert config.autopilot.guided_velocity_timeout_s == 3.0
+    assert config.autopilot.gcs_sysid == 255
+    assert config.autopilot.guided_options == 0
+    assert not config.autopilot.thrust_as_thrust
+    assert config.battery_initial == 1.0
+    assert config.world().battery.initial_fraction == 1.0
 
 
 def test_options() -> None:
@@ -46,6 +51,12 @@ def test_options() -> None:
             "4",
             "--gps-fix",
             "0",
+            "--gcs-sysid",
+            "245",
+            "--guid-options",
+            "8",
+            "--battery-initial",
+            "0.25",
         ]
     )
     config = cli.config_from_args(args)
@@ -58,6 +69,22 @@ def test_options() -> None:
     assert config.autopilot.guided_attitude_timeout_s == 1.5
     assert config.speed == 4.0
     assert config.boot.gps_fix_s == 0.0
+    assert config.autopilot.gcs_sysid == 245
+    assert config.autopilot.thrust_as_thrust
+    assert config.battery_initial == 0.25
+
+
+def test_the_initial_charge_reaches_the_world() -> None:
+    realistic = SitlConfig(battery_initial=0.25).world()
+    assert realistic.battery.enabled
+    assert realistic.battery.initial_fraction == 0.25
+    assert realistic.wind.enabled
+    ideal_low = SitlConfig(realistic=False, battery_initial=0.25).world()
+    assert ideal_low.battery.enabled  # a low pack needs the battery model
+    assert ideal_low.battery.initial_fraction == 0.25
+    assert not ideal_low.wind.enabled
+    assert not ideal_low.sensors.enabled
+    assert not SitlConfig(realistic=False).world().battery.enabled
 
 
 @pytest.mark.parametrize(
@@ -69,6 +96,11 @@ def test_options() -> None:
         ["--speed", "0"],
         ["--speed", "nan"],
         ["--world", "moon"],
+        ["--gcs-sysid", "0"],
+        ["--gcs-sysid", "256"],
+        ["--guid-options", "-1"],
+        ["--battery-initial", "1.5"],
+        ["--battery-initial", "nan"],
     ],
 )
 def test_bad_options_exit(argv: list[str]) -> None:

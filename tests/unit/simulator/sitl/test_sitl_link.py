@@ -22,7 +22,6 @@ from simulator.sitl.endpoint import Channel, VehicleEndpoint
 from simulator.sitl.estimate import BatteryReading, BootConfig, SensorBoot
 from simulator.sitl.geodetic import GeodeticPoint, enu_to_geodetic
 from simulator.sitl.modes import CopterMode
-from simulator.sitl.parameters import parameters_for
 from simulator.sitl.telemetry import (
     STREAMS,
     StreamSchedule,
@@ -58,21 +57,25 @@ def snapshot(now_s: float) -> VehicleSnapshot:
 class Link:
     """An endpoint with one channel, and a client-side parser for its output."""
 
-    def __init__(self, ready: bool = True) -> None:
+    def __init__(
+        self,
+        ready: bool = True,
+        start_enu_m: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    ) -> None:
         boot = BootConfig(gps_detect_s=0.0, gps_fix_s=0.0, ekf_settle_s=0.0)
         if not ready:
             boot = BootConfig(gps_detect_s=100.0, gps_fix_s=100.0, ekf_settle_s=0.0)
         self.ap = CopterAutopilot(
             PelicanParams(), AutopilotConfig(), SensorBoot(boot, 0.0), 0.0
         )
-        self.ap.update(estimate(0.0, 0.0, 0.0), 0.0, 0.02)
+        # Where the estimate stands at the first update (the EKF origin when ready).
+        self.ap.update(estimate(*start_enu_m), 0.0, 0.02)
         self.endpoint = VehicleEndpoint(
             SYSID,
             self.ap,
             TelemetrySource(self.ap, ORIGIN),
             "127.0.0.1",
             0,
-            parameters_for(SYSID, AutopilotConfig()),
         )
         self.ours, self.theirs = socket.socketpair()
         self.theirs.setblocking(False)
@@ -300,6 +303,7 @@ def test_telemetry_contents(link: Link) -> None:
     battery = msgs["BATTERY_STATUS"]
     assert battery.voltages[0] == 11_500
     assert battery.current_consumed == 900
+    assert battery.battery_remaining == 80
     home = msgs["HOME_POSITION"]  # announced when set (at arming)
     assert home.latitude == round(ORIGIN.lat_deg * 1e7)
 
@@ -351,8 +355,9 @@ def test_parameter_read_and_read_only_set(link: Link) -> None:
     assert len(_params(link)) == 1
     link.send(link.client.param_request_read_encode(SYSID, 1, b"NO_SUCH_PARAM", -1))
     assert link.received() == []
-    link.send(link.client.param_set_encode(SYSID, 1, b"FS_GCS_TIMEOUT", 99.0, 9))
-    assert _params(link)["FS_GCS_TIMEOUT"].param_value == pytest.approx(5.0)
+    link.send(link.client.param_set_encode(SYSID, 1, b"RTL_ALT", 3000.0, 6))
+    assert _params(link)["RTL_ALT"].param_value == 1500  # read-only here
+    assert link.ap.config.rtl_alt_m == 15.0
     link.send(link.client.param_set_encode(SYSID, 1, b"NO_SUCH_PARAM", 1.0, 9))
     assert link.received() == []
 
@@ -436,3 +441,184 @@ def test_extreme_targets_are_dropped(
     link.ap.update(estimate(0.0, 0.0, 0.0), 0.04, 0.02)
     assert link.received() == []
     assert not [r for r in caplog.records if r.levelname == "ERROR"]
+
+
+def test_writable_parameters_change_the_autopilot_and_tell_every_client(
+    link: Link,
+) -> None:
+    ours, theirs = socket.socketpair()
+    theirs.setblocking(False)
+    other = Channel(ours, SYSID, 0.0)
+    link.endpoint.channels.append(other)
+    try:
+        link.send(link.client.param_set_encode(SYSID, 1, b"GUID_TIMEOUT", 1.5, 9))
+        answer = _params(link)["GUID_TIMEOUT"]
+        assert answer.param_value == pytest.approx(1.5)
+        assert answer.param_index == 65535  # ArduPilot's -1
+        assert link.ap.config.guided_velocity_timeout_s == pytest.approx(1.5)
+        assert link.ap.config.guided_attitude_timeout_s == pytest.approx(1.5)
+        other.flush()
+        seen = link.client.parse_buffer(theirs.recv(65536)) or []
+        assert [(m.param_id, m.param_value) for m in seen] == [("GUID_TIMEOUT", 1.5)]
+        for name, value in (
+            (b"SYSID_MYGCS", 245.0),
+            (b"FS_GCS_TIMEOUT", 2.0),
+            (b"GUID_OPTIONS", 8.0),
+            (b"FS_GCS_ENABLE", 1.0),
+        ):
+            link.send(link.client.param_set_encode(SYSID, 1, name, value, 6))
+            assert _params(link)[name.decode()].param_value == value
+        config = link.ap.config
+        assert config.gcs_sysid == 245
+        assert config.gcs_timeout_s == 2.0
+        assert config.thrust_as_thrust
+        assert config.gcs_failsafe_action == 1
+        # What a later read or list returns is the new value.
+        link.send(link.client.param_request_read_encode(SYSID, 1, b"SYSID_MYGCS", -1))
+        assert _params(link)["SYSID_MYGCS"].param_value == 245
+    finally:
+        other.close()
+        theirs.close()
+
+
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [
+        (b"GUID_TIMEOUT", 10.0),
+        (b"GUID_TIMEOUT", math.nan),
+        (b"FS_GCS_TIMEOUT", 1.0),
+        (b"FS_GCS_TIMEOUT", math.inf),
+        (b"SYSID_MYGCS", 0.0),
+        (b"SYSID_MYGCS", 256.0),
+        (b"FS_GCS_ENABLE", 3.0),  # SmartRTL: not flown here
+        (b"GUID_OPTIONS", -1.0),
+        (b"GUID_OPTIONS", 1e9),
+    ],
+)
+def test_bad_parameter_values_are_answered_unchanged(
+    link: Link, name: bytes, value: float
+) -> None:
+    before = link.ap.config
+    link.send(link.client.param_request_read_encode(SYSID, 1, name, -1))
+    unchanged = _params(link)[name.decode()].param_value
+    link.send(link.client.param_set_encode(SYSID, 1, name, value, 9))
+    assert _params(link)[name.decode()].param_value == unchanged
+    assert link.ap.config == before
+
+
+def test_heartbeats_count_by_system_id_not_type(link: Link) -> None:
+    agent: Any = mavlink2.MAVLink(None, srcSystem=245, srcComponent=191)
+    link.send(link.client.param_set_encode(SYSID, 1, b"SYSID_MYGCS", 245, 6))
+    link.send(link.client.param_set_encode(SYSID, 1, b"FS_GCS_TIMEOUT", 2, 9))
+    link.command(MAV.MAV_CMD_DO_SET_MODE, 1, 4)
+    link.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+
+    def beat(mav: Any, mav_type: int, now: float) -> None:
+        link.now = now
+        frame = mav.heartbeat_encode(mav_type, 8, 0, 0, 0).pack(mav)
+        msgs = mavlink2.MAVLink(None).parse_buffer(frame)
+        assert msgs is not None
+        link.endpoint.handle(link.channel, msgs, now)
+
+    beat(link.client, MAV.MAV_TYPE_GCS, 0.0)  # 255: not SYSID_MYGCS
+    link.ap.update(estimate(0.0, 0.0, 0.0), 3.0, 0.02)
+    assert link.ap.armed  # no GCS seen yet: no failsafe
+    beat(agent, MAV.MAV_TYPE_ONBOARD_CONTROLLER, 3.0)
+    beat(link.client, MAV.MAV_TYPE_GCS, 4.0)
+    beat(link.client, MAV.MAV_TYPE_GCS, 5.0)
+    link.ap.update(estimate(0.0, 0.0, 0.0), 4.9, 0.02)
+    assert link.ap.armed
+    link.ap.update(estimate(0.0, 0.0, 0.0), 5.1, 0.02)
+    assert not link.ap.armed  # on the ground, the failsafe disarms
+    assert "GCS Failsafe" in [t.text for t in link.ap.take_status_texts()]
+
+
+def test_force_values_for_arming_and_disarming() -> None:
+    link = Link(ready=False)
+    try:
+        arm = MAV.MAV_CMD_COMPONENT_ARM_DISARM
+        assert link.command(arm, 1, 0).result == MAV.MAV_RESULT_FAILED
+        assert link.command(arm, 1, 2989).result == MAV.MAV_RESULT_ACCEPTED
+        assert link.command(arm, 0, 21196).result == MAV.MAV_RESULT_ACCEPTED
+        assert link.command(arm, 1, 21196).result == MAV.MAV_RESULT_ACCEPTED
+    finally:
+        link.close()
+
+
+def test_forced_disarm_in_flight_needs_21196(link: Link) -> None:
+    arm = MAV.MAV_CMD_COMPONENT_ARM_DISARM
+    link.command(MAV.MAV_CMD_DO_SET_MODE, 1, 4)
+    link.command(arm, 1)
+    takeoff = link.command(MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 5)
+    assert takeoff.result == MAV.MAV_RESULT_ACCEPTED
+    assert link.command(arm, 0).result == MAV.MAV_RESULT_FAILED
+    assert link.command(arm, 0, 2989).result == MAV.MAV_RESULT_FAILED
+    assert link.ap.armed
+    assert link.command(arm, 0, 21196).result == MAV.MAV_RESULT_ACCEPTED
+    assert not link.ap.armed
+
+
+def test_gps_global_origin_and_home_are_where_the_ekf_put_them() -> None:
+    # The EKF's origin is where the estimate first stood with a position, 3 m
+    # east and 4 m north of the start point; home is set at arming, 2 m east and
+    # 4 m north of that.
+    link = Link(start_enu_m=(3.0, 4.0, 0.0))
+    try:
+        link.endpoint.send_telemetry(snapshot(0.0))
+        msgs = link.received()
+        origins = [m for m in msgs if m.get_type() == "GPS_GLOBAL_ORIGIN"]
+        assert len(origins) == 1  # announced once the origin is set
+        expected = enu_to_geodetic(ORIGIN, 3.0, 4.0, 0.0)
+        assert origins[0].latitude == round(expected.lat_deg * 1e7)
+        assert origins[0].longitude == round(expected.lon_deg * 1e7)
+        assert origins[0].altitude == round(expected.alt_m * 1000.0)
+        lp = next(m for m in msgs if m.get_type() == "LOCAL_POSITION_NED")
+        assert (lp.x, lp.y, lp.z) == pytest.approx((0.0, 0.0, 0.0))
+        link.endpoint.send_telemetry(snapshot(0.5))
+        assert "GPS_GLOBAL_ORIGIN" not in {m.get_type() for m in link.received()}
+        ack = link.command(
+            MAV.MAV_CMD_REQUEST_MESSAGE, MAV.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN
+        )
+        assert ack.result == MAV.MAV_RESULT_ACCEPTED
+        link.endpoint.send_telemetry(snapshot(0.6))
+        again = [m for m in link.received() if m.get_type() == "GPS_GLOBAL_ORIGIN"]
+        assert [m.latitude for m in again] == [origins[0].latitude]
+
+        link.ap.update(estimate(5.0, 8.0, 0.0), 1.0, 0.02)
+        link.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        link.endpoint.send_telemetry(snapshot(1.0))
+        latest = {m.get_type(): m for m in link.received()}
+        home = latest["HOME_POSITION"]
+        assert (home.x, home.y, home.z) == pytest.approx((4.0, 2.0, 0.0))
+        at_home = enu_to_geodetic(ORIGIN, 5.0, 8.0, 0.0)
+        assert home.latitude == round(at_home.lat_deg * 1e7)
+        assert home.longitude == round(at_home.lon_deg * 1e7)
+        lp = latest["LOCAL_POSITION_NED"]
+        assert (lp.x, lp.y, lp.z) == pytest.approx((home.x, home.y, home.z))
+    finally:
+        link.close()
+
+
+def test_no_origin_before_the_ekf_has_one() -> None:
+    link = Link(ready=False)
+    try:
+        link.command(MAV.MAV_CMD_REQUEST_MESSAGE, MAV.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN)
+        link.endpoint.send_telemetry(snapshot(0.0))
+        assert "GPS_GLOBAL_ORIGIN" not in {m.get_type() for m in link.received()}
+    finally:
+        link.close()
+
+
+def test_battery_messages_follow_the_reading(link: Link) -> None:
+    low = VehicleSnapshot(
+        now_s=0.0,
+        boot_s=0.0,
+        throttle=0.5,
+        battery=BatteryReading(10.74, 0.5, 0.25, 1650.0),
+    )
+    link.endpoint.send_telemetry(low)
+    msgs = {m.get_type(): m for m in link.received()}
+    assert msgs["SYS_STATUS"].battery_remaining == 25
+    assert msgs["SYS_STATUS"].voltage_battery == 10_740
+    assert msgs["BATTERY_STATUS"].battery_remaining == 25
+    assert msgs["BATTERY_STATUS"].voltages[0] == 10_740
