@@ -17,6 +17,7 @@ from typing import Any
 
 import zenoh
 
+from groundstation.mission.registry import VehicleRegistry
 from groundstation.protocol import (
     Command,
     CommandReply,
@@ -65,6 +66,29 @@ class CommandError(RuntimeError):
     """A command could not be delivered or got no valid reply."""
 
 
+def state_key_checker(keys: Keys) -> Callable[[str, VehicleState], str | None]:
+    """``key_of`` of the state inbox: the vehicle id of the key, if the state's
+    own ``vehicle_id`` is that id, else None (the state is rejected as
+    ``mismatched_key``)."""
+
+    def key_of(key: str, message: VehicleState) -> str | None:
+        vehicle_id = keys.vehicle_id_of(key)
+        return vehicle_id if vehicle_id == message.vehicle_id else None
+
+    return key_of
+
+
+def reply_mismatch(command: Command, reply: CommandReply) -> str | None:
+    """Why ``reply`` does not answer ``command`` (another vehicle, another
+    command), or None when it does. A reply whose ``kind`` is None (the agent
+    could not read the command) answers any command."""
+    if reply.vehicle_id != command.vehicle_id:
+        return f"reply from vehicle {reply.vehicle_id!r}"
+    if reply.kind is not None and reply.kind != command.kind:
+        return f"reply to {reply.kind!r}, not {command.kind!r}"
+    return None
+
+
 class GroundstationBus:
     """Zenoh I/O of one ground station serving one namespace."""
 
@@ -85,8 +109,10 @@ class GroundstationBus:
         )
         self._event_listeners: list[Callable[[Event], None]] = []
         self.states: LatestByKey[VehicleState] = LatestByKey(
-            VehicleState, clock=clock, key_of=self._state_key
+            VehicleState, clock=clock, key_of=state_key_checker(self.keys)
         )
+        self.registry = VehicleRegistry(clock=clock)
+        """Who claims each vehicle id, and each vehicle's last command result."""
         self.events_rejected = 0
         self._publishers: dict[str, Any] = {}
         self._subscribers = [
@@ -100,12 +126,10 @@ class GroundstationBus:
 
     # -- callbacks (Zenoh threads: decode, store, return) ------------------
 
-    def _state_key(self, key: str, message: VehicleState) -> str | None:
-        vehicle_id = self.keys.vehicle_id_of(key)
-        return vehicle_id if vehicle_id == message.vehicle_id else None
-
     def _on_state(self, sample: Any) -> None:
-        self.states.offer(str(sample.key_expr), sample.payload.to_bytes())
+        state = self.states.offer(str(sample.key_expr), sample.payload.to_bytes())
+        if state is not None:
+            self.registry.observe(state)
 
     def _on_event(self, sample: Any) -> None:
         try:
@@ -190,22 +214,35 @@ class GroundstationBus:
     def send_command(self, command: Command, timeout_s: float = 2.0) -> CommandReply:
         """Query the agent's command queryable and return its validated reply.
 
+        A reply that does not answer this command (from another vehicle id, to
+        another command) is logged and skipped; the first one that does is
+        returned.
+
         Raises:
-            CommandError: no reply within ``timeout_s`` or an invalid reply.
+            CommandError: no valid reply within ``timeout_s``; the message says
+                what came instead, if anything.
         """
         key = self.keys.cmd(command.vehicle_id)
         replies = self._session.get(key, payload=encode(command), timeout=timeout_s)
+        problems: list[str] = []
         for reply in replies:
             if reply.ok is None:
-                raise CommandError(f"{command.vehicle_id}: error reply {reply.err}")
+                problems.append(f"error reply {reply.err}")
+                continue
             try:
-                return decode(reply.ok.payload.to_bytes(), CommandReply)
+                answer = decode(reply.ok.payload.to_bytes(), CommandReply)
             except DecodeError as exc:
-                raise CommandError(
-                    f"{command.vehicle_id}: invalid reply: {exc}"
-                ) from None
+                problems.append(f"invalid reply: {exc}")
+                continue
+            mismatch = reply_mismatch(command, answer)
+            if mismatch is None:
+                return answer
+            _log.warning("ignored a reply on %s to %s: %s", key, command.kind, mismatch)
+            problems.append(mismatch)
+        what = "; ".join(problems) if problems else "no reply"
         raise CommandError(
-            f"{command.vehicle_id}: no reply to {command.kind} within {timeout_s:.1f} s"
+            f"{command.vehicle_id}: no valid reply to {command.kind} within "
+            f"{timeout_s:.1f} s ({what})"
         )
 
     def close(self) -> None:

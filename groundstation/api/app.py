@@ -18,6 +18,8 @@ from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from groundstation.api.schemas import (
+    CommandResultOut,
+    ConflictOut,
     Health,
     MissionOut,
     MissionRequest,
@@ -31,6 +33,7 @@ from groundstation.api.schemas import (
 )
 from groundstation.bus import CommandError
 from groundstation.mission.control import Mission, MissionError
+from groundstation.mission.registry import CommandResult, IdentityConflict
 from groundstation.mission.scenarios import get_scenario, scenario_names
 from groundstation.protocol import Command, CommandKind, MissionPhase
 from groundstation.protocol.keys import validate_vehicle_id
@@ -55,6 +58,27 @@ def _mission_out(mission: Mission) -> MissionOut:
         heights_m=mission.heights_m,
         reason=mission.reason,
         mouse_id=mission.mouse_id,
+    )
+
+
+def _conflict_out(conflict: IdentityConflict, now_s: float) -> ConflictOut:
+    return ConflictOut(
+        vehicle_id=conflict.vehicle_id,
+        kind=conflict.kind,
+        instance_ids=list(conflict.instance_ids),
+        age_s=max(0.0, now_s - conflict.since_s),
+    )
+
+
+def _command_out(result: CommandResult | None, now_s: float) -> CommandResultOut | None:
+    if result is None:
+        return None
+    return CommandResultOut(
+        kind=result.kind,
+        accepted=result.accepted,
+        reason=result.reason,
+        mode=result.mode,
+        age_s=max(0.0, now_s - result.at_s),
     )
 
 
@@ -114,12 +138,16 @@ def create_app(service: GroundstationService, api_token: str) -> FastAPI:
     @app.get("/api/v1/health", response_model=Health)
     def health() -> Health:
         mission = service.control.current()
+        registry = service.bus.registry
+        now = registry.now_s()
+        conflicts = registry.conflicts(now)
         return Health(
             status="ok" if service.running else "starting",
             planner_running=service.running,
             vehicles_alive=len(service.bus.alive_vehicles()),
             mission_phase=mission.phase if mission else MissionPhase.IDLE,
             uptime_s=time.time() - service.started_wall_s,
+            conflicts=[_conflict_out(c, now) for _, c in sorted(conflicts.items())],
         )
 
     @app.get("/api/v1/vehicles", response_model=list[VehicleOut])
@@ -127,10 +155,14 @@ def create_app(service: GroundstationService, api_token: str) -> FastAPI:
         alive = set(service.bus.alive_vehicles())
         states = service.bus.latest_states()
         now = time.monotonic()
+        registry = service.bus.registry
+        registry_now = registry.now_s()
+        conflicts = registry.conflicts(registry_now)
         out = []
         for vehicle_id in sorted(alive | set(states)):
             entry = states.get(vehicle_id)
             s = entry.message if entry else None
+            conflict = conflicts.get(vehicle_id)
             out.append(
                 VehicleOut(
                     vehicle_id=vehicle_id,
@@ -142,8 +174,17 @@ def create_app(service: GroundstationService, api_token: str) -> FastAPI:
                     position_m=s.position_m if s else None,
                     velocity_mps=s.velocity_mps if s else None,
                     battery_fraction=s.battery_fraction if s else None,
+                    position_valid=s.position_valid if s else None,
                     setpoints_received=s.setpoints_received if s else None,
                     setpoints_rejected=s.setpoints_rejected if s else None,
+                    setpoints_not_current=s.setpoints_not_current if s else None,
+                    instance_id=(s.instance_id or None) if s else None,
+                    conflict=(
+                        _conflict_out(conflict, registry_now) if conflict else None
+                    ),
+                    last_command=_command_out(
+                        registry.last_command(vehicle_id), registry_now
+                    ),
                 )
             )
         return out
@@ -234,9 +275,11 @@ def create_app(service: GroundstationService, api_token: str) -> FastAPI:
         try:
             reply = service.bus.send_command(command)
         except CommandError as exc:
+            service.bus.registry.record_failure(vehicle_id, kind, str(exc))
             return VehicleCommandOut(
                 vehicle_id=vehicle_id, accepted=False, reason=str(exc), mode=None
             )
+        service.bus.registry.record_reply(vehicle_id, kind, reply)
         return VehicleCommandOut(
             vehicle_id=vehicle_id,
             accepted=reply.accepted,

@@ -7,7 +7,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from groundstation.protocol import CommandKind, FlightMode, MissionPhase
+from groundstation.protocol import CommandKind, Failsafe, FlightMode, MissionPhase
 
 
 class Problem(BaseModel):
@@ -19,12 +19,36 @@ class Problem(BaseModel):
     detail: str = ""
 
 
+class ConflictOut(BaseModel):
+    """Several agent processes claim one vehicle id: it is not flown."""
+
+    vehicle_id: str
+    kind: str = Field(description="duplicate_id")
+    instance_ids: list[str] = Field(
+        description="The claiming agent instances, oldest first."
+    )
+    age_s: float = Field(description="Seconds since the conflict was seen first.")
+
+
+class CommandResultOut(BaseModel):
+    """The last command sent to a vehicle and how it went."""
+
+    kind: CommandKind
+    accepted: bool
+    reason: str = Field(description="The agent's refusal text or the delivery error.")
+    mode: FlightMode | None
+    age_s: float
+
+
 class Health(BaseModel):
     status: str
     planner_running: bool
     vehicles_alive: int
     mission_phase: MissionPhase
     uptime_s: float
+    conflicts: list[ConflictOut] = Field(
+        default_factory=list, description="Vehicle ids claimed by several agents."
+    )
 
 
 class VehicleOut(BaseModel):
@@ -32,13 +56,20 @@ class VehicleOut(BaseModel):
     alive: bool
     state_age_s: float | None
     mode: FlightMode | None
-    failsafe: str | None
+    failsafe: Failsafe | None
     armed: bool | None
     position_m: tuple[float, float, float] | None
     velocity_mps: tuple[float, float, float] | None
     battery_fraction: float | None
+    position_valid: bool | None = None
     setpoints_received: int | None
     setpoints_rejected: int | None
+    setpoints_not_current: int | None = None
+    instance_id: str | None = Field(
+        default=None, description="The agent process behind the latest state."
+    )
+    conflict: ConflictOut | None = None
+    last_command: CommandResultOut | None = None
 
 
 class ScenarioOut(BaseModel):

@@ -22,17 +22,20 @@ import numpy as np
 from groundstation import metrics
 from groundstation.mission.control import MissionControl, PlannerFactory
 from groundstation.mission.control import default_planner_factory as _default
+from groundstation.mission.registry import VehicleRegistry
 from groundstation.mission.scenarios import get_scenario
 from groundstation.protocol import (
     Command,
     CommandReply,
     Event,
     FlightMode,
+    Geofence,
     Keys,
     Message,
     MissionPhase,
     Setpoint,
     VehicleState,
+    World,
 )
 from groundstation.protocol.inbox import Received
 from vehicle_agent.agent import VehicleAgent
@@ -73,6 +76,12 @@ class _Link:
     def planner_lost_since_s(self) -> float | None:
         return None
 
+    def mission_geofence(self) -> Geofence | None:
+        return self.bus.geofence
+
+    def other_instances(self) -> frozenset[str]:
+        return frozenset()
+
     def publish_state(self, state: VehicleState) -> None:
         self.bus.states[self.vehicle_id] = Received(state, self.bus.clock.now_s)
 
@@ -86,10 +95,13 @@ class _Bus:
     def __init__(self, clock: _VirtualClock) -> None:
         self.keys = Keys()
         self.clock = clock
+        self.registry = VehicleRegistry(clock=lambda: clock.now_s)
         self.agents: dict[str, VehicleAgent] = {}
         self.links: dict[str, _Link] = {}
         self.states: dict[str, Received[VehicleState]] = {}
         self.event_log: list[Event] = []
+        self.geofence: Geofence | None = None
+        """The fence of the latest World mission control put."""
 
     def alive_vehicles(self) -> list[str]:
         return sorted(self.agents)
@@ -98,6 +110,8 @@ class _Bus:
         return dict(self.states)
 
     def put(self, key: str, message: Message) -> None:
+        if isinstance(message, World):
+            self.geofence = message.geofence
         if isinstance(message, Setpoint):
             link = self.links.get(message.vehicle_id)
             if link is not None:

@@ -11,6 +11,7 @@ setpoints, the planner stats and the plan.
 import concurrent.futures
 import dataclasses
 import logging
+import math
 import threading
 import time
 import uuid
@@ -21,7 +22,10 @@ from typing import Any, Literal, Protocol
 import numpy as np
 
 from groundstation.mission.budget import SampleBudget
+from groundstation.mission.commands import CommandDispatcher
+from groundstation.mission.geofence import mission_geofence, widened
 from groundstation.mission.recorder import MissionRecorder
+from groundstation.mission.registry import VehicleRegistry
 from groundstation.mission.scenarios import (
     MissionScenario,
     get_scenario,
@@ -36,6 +40,7 @@ from groundstation.protocol import (
     CommandReply,
     Event,
     FlightMode,
+    Geofence,
     Keys,
     Message,
     MissionPhase,
@@ -59,6 +64,8 @@ class MissionBus(Protocol):
     """What mission control needs of the network (``GroundstationBus`` or a fake)."""
 
     keys: Keys
+    registry: VehicleRegistry
+    """Identity conflicts and command results per vehicle (fed by the bus)."""
 
     def alive_vehicles(self) -> list[str]: ...
 
@@ -106,6 +113,12 @@ class Mission:
     """Why the mission ended early (empty for a normal stop)."""
     mouse_id: str | None = None
     """Cat and mouse: the vehicle flown by the flee law, not by the planner."""
+    geofence: Geofence | None = None
+    """The fence published with the World; it only widens during the mission."""
+    start_extent_m: float = 0.0
+    """The farthest a mission vehicle stood from the origin at the start [m]."""
+    left_out: tuple[str, ...] = ()
+    """Mission vehicles not flown now: another agent process claims their id."""
 
     @property
     def planned(self) -> list[str]:
@@ -187,7 +200,9 @@ class MissionControl:
                 max_workers=8, thread_name_prefix="mission-cmd"
             )
         )
-        self._pending: list[concurrent.futures.Future[CommandReply]] = []
+        self._commands = CommandDispatcher(
+            bus.send_command, bus.registry, self._pool, self._timeouts.command_s
+        )
         self._seq = 0
         self._tick = 0
         self._last_broadcast_s = -1.0e9
@@ -222,6 +237,7 @@ class MissionControl:
             chosen = sorted(set(vehicles))
         if not chosen:
             raise MissionError("no vehicle is alive in this namespace")
+        self._refuse_conflicts(chosen, now_s)
         scenario.check_vehicle_count(len(chosen))
         params = scenario.parse_parameters(parameters, len(chosen))
         with self._lock:
@@ -231,6 +247,15 @@ class MissionControl:
                     "stop it first"
                 )
             heights = scenario.heights_m(len(chosen))
+            states = self._bus.latest_states()
+            start_extent_m = max(
+                (
+                    math.hypot(*states[v].message.position_m[:2])
+                    for v in chosen
+                    if v in states
+                ),
+                default=0.0,
+            )
             mission = Mission(
                 mission_id=f"m-{uuid.uuid4().hex[:10]}",
                 scenario=scenario,
@@ -239,6 +264,7 @@ class MissionControl:
                 heights_m=dict(zip(chosen, heights, strict=True)),
                 phase_since_s=now_s,
                 mouse_id=chosen[-1] if scenario.has_mouse else None,
+                start_extent_m=start_extent_m,
             )
             self._mission = mission
             self._broadcast(mission)
@@ -251,6 +277,22 @@ class MissionControl:
             len(chosen),
         )
         return mission
+
+    def _refuse_conflicts(self, vehicles: list[str], now_s: float) -> None:
+        """Raise MissionError naming every vehicle claimed by several agents."""
+        conflicts = self._bus.registry.conflicts()
+        claimed = [conflicts[v] for v in vehicles if v in conflicts]
+        if claimed:
+            raise MissionError(
+                "duplicate vehicle id: "
+                + "; ".join(
+                    f"{c.vehicle_id} is claimed by {len(c.instance_ids)} agent "
+                    f"processes (instances {', '.join(c.instance_ids)})"
+                    for c in claimed
+                )
+                + ". Stop the extra agent process; the vehicle can fly once only "
+                "one instance has reported for a few seconds"
+            )
 
     def stop(self, now_s: float, reason: str = "") -> Mission:
         """Land every vehicle of the current mission.
@@ -323,6 +365,7 @@ class MissionControl:
             if mission is None:
                 return None
             states = self._bus.latest_states()
+            self._update_left_out(mission, now_s)
             report: TickReport | None = None
             phase = mission.phase
             if phase == MissionPhase.PREFLIGHT:
@@ -335,7 +378,7 @@ class MissionControl:
                 self._landing(mission, states, now_s)
             if report is not None:
                 self.last_report = report
-            self._reap_commands()
+            self._commands.reap()
             if now_s - self._last_broadcast_s >= 1.0:
                 self._broadcast(mission)
                 self._last_broadcast_s = now_s
@@ -373,9 +416,35 @@ class MissionControl:
 
     # -- phases -----------------------------------------------------------
 
+    def _update_left_out(self, mission: Mission, now_s: float) -> None:
+        conflicts = self._bus.registry.conflicts()
+        left_out = tuple(v for v in mission.vehicles if v in conflicts)
+        if left_out != mission.left_out:
+            if left_out:
+                _log.error(
+                    "mission %s: not flying %s: their ids are claimed by several "
+                    "agent processes",
+                    mission.mission_id,
+                    list(left_out),
+                )
+            else:
+                _log.warning(
+                    "mission %s: identity conflicts resolved: flying %s again",
+                    mission.mission_id,
+                    list(mission.left_out),
+                )
+            mission.left_out = left_out
+
     def _fresh(
-        self, states: dict[str, Received[VehicleState]], vehicle_id: str, now_s: float
+        self,
+        mission: Mission,
+        states: dict[str, Received[VehicleState]],
+        vehicle_id: str,
+        now_s: float,
     ) -> VehicleState | None:
+        """The vehicle's state if it is fresh and not left out of the mission."""
+        if vehicle_id in mission.left_out:
+            return None
         entry = states.get(vehicle_id)
         if (
             entry is None
@@ -389,7 +458,7 @@ class MissionControl:
     ) -> None:
         waiting = []
         for vehicle_id in mission.vehicles:
-            state = self._fresh(states, vehicle_id, now_s)
+            state = self._fresh(mission, states, vehicle_id, now_s)
             if state is None or state.mode not in _ON_GROUND | _FLYING:
                 waiting.append(vehicle_id)
         if not waiting:
@@ -402,14 +471,18 @@ class MissionControl:
                     mission.heights_m[vehicle_id],
                 )
         elif now_s - mission.phase_since_s > self._timeouts.preflight_s:
-            self._abort(mission, now_s, f"preflight failed: not ready {waiting}")
+            self._abort(
+                mission,
+                now_s,
+                f"preflight failed: not ready {waiting}{_conflict_note(mission)}",
+            )
 
     def _takeoff(
         self, mission: Mission, states: dict[str, Received[VehicleState]], now_s: float
     ) -> None:
         climbing = []
         for vehicle_id in mission.vehicles:
-            state = self._fresh(states, vehicle_id, now_s)
+            state = self._fresh(mission, states, vehicle_id, now_s)
             target = mission.heights_m[vehicle_id]
             if (
                 state is None
@@ -421,7 +494,11 @@ class MissionControl:
             self._enter(mission, MissionPhase.RUNNING, now_s)
             self.recorder.running(now_s)
         elif now_s - mission.phase_since_s > self._timeouts.takeoff_s:
-            self._abort(mission, now_s, f"take-off timed out: {climbing}")
+            self._abort(
+                mission,
+                now_s,
+                f"take-off timed out: {climbing}{_conflict_note(mission)}",
+            )
 
     def _landing(
         self, mission: Mission, states: dict[str, Received[VehicleState]], now_s: float
@@ -429,7 +506,7 @@ class MissionControl:
         airborne = [
             v
             for v in mission.vehicles
-            if (s := self._fresh(states, v, now_s)) is not None
+            if (s := self._fresh(mission, states, v, now_s)) is not None
             and s.mode not in _ON_GROUND | {FlightMode.CRASHED}
         ]
         timed_out = now_s - mission.phase_since_s > self._timeouts.landing_s
@@ -456,7 +533,7 @@ class MissionControl:
         ages_s: list[float] = []
         mouse_m: np.ndarray | None = None
         if mission.mouse_id is not None:
-            mouse = self._fresh(states, mission.mouse_id, now_s)
+            mouse = self._fresh(mission, states, mission.mouse_id, now_s)
             if mouse is None or mouse.mode not in _FLYING:
                 return None  # no mouse to chase: the cats hold after their ttl
             age_s = now_s - states[mission.mouse_id].received_monotonic_s
@@ -464,7 +541,7 @@ class MissionControl:
                 mouse.velocity_mps[:2]
             ) * (min(max(age_s, 0.0), 0.3) + self._latency_s)
         for vehicle_id in mission.planned:
-            state = self._fresh(states, vehicle_id, now_s)
+            state = self._fresh(mission, states, vehicle_id, now_s)
             if state is not None and state.mode in _FLYING:
                 members.append(vehicle_id)
                 vehicle_states.append(state)
@@ -632,30 +709,20 @@ class MissionControl:
             height_m=height_m,
             mission_id=mission.mission_id,
         )
-        self._pending.append(
-            self._pool.submit(self._bus.send_command, command, self._timeouts.command_s)
-        )
-
-    def _reap_commands(self) -> None:
-        still = []
-        for future in self._pending:
-            if not future.done():
-                still.append(future)
-                continue
-            exc = future.exception()
-            if exc is not None:
-                _log.warning("command failed: %s", exc)
-                continue
-            reply = future.result()
-            if not reply.accepted:
-                _log.warning(
-                    "%s refused %s: %s", reply.vehicle_id, reply.kind, reply.reason
-                )
-        self._pending = still
+        self._commands.submit(command)
 
     def _broadcast(self, mission: Mission) -> None:
         stamp = time.time()
         scenario = mission.scenario
+        mission.geofence = widened(
+            mission.geofence,
+            mission_geofence(
+                scenario,
+                mission.params,
+                list(mission.heights_m.values()),
+                mission.start_extent_m,
+            ),
+        )
         self._bus.put(
             self._keys.mission,
             MissionState(
@@ -679,6 +746,7 @@ class MissionControl:
                     for i, (lo, hi) in enumerate(scenario.obstacle_boxes_m())
                 ],
                 target_m=scenario.target_m,
+                geofence=mission.geofence,
                 mouse_id=mission.mouse_id,
             ),
         )
@@ -686,3 +754,9 @@ class MissionControl:
     def _next_seq(self) -> int:
         self._seq += 1
         return self._seq
+
+
+def _conflict_note(mission: Mission) -> str:
+    if not mission.left_out:
+        return ""
+    return f" (ids claimed by several agent processes: {list(mission.left_out)})"

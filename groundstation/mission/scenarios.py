@@ -131,6 +131,22 @@ class MissionScenario:
             for i in range(num_vehicles)
         ]
 
+    def extent_m(self, params: Any, num_vehicles: int) -> float:
+        """The farthest the scenario flies from the origin by design [m].
+
+        The largest of: the take-off layout, the cost's ring or arena distance d
+        (``radius_m`` of the holding pattern and of cat and mouse), the target and
+        the obstacles' corners (the drunken quadrotor).
+        """
+        points = [np.asarray(self.layout_m(num_vehicles), dtype=np.float64)]
+        if self.target_m is not None:
+            points.append(np.asarray([self.target_m], dtype=np.float64))
+        for x0, x1, y0, y1 in self.obstacles:
+            points.append(np.asarray([[x0, y0], [x0, y1], [x1, y0], [x1, y1]]))
+        corners = np.vstack(points)
+        extent = float(np.max(np.hypot(corners[:, 0], corners[:, 1])))
+        return max(extent, float(getattr(params, "radius_m", 0.0)))
+
     def obstacle_boxes_m(
         self,
     ) -> list[tuple[tuple[float, float, float], tuple[float, float, float]]]:

@@ -3,6 +3,7 @@
 import threading
 import time
 
+from groundstation.mission.registry import VehicleRegistry
 from groundstation.protocol import (
     Command,
     CommandKind,
@@ -27,6 +28,7 @@ class FakeBus:
         self.published: list[tuple[str, Message]] = []
         self.commands: list[Command] = []
         self.refuse: set[str] = set()
+        self.registry = VehicleRegistry(clock=clock.now_s)
         self._lock = threading.Lock()
 
     def alive_vehicles(self) -> list[str]:
