@@ -1,21 +1,37 @@
-"""``vehicle-agent``: run one simulated vehicle's agent, or a swarm of them.
+"""``vehicle-agent``: fly one vehicle (a MAVLink autopilot or a simulated one), or a
+simulated swarm.
 
+    vehicle-agent --id uav-01 --backend mavlink --mavlink tcp:127.0.0.1:5760 \
+        --origin 47.397742,8.545594,488 --connect tcp/127.0.0.1:7447
     vehicle-agent --id uav-01 --backend sim --connect tcp/127.0.0.1:7447
     vehicle-agent --swarm 10 --connect tcp/127.0.0.1:7447
 
 Flags override ``AGENT_*`` environment variables (``AgentSettings``). The process
-builds its world, opens one Zenoh session, declares each vehicle's endpoints and
-its liveliness token (the readiness signal), then runs the 50 Hz loop until SIGINT
-or SIGTERM, when it undeclares everything and closes the session.
+builds its backend (for MAVLink: connects, waits for the autopilot's heartbeat and
+checks its parameters, refusing to fly with a clear message when they do not
+allow it), opens one Zenoh session, declares each vehicle's endpoints and its
+liveliness token (the readiness signal), then runs the 50 Hz loop until SIGINT or
+SIGTERM. Then a flying vehicle lands first (``--on-exit land``, the default; a
+second signal exits at once), and the agent undeclares everything and closes the
+session.
+
+ArduCopter settings for the MAVLink backend (docs/mavlink.md):
+
+- ``SYSID_MYGCS`` (``MAV_GCS_SYSID`` from 4.7) = the agent's system id (245 unless
+  ``--mavlink-system-id``), with ``FS_GCS_ENABLE`` on: the autopilot then lands
+  when the agent's heartbeat stops;
+- ``GUID_OPTIONS`` bit 3 (8) for ``--mavlink-control attitude``, checked at start.
 """
 
 import argparse
 import logging
 import math
+import secrets
 import signal
 import sys
 import threading
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 from types import FrameType
 from typing import Any
 
@@ -23,10 +39,12 @@ from pydantic import ValidationError
 
 from groundstation.protocol import Keys
 from vehicle_agent.agent import AgentConfig, VehicleAgent
+from vehicle_agent.backends.base import VehicleBackend
 from vehicle_agent.clock import MonotonicClock
 from vehicle_agent.runner import AgentLoop
-from vehicle_agent.safety import FailsafeLimits
+from vehicle_agent.safety import FailsafeAction, FailsafeLimits
 from vehicle_agent.settings import AgentSettings
+from vehicle_agent.vehicle import ControlInterface
 
 _log = logging.getLogger("vehicle_agent")
 
@@ -41,6 +59,16 @@ def _enu_pair(text: str) -> tuple[float, float]:
     if not (math.isfinite(east) and math.isfinite(north)):
         raise argparse.ArgumentTypeError("start position must be finite")
     return east, north
+
+
+def _geodetic(text: str) -> tuple[float, float, float]:
+    try:
+        lat, lon, alt = (float(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected LAT,LON,ALT in degrees and metres, got {text!r}"
+        ) from None
+    return lat, lon, alt
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -143,6 +171,86 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         help="horizontal geofence around the origin [m] (100)",
     )
+    p.add_argument(
+        "--battery-low-action",
+        dest="battery_low_action",
+        choices=["rtl", "land"],
+        help="what a low battery does (rtl)",
+    )
+    p.add_argument(
+        "--on-exit",
+        dest="on_exit",
+        choices=["land", "hold"],
+        help="SIGTERM/SIGINT while flying: land first (default) or leave the "
+        "vehicle to its autopilot",
+    )
+    p.add_argument(
+        "--exit-landing-timeout-s",
+        dest="exit_landing_timeout_s",
+        type=float,
+        help="longest wait for that landing (60)",
+    )
+    sim = p.add_argument_group("sim backend")
+    sim.add_argument(
+        "--sim-control",
+        dest="sim_control",
+        choices=["attitude", "velocity"],
+        help="fly attitude commands (default) or velocity targets",
+    )
+    sim.add_argument(
+        "--battery-initial",
+        dest="battery_initial",
+        type=float,
+        help="battery charge at start, 0..1 (1)",
+    )
+    sim.add_argument(
+        "--start-height-m",
+        dest="start_height_m",
+        type=float,
+        help="start hovering at this height (0: on the ground)",
+    )
+    mav = p.add_argument_group("mavlink backend")
+    mav.add_argument(
+        "--mavlink",
+        metavar="CONNECTION",
+        help="pymavlink connection string: tcp:HOST:PORT, udpin:HOST:PORT, "
+        "udpout:HOST:PORT or a serial device",
+    )
+    mav.add_argument(
+        "--mavlink-baud", dest="mavlink_baud", type=int, help="serial baud (115200)"
+    )
+    mav.add_argument(
+        "--mavlink-control",
+        dest="mavlink_control",
+        choices=["velocity", "attitude"],
+        help="GUIDED velocity targets (default) or the agent's PID as attitude "
+        "targets (needs GUID_OPTIONS bit 3)",
+    )
+    mav.add_argument(
+        "--mavlink-target-system",
+        dest="mavlink_target_system",
+        type=int,
+        help="the autopilot's system id (default: from its first heartbeat)",
+    )
+    mav.add_argument(
+        "--mavlink-system-id",
+        dest="mavlink_system_id",
+        type=int,
+        help="the agent's own system id (245); set SYSID_MYGCS to it",
+    )
+    mav.add_argument(
+        "--mavlink-wait-s",
+        dest="mavlink_wait_s",
+        type=float,
+        help="wait this long for the autopilot at start (10)",
+    )
+    mav.add_argument(
+        "--origin",
+        type=_geodetic,
+        metavar="LAT,LON,ALT",
+        help="the mission's WGS84 origin: the vehicle's place in the mission frame "
+        "comes from its EKF origin",
+    )
     p.add_argument("--log-level", dest="log_level", help="logging level (INFO)")
     return p
 
@@ -159,12 +267,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         level=settings.log_level.upper(),
         format="%(asctime)s %(levelname)s %(name)s: %(message)s",
     )
-    if settings.backend == "mavlink":
-        parser.exit(
-            2,
-            "vehicle-agent: the mavlink backend is not available yet (issue 4); "
-            "use --backend sim\n",
-        )
     return run(settings)
 
 
@@ -173,37 +275,109 @@ def failsafe_limits(settings: AgentSettings) -> FailsafeLimits:
     return FailsafeLimits(
         idle_hover_s=settings.idle_hover_s,
         geofence_radius_m=settings.geofence_radius_m,
+        battery_low_action=FailsafeAction.RETURN_TO_LAUNCH
+        if settings.battery_low_action == "rtl"
+        else FailsafeAction.LAND,
     )
+
+
+class _Backends:
+    """The vehicles of the process: a simulated world, or one autopilot."""
+
+    def __init__(self, settings: AgentSettings, ids: list[str]) -> None:
+        self.steppers: list[Callable[[float], None]] = []
+        self.backends: list[VehicleBackend] = []
+        self._closers: list[Callable[[], None]] = []
+        if settings.backend == "mavlink":
+            self._mavlink(settings)
+        else:
+            self._sim(settings, ids)
+
+    def _sim(self, settings: AgentSettings, ids: list[str]) -> None:
+        # Imported here: the simulator (and numba) load only for the sim backend.
+        from vehicle_agent.backends.sim import SimWorld
+
+        world = SimWorld(
+            settings.starts(),
+            [math.radians(settings.yaw_deg)] * len(ids),
+            seed=settings.seed,
+            vehicle_ids=ids,
+            process_noise=settings.process_noise,
+            time_scale=settings.time_scale,
+            realistic=settings.sim_world == "realistic",
+            battery_initial=settings.battery_initial,
+            start_heights_m=[settings.start_height_m] * len(ids),
+        )
+        world.advance(0.0)
+        interface = ControlInterface(settings.sim_control)
+        self.backends = [world.backend(i, interface) for i in range(len(ids))]
+        self.steppers = [world.advance]
+
+    def _mavlink(self, settings: AgentSettings) -> None:
+        from vehicle_agent.backends.mavlink import LinkConfig, MavlinkBackend
+
+        assert settings.mavlink is not None
+        origin = settings.origin
+        start = settings.start_enu[0] if settings.start_enu else (0.0, 0.0)
+        backend = MavlinkBackend(
+            LinkConfig(
+                url=settings.mavlink,
+                baud=settings.mavlink_baud,
+                system_id=settings.mavlink_system_id,
+                target_system=settings.mavlink_target_system,
+            ),
+            ControlInterface(settings.mavlink_control),
+            mission_origin_deg=None if origin is None else (origin[0], origin[1]),
+            origin_enu_m=start,
+        )
+        self._closers.append(backend.close)
+        if not backend.start(settings.mavlink_wait_s):
+            _log.warning(
+                "no autopilot heartbeat on %s within %.0f s: running on, reconnecting",
+                settings.mavlink,
+                settings.mavlink_wait_s,
+            )
+        else:
+            refusal = backend.check_configuration(settings.mavlink_system_id)
+            if refusal is not None:
+                backend.close()
+                raise _Refused(refusal)
+        self.backends = [backend]
+
+    def close(self) -> None:
+        for close in self._closers:
+            close()
+
+
+class _Refused(RuntimeError):
+    """The vehicle cannot be flown as configured (the message says why)."""
 
 
 def run(settings: AgentSettings) -> int:
     """Run the agents of ``settings`` until SIGINT or SIGTERM."""
-    # Imported here: the simulator (and numba) load only for the sim backend.
-    from vehicle_agent.backends.sim import SimWorld
     from vehicle_agent.bus import AgentBus, open_session
 
     clock = MonotonicClock()
     ids = settings.vehicle_ids()
-    starts = settings.starts()
-    world = SimWorld(
-        starts,
-        [math.radians(settings.yaw_deg)] * len(ids),
-        seed=settings.seed,
-        vehicle_ids=ids,
-        process_noise=settings.process_noise,
-        time_scale=settings.time_scale,
-        realistic=settings.sim_world == "realistic",
-    )
-    world.advance(0.0)
+    try:
+        vehicles = _Backends(settings, ids)
+    except _Refused as exc:
+        _log.error("refusing to fly: %s", exc)
+        return 2
     limits = failsafe_limits(settings)
     config = AgentConfig(
         rate_hz=settings.rate_hz,
         state_rate_hz=min(settings.state_rate_hz, settings.rate_hz),
     )
     stop = threading.Event()
+    urgent = threading.Event()
 
     def _stop(signum: int, frame: FrameType | None) -> None:
-        _log.info("signal %d: stopping", signum)
+        if stop.is_set():
+            _log.warning("signal %d again: exiting now", signum)
+            urgent.set()
+        else:
+            _log.info("signal %d: stopping", signum)
         stop.set()
 
     signal.signal(signal.SIGINT, _stop)
@@ -211,41 +385,96 @@ def run(settings: AgentSettings) -> int:
 
     session: Any = open_session(settings.endpoints())
     buses: list[AgentBus] = []
+    agents: list[VehicleAgent] = []
     try:
         keys = Keys(settings.namespace)
-        agents = []
-        for index, vehicle_id in enumerate(ids):
-            bus = AgentBus(session, keys, vehicle_id, clock)
+        for vehicle_id, backend in zip(ids, vehicles.backends, strict=True):
+            instance_id = secrets.token_hex(4)
+            bus = AgentBus(session, keys, vehicle_id, clock, instance_id)
             buses.append(bus)
             agents.append(
                 VehicleAgent(
                     vehicle_id,
-                    world.backend(index),
+                    backend,
                     bus,
                     clock,
                     limits=limits,
                     config=config,
+                    instance_id=instance_id,
                 )
             )
         loop = AgentLoop(
-            agents, clock, rate_hz=settings.rate_hz, steppers=[world.advance]
+            agents, clock, rate_hz=settings.rate_hz, steppers=vehicles.steppers
         )
         loop.run_once()  # every agent has a reading before it takes commands
+        if settings.backend == "sim":
+            _wait_for_positions(loop, vehicles.backends, settings.rate_hz)
         for bus, agent in zip(buses, agents, strict=True):
             bus.start(agent.handle_command_payload)
         _log.info(
-            "%d agent(s) running (%s), sim backend, %s Hz",
+            "%d agent(s) running (%s), %s backend, %s Hz",
             len(agents),
             ", ".join(ids),
+            settings.backend,
             settings.rate_hz,
         )
         loop.run(stop)
+        if settings.on_exit == "land" and not urgent.is_set():
+            _land_before_exit(loop, agents, urgent, settings.exit_landing_timeout_s)
     finally:
+        for agent in agents:
+            agent.close()
         for bus in buses:
             bus.close()
         session.close()
+        vehicles.close()
         _log.info("stopped")
     return 0
+
+
+def _wait_for_positions(
+    loop: AgentLoop, backends: list[VehicleBackend], rate_hz: float
+) -> None:
+    """Tick until every simulated vehicle has its first GPS fix (a fraction of a
+    second), so that a take-off right after the token does not fail pre-arm."""
+    deadline_s = time.monotonic() + 5.0
+    while time.monotonic() < deadline_s:
+        if all(backend.read().position_valid for backend in backends):
+            return
+        loop.run_once()
+        time.sleep(1.0 / rate_hz)
+    _log.warning("no position fix within 5 s: take-offs will be refused until one")
+
+
+def _land_before_exit(
+    loop: AgentLoop,
+    agents: list[VehicleAgent],
+    urgent: threading.Event,
+    timeout_s: float,
+) -> None:
+    """Land every flying vehicle, ticking on, until all are down (or time is up)."""
+    flying = [agent for agent in agents if agent.airborne]
+    if not flying:
+        return
+    _log.warning(
+        "landing %s before exiting (a second signal exits now)",
+        ", ".join(a.vehicle_id for a in flying),
+    )
+    for agent in flying:
+        agent.land_for_exit()
+    done = threading.Event()
+    deadline_s = time.monotonic() + timeout_s
+
+    def check(period_s: float) -> None:
+        del period_s
+        if urgent.is_set() or not any(a.airborne for a in agents):
+            done.set()
+        elif time.monotonic() > deadline_s:
+            _log.error("not landed within %.0f s: exiting anyway", timeout_s)
+            done.set()
+
+    loop.add_stepper(check)
+    loop.run(done)
 
 
 if __name__ == "__main__":

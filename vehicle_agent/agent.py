@@ -1,28 +1,38 @@
 """VehicleAgent: one vehicle's loop, from the planner's setpoints to its backend.
 
 Each ``tick`` (50 Hz) reads the backend, takes the newest setpoint from the link
-and validates it against the flight limits, runs the failsafe decisions
-(``safety.decide``), moves the flight mode, runs the velocity-height PID and sends
-the attitude command, then publishes the vehicle's state (at ``state_rate_hz``) and
-any events. Modes::
+and checks it against the flight limits and for currency, runs the failsafe
+decisions (``safety.decide``), moves the flight mode, computes the command for the
+backend's control interface (an attitude command from the velocity-height PID, or
+a velocity target whose climb rate comes from the height loop) and sends it, then
+publishes the vehicle's state (at ``state_rate_hz``) and any events. Modes::
 
     DISARMED ─ARM→ LANDED ─TAKEOFF→ TAKEOFF → HOVER → TRACKING ⇄ HOLD
                                                    ↘     ↓     ↙
-                                                     LANDING → LANDED (disarmed)
+                                     RETURNING →  LANDING → LANDED (disarmed)
     KILL: → DISARMED from anywhere (motors off).
 
-Operator commands arrive on Zenoh's threads through ``handle_command_payload``;
-the agent's state is guarded by one lock that ``tick`` and the command handler take
-for microseconds, so a reply never waits for a tick. Events raised by a command are
-queued and published by the next tick, never from a Zenoh callback.
+A backend with an autopilot of its own (MAVLink) flies the take-off, the landing
+and the return itself: the agent starts them with the autopilot's commands, sends
+no targets while the autopilot flies them, and follows what the autopilot reports
+(a landing it started by its own failsafe, a disarm). The first reading decides
+where the agent starts: next to a vehicle already flying it attaches in HOLD and
+never cuts its motors.
+
+Operator commands arrive on the bus's command thread through
+``handle_command_payload``; the agent's state is guarded by one lock that ``tick``
+and the command handler take for microseconds. A command that needs the
+autopilot's acknowledgement waits for it outside the lock, so the loop keeps
+ticking meanwhile. Events are queued and published by the next tick.
 
 The agent talks to the network only through an ``AgentLink`` (``bus.AgentBus`` or a
 fake) and to the vehicle only through a ``VehicleBackend``; time comes from an
-injected ``Clock``. It does not import zenoh or the simulator.
+injected ``Clock``. It does not import zenoh, pymavlink or the simulator.
 """
 
 import logging
 import math
+import secrets
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -43,25 +53,40 @@ from groundstation.protocol import (
     encode,
 )
 from groundstation.protocol.inbox import Received
+from groundstation.protocol.messages import Geofence
 from vehicle_agent import safety
-from vehicle_agent.backends.base import VehicleBackend
+from vehicle_agent.backends.base import CommandResult, VehicleBackend
 from vehicle_agent.clock import Clock
 from vehicle_agent.control import (
     ControlTarget,
     PidGains,
     VelocityHeightPid,
+    climb_rate_for_height,
     position_hold_velocity,
     wrap_angle_rad,
 )
-from vehicle_agent.safety import FailsafeAction, FailsafeLimits, SafetyState
-from vehicle_agent.vehicle import MOTORS_OFF, AttitudeCommand, VehicleReading
+from vehicle_agent.currency import SetpointGate
+from vehicle_agent.maneuvers import ManeuverRunner
+from vehicle_agent.safety import FailsafeAction, FailsafeLimits, Fence, SafetyState
+from vehicle_agent.vehicle import (
+    MOTORS_OFF,
+    AttitudeCommand,
+    ControlCommand,
+    ControlInterface,
+    VehicleReading,
+    VelocityCommand,
+)
 
 _log = logging.getLogger(__name__)
 
 ON_GROUND = frozenset({FlightMode.DISARMED, FlightMode.LANDED, FlightMode.CRASHED})
 FLYING = frozenset({FlightMode.HOVER, FlightMode.TRACKING, FlightMode.HOLD})
 """Modes in which the planner's failsafes (stale, link, planner, fence) apply."""
-AIRBORNE = FLYING | {FlightMode.TAKEOFF, FlightMode.LANDING}
+AIRBORNE = FLYING | {FlightMode.TAKEOFF, FlightMode.LANDING, FlightMode.RETURNING}
+_AUTOPILOT_MANOEUVRES = frozenset(
+    {FlightMode.TAKEOFF, FlightMode.LANDING, FlightMode.RETURNING}
+)
+"""Modes that an autopilot flies by itself once the agent started them."""
 
 
 class AgentLink(Protocol):
@@ -77,6 +102,14 @@ class AgentLink(Protocol):
 
     def planner_lost_since_s(self) -> float | None:
         """When the planner's liveliness went away; None while present or unseen."""
+        ...
+
+    def mission_geofence(self) -> Geofence | None:
+        """The fence of the mission's World; None before one arrived."""
+        ...
+
+    def other_instances(self) -> frozenset[str]:
+        """Instance ids of other agents seen recently publishing this vehicle."""
         ...
 
     def publish_state(self, state: VehicleState) -> None: ...
@@ -108,6 +141,8 @@ class AgentConfig:
     """Landing: below this height with the reference at the ground is touchdown."""
     rejection_event_interval_s: float = 1.0
     """At most one SETPOINT_REJECTED event per this interval [s]."""
+    home_reached_m: float = 0.5
+    """Returning without an autopilot: this close to home, land [m]."""
 
     def __post_init__(self) -> None:
         if not self.rate_hz > 0.0:
@@ -117,6 +152,18 @@ class AgentConfig:
         for name in ("takeoff_climb_mps", "landing_descent_mps", "max_climb_mps"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be > 0")
+
+
+@dataclass(frozen=True)
+class _Pending:
+    """A command that needs the autopilot: the blocking call, then its outcome
+    (run under the agent's lock)."""
+
+    call: Callable[[], CommandResult]
+    done: Callable[[CommandResult], tuple[bool, str]]
+
+
+_Outcome = tuple[bool, str] | _Pending
 
 
 class VehicleAgent:
@@ -132,33 +179,46 @@ class VehicleAgent:
         gains: PidGains | None = None,
         limits: FailsafeLimits | None = None,
         config: AgentConfig | None = None,
+        instance_id: str | None = None,
     ) -> None:
         self.vehicle_id = vehicle_id
+        self.instance_id = instance_id if instance_id else secrets.token_hex(4)
         self._backend = backend
+        self._autopilot = backend.autopilot
+        self._interface = backend.interface
         self._link = link
         self._clock = clock
         self.limits = limits if limits is not None else FailsafeLimits()
         self.config = config if config is not None else AgentConfig()
         self._pid = VelocityHeightPid(gains)
         self._lock = threading.Lock()
+        self._maneuvers = ManeuverRunner(vehicle_id)
 
         self._mode = FlightMode.DISARMED
         self._armed = False
+        self._attached = False
+        self._command_busy = False
+        self._autopilot_flies = False
+        """The autopilot flies the current take-off, landing or return itself."""
         self._safety = SafetyState()
-        self._reported_failsafe: Failsafe | None = None
         self._reading: VehicleReading | None = None
         self._last_tick_s: float | None = None
         self._ticks = 0
+        self._fault = False
+        self._brake = False
 
         self._setpoint: Setpoint | None = None
         self._setpoint_s: float | None = None
         self._last_entry: Received[Setpoint] | None = None
+        self._gate = SetpointGate(self.limits.max_clock_skew_s)
         self._setpoints_received = 0
         self._setpoints_rejected = 0
+        self._setpoints_not_current = 0
         self._last_rejection_event_s = -math.inf
 
         self._flying_since_s = 0.0
         self._hold_enu_m = (0.0, 0.0)
+        self._home_enu_m: tuple[float, float] | None = None
         self._height_goal_m = 0.0
         self._height_ref_m = 0.0
         self._yaw_ref_rad = 0.0
@@ -190,20 +250,40 @@ class VehicleAgent:
             return self._safety.primary
 
     @property
+    def active_failsafes(self) -> frozenset[Failsafe]:
+        with self._lock:
+            return self._safety.active
+
+    @property
     def setpoints_received(self) -> int:
         with self._lock:
             return self._setpoints_received
 
     @property
     def setpoints_rejected(self) -> int:
-        """Codec rejections plus flight-limit rejections."""
+        """Codec rejections plus flight-limit and currency rejections."""
         with self._lock:
             return self._setpoints_rejected + self._link.setpoint_decode_rejections()
+
+    @property
+    def setpoints_not_current(self) -> int:
+        with self._lock:
+            return self._setpoints_not_current
+
+    @property
+    def airborne(self) -> bool:
+        """The agent believes the vehicle is off the ground."""
+        with self._lock:
+            return self._mode in AIRBORNE
 
     # --------------------------------------------------------------------- loop
 
     def tick(self) -> None:
-        """One control step: read, decide, command, publish."""
+        """One control step: read, decide, command, publish.
+
+        Never raises: a failing step is logged, holds the vehicle (never keeping the
+        last command) and raises the agent-fault failsafe for the next tick.
+        """
         with self._lock:
             now_s = self._clock.monotonic_s()
             nominal_dt_s = 1.0 / self.config.rate_hz
@@ -212,25 +292,115 @@ class VehicleAgent:
             else:
                 dt_s = min(max(now_s - self._last_tick_s, 0.0), 5.0 * nominal_dt_s)
             self._last_tick_s = now_s
-            reading = self._backend.read()
-            self._reading = reading
-            self._poll_setpoint(now_s)
-            self._automatic_transitions(reading, now_s)
-            decision = safety.decide(
-                self._safety, self._safety_inputs(now_s), self.limits
-            )
-            self._set_safety(decision.state)
-            self._apply(decision, reading, now_s)
-            command = self._control(reading, dt_s)
+            try:
+                command = self._step(now_s, dt_s)
+            except Exception:
+                _log.exception("%s: tick failed: holding", self.vehicle_id)
+                self._fault = True
+                command = self._safe_command()
             publish_state = self._ticks % self._state_every == 0
             self._ticks += 1
-            state = self._vehicle_state(reading) if publish_state else None
+            state = None
+            if publish_state and self._reading is not None:
+                state = self._vehicle_state(self._reading)
             events, self._pending_events = self._pending_events, []
-        self._backend.send(command)
+        try:
+            self._backend.send(command)
+        except Exception:
+            _log.exception("%s: sending to the vehicle failed", self.vehicle_id)
+            with self._lock:
+                self._fault = True
         for event in events:
             self._link.publish_event(event)
         if state is not None:
             self._link.publish_state(state)
+
+    def land_for_exit(self) -> None:
+        """Land a flying vehicle because the agent process is stopping."""
+        with self._lock:
+            reading = self._reading
+            mode = self._mode
+            if (
+                reading is not None
+                and mode in AIRBORNE
+                and mode is not FlightMode.LANDING
+            ):
+                self._begin_landing(reading, "agent stopping: landing first")
+
+    def close(self) -> None:
+        """Stop the manoeuvre worker (after what it was doing)."""
+        self._maneuvers.close()
+
+    def _step(self, now_s: float, dt_s: float) -> ControlCommand | None:
+        reading = self._backend.read()
+        self._reading = reading
+        if not self._attached:
+            if not reading.link_ok:
+                return None
+            self._attach(reading, now_s)
+        self._poll_setpoint(now_s)
+        self._report_maneuvers()
+        self._follow_autopilot(reading, now_s)
+        self._automatic_transitions(reading, now_s)
+        fault, self._fault = self._fault, False
+        decision = safety.decide(
+            self._safety, self._safety_inputs(now_s, reading, fault), self.limits
+        )
+        self._set_safety(decision.state)
+        self._apply(decision, reading, now_s)
+        return self._control(reading, dt_s)
+
+    def _safe_command(self) -> ControlCommand | None:
+        """What a failed tick sends: a hover, never the last command."""
+        reading = self._reading
+        airborne = self._mode in AIRBORNE or (
+            reading is not None and not reading.on_ground
+        )
+        if self._autopilot is not None:
+            if not airborne or self._autopilot_flies:
+                return None
+            return VelocityCommand((0.0, 0.0, 0.0))
+        if not airborne or not self._armed:
+            return MOTORS_OFF
+        if self._interface is ControlInterface.VELOCITY:
+            return VelocityCommand((0.0, 0.0, 0.0))
+        return AttitudeCommand(
+            pitch_rad=0.0,
+            roll_rad=0.0,
+            throttle=self._pid.gains.hover_throttle,
+            yaw_rate_rad_s=0.0,
+        )
+
+    def _attach(self, reading: VehicleReading, now_s: float) -> None:
+        """Take the vehicle as the first reading finds it."""
+        self._attached = True
+        self._height_ref_m = reading.height_m
+        self._yaw_ref_rad = reading.yaw_enu_rad
+        position = reading.position_enu_m
+        self._hold_enu_m = (position[0], position[1])
+        in_air = not reading.on_ground and reading.armed is not False
+        if not in_air:
+            self._armed = bool(reading.armed)
+            if reading.armed:
+                self._set_mode(FlightMode.LANDED, "attached: armed on the ground")
+            return
+        self._armed = True
+        self._home_enu_m = self._home_enu_m or (position[0], position[1])
+        if reading.autopilot_mode == "LAND":
+            self._autopilot_flies = True
+            self._set_mode(FlightMode.LANDING, "attached: the autopilot is landing")
+        elif reading.autopilot_mode == "RTL":
+            self._autopilot_flies = True
+            self._set_mode(FlightMode.RETURNING, "attached: the autopilot returns")
+        else:
+            self._flying_since_s = now_s
+            self._height_goal_m = max(reading.height_m, self.limits.min_height_m)
+            self._set_mode(FlightMode.HOLD, "attached to a vehicle in flight")
+        _log.warning(
+            "%s: attached to a vehicle in flight at %.1f m",
+            self.vehicle_id,
+            reading.height_m,
+        )
 
     def _poll_setpoint(self, now_s: float) -> None:
         entry = self._link.latest_setpoint()
@@ -238,6 +408,11 @@ class VehicleAgent:
             return
         self._last_entry = entry
         reason = safety.setpoint_rejection(entry.message, self.vehicle_id, self.limits)
+        if reason is None:
+            reason = self._gate.refusal(entry.message, self._clock.wall_s())
+            if reason is not None:
+                self._setpoints_not_current += 1
+                reason = f"not current: {reason}"
         if reason is not None:
             self._setpoints_rejected += 1
             if (
@@ -264,9 +439,23 @@ class VehicleAgent:
             return None
         return self._setpoint_s
 
-    def _safety_inputs(self, now_s: float) -> safety.SafetyInputs:
-        reading = self._reading
-        position = reading.position_enu_m if reading is not None else (0.0, 0.0, 0.0)
+    def _position_valid(self, reading: VehicleReading) -> bool:
+        return (
+            reading.position_valid
+            and all(math.isfinite(x) for x in reading.position_enu_m)
+            and reading.age_s <= self.limits.position_stale_s
+        )
+
+    def _fence(self) -> Fence:
+        fence = Fence.local(self.limits)
+        mission = self._link.mission_geofence()
+        if mission is None:
+            return fence
+        return fence.stricter(mission.radius_m, mission.floor_m, mission.ceiling_m)
+
+    def _safety_inputs(
+        self, now_s: float, reading: VehicleReading, fault: bool
+    ) -> safety.SafetyInputs:
         return safety.SafetyInputs(
             now_s=now_s,
             flying=self._mode in FLYING,
@@ -274,7 +463,14 @@ class VehicleAgent:
             last_setpoint_s=self._fresh_setpoint_s(),
             setpoint_ttl_s=self._setpoint.ttl_s if self._setpoint is not None else 0.5,
             planner_lost_since_s=self._link.planner_lost_since_s(),
-            position_enu_m=position,
+            position_enu_m=reading.position_enu_m,
+            airborne=self._mode in AIRBORNE,
+            position_valid=self._position_valid(reading),
+            battery_fraction=reading.battery_fraction,
+            fence=self._fence(),
+            autopilot_link_ok=reading.link_ok,
+            agent_fault=fault,
+            duplicate_id=bool(self._link.other_instances()),
         )
 
     def _is_fresh(self, now_s: float) -> bool:
@@ -284,42 +480,118 @@ class VehicleAgent:
         ttl_s = min(self._setpoint.ttl_s, self.limits.max_setpoint_ttl_s)
         return now_s - arrival_s <= ttl_s
 
+    def _report_maneuvers(self) -> None:
+        for label, result in self._maneuvers.take_results():
+            word = "accepted" if result.accepted else "refused"
+            _log.log(
+                logging.INFO if result.accepted else logging.WARNING,
+                "%s: autopilot %s %s: %s",
+                self.vehicle_id,
+                label,
+                word,
+                result.reason,
+            )
+            self._queue_event(
+                EventKind.COMMAND_RESULT, detail=f"{label} {word}: {result.reason}"
+            )
+            if not result.accepted and self._mode in (
+                FlightMode.LANDING,
+                FlightMode.RETURNING,
+            ):
+                # The autopilot would not: fly the descent with our own targets.
+                self._autopilot_flies = False
+                if self._reading is not None:
+                    self._start_landing(self._reading, f"{label} refused: landing")
+
+    def _follow_autopilot(self, reading: VehicleReading, now_s: float) -> None:
+        """Follow what the autopilot decided by itself (its failsafes, a disarm)."""
+        if self._autopilot is None or not reading.link_ok or self._command_busy:
+            return
+        mode = self._mode
+        if reading.armed is False:
+            self._armed = False
+            self._autopilot_flies = False
+            if mode in (FlightMode.LANDING, FlightMode.RETURNING):
+                self._set_mode(FlightMode.LANDED, "touchdown, disarmed")
+            elif mode in FLYING or mode is FlightMode.TAKEOFF:
+                self._set_mode(
+                    FlightMode.LANDED if reading.on_ground else FlightMode.DISARMED,
+                    "disarmed by the autopilot",
+                )
+            return
+        if reading.armed is not True:
+            return
+        self._armed = True
+        if mode in ON_GROUND and not reading.on_ground:
+            self._attach(reading, now_s)
+        elif mode in FLYING or mode is FlightMode.TAKEOFF:
+            if reading.autopilot_mode == "LAND":
+                self._autopilot_flies = True
+                self._set_mode(FlightMode.LANDING, "the autopilot is landing")
+            elif reading.autopilot_mode == "RTL":
+                self._autopilot_flies = True
+                self._set_mode(FlightMode.RETURNING, "the autopilot is returning")
+
     def _automatic_transitions(self, reading: VehicleReading, now_s: float) -> None:
         if self._mode is FlightMode.TAKEOFF:
             reached = abs(reading.height_m - self._height_goal_m)
             ramp_done = self._height_ref_m == self._height_goal_m
             if ramp_done and reached <= self.config.takeoff_tolerance_m:
                 self._flying_since_s = now_s
+                self._autopilot_flies = False
                 self._set_mode(FlightMode.HOVER, "take-off complete")
-        elif self._mode is FlightMode.LANDING:
+        elif self._mode is FlightMode.LANDING and self._autopilot is None:
             at_ground = self._height_ref_m <= self.config.touchdown_height_m
             if at_ground and (
                 reading.on_ground or reading.height_m <= self.config.touchdown_height_m
             ):
                 self._armed = False
                 self._set_mode(FlightMode.LANDED, "touchdown, disarmed")
+        elif (
+            self._mode is FlightMode.RETURNING
+            and not self._autopilot_flies
+            and self._home_enu_m is not None
+        ):
+            position = reading.position_enu_m
+            away_m = math.dist(position[:2], self._home_enu_m)
+            if away_m <= self.config.home_reached_m:
+                self._start_landing(reading, "home reached")
 
     def _apply(
         self, decision: safety.SafetyDecision, reading: VehicleReading, now_s: float
     ) -> None:
         mode = self._mode
         action = decision.action
+        if self._brake and action is not FailsafeAction.BRAKE:
+            self._brake = False
+            self._hold_enu_m = (reading.position_enu_m[0], reading.position_enu_m[1])
         if action is FailsafeAction.LAND:
             if mode in AIRBORNE and mode is not FlightMode.LANDING:
-                self._start_landing(reading, f"failsafe {decision.failsafe}")
+                self._begin_landing(reading, f"failsafe {decision.failsafe}")
+            return
+        if action is FailsafeAction.RETURN_TO_LAUNCH:
+            if mode in FLYING:
+                self._begin_return(reading, f"failsafe {decision.failsafe}")
             return
         if mode not in FLYING:
             return
-        if action is FailsafeAction.RETURN:
+        if action is FailsafeAction.BRAKE:
+            self._brake = True
+            if mode is not FlightMode.HOLD:
+                self._height_goal_m = max(reading.height_m, self.limits.min_height_m)
+                self._set_mode(FlightMode.HOLD, "position invalid: braking")
+        elif action is FailsafeAction.RETURN:
             if mode is not FlightMode.HOLD or Failsafe.GEOFENCE in decision.entered:
                 inside = safety.inside_geofence_point(
-                    reading.position_enu_m, self.limits
+                    reading.position_enu_m, self.limits, self._fence()
                 )
                 self._start_hold(inside[:2], inside[2], "geofence: returning inside")
         elif action is FailsafeAction.HOLD:
             if mode is FlightMode.TRACKING:
                 self._start_hold(
-                    reading.position_enu_m[:2], self._height_goal_m, "setpoint stale"
+                    reading.position_enu_m[:2],
+                    self._height_goal_m,
+                    f"{decision.failsafe}: holding",
                 )
         elif (
             mode in (FlightMode.HOVER, FlightMode.HOLD)
@@ -335,33 +607,101 @@ class VehicleAgent:
         self._height_goal_m = max(height_m, self.limits.min_height_m)
         self._set_mode(FlightMode.HOLD, why)
 
-    def _start_landing(self, reading: VehicleReading, why: str) -> None:
+    def _begin_landing(self, reading: VehicleReading, why: str) -> None:
+        """Land: the autopilot's landing if there is one, else our own descent."""
+        autopilot = self._autopilot
+        if autopilot is None or not reading.link_ok:
+            self._start_landing(reading, why)
+            return
         self._operator_hold = False
+        self._autopilot_flies = True
+        self._set_mode(FlightMode.LANDING, why)
+        self._maneuvers.start("land", autopilot.land)
+
+    def _begin_return(self, reading: VehicleReading, why: str) -> None:
+        """Return to launch: the autopilot's RTL if there is one, else fly home."""
+        autopilot = self._autopilot
+        self._operator_hold = False
+        if autopilot is not None and reading.link_ok:
+            self._autopilot_flies = True
+            self._set_mode(FlightMode.RETURNING, why)
+            self._maneuvers.start("return to launch", autopilot.return_to_launch)
+            return
+        if self._home_enu_m is None:
+            self._start_landing(reading, f"{why}: no home known, landing here")
+            return
+        self._height_goal_m = max(self._height_goal_m, self.limits.min_height_m)
+        self._set_mode(FlightMode.RETURNING, why)
+
+    def _start_landing(self, reading: VehicleReading, why: str) -> None:
+        """Our own descent, over the point where it began."""
+        self._operator_hold = False
+        self._autopilot_flies = False
         self._hold_enu_m = (reading.position_enu_m[0], reading.position_enu_m[1])
         self._height_ref_m = min(self._height_ref_m, reading.height_m)
         self._height_goal_m = -1.0
         self._set_mode(FlightMode.LANDING, why)
 
-    def _control(self, reading: VehicleReading, dt_s: float) -> AttitudeCommand:
+    def _control(self, reading: VehicleReading, dt_s: float) -> ControlCommand | None:
         mode = self._mode
-        if mode in ON_GROUND or not self._armed:
+        if self._autopilot is not None:
+            if (
+                reading.armed is not True
+                or mode in ON_GROUND
+                or (mode in _AUTOPILOT_MANOEUVRES and self._autopilot_flies)
+            ):
+                self._pid.reset()
+                self._height_ref_m = reading.height_m
+                return None
+        elif mode in ON_GROUND or not self._armed:
             self._pid.reset()
             self._height_ref_m = reading.height_m
             return MOTORS_OFF
+        position = (reading.position_enu_m[0], reading.position_enu_m[1])
         if mode is FlightMode.TRACKING and self._setpoint is not None:
             velocity = safety.fence_velocity(
-                self._setpoint.velocity_mps, reading.position_enu_m, self.limits
+                self._setpoint.velocity_mps,
+                reading.position_enu_m,
+                self.limits,
+                self._fence(),
             )
             self._height_goal_m = self._setpoint.height_m
             if self._setpoint.heading_rad is not None:
                 self._yaw_ref_rad = self._setpoint.heading_rad
             # Hovering where tracking stops, should the setpoints go stale.
-            self._hold_enu_m = (reading.position_enu_m[0], reading.position_enu_m[1])
+            self._hold_enu_m = position
+        elif self._brake:
+            velocity = (0.0, 0.0)
+        elif mode is FlightMode.RETURNING and self._home_enu_m is not None:
+            velocity = position_hold_velocity(
+                self._pid.gains, position, self._home_enu_m
+            )
         else:
-            position = (reading.position_enu_m[0], reading.position_enu_m[1])
             velocity = position_hold_velocity(
                 self._pid.gains, position, self._hold_enu_m
             )
+        climb_rate = self._step_height_ref(mode, reading, dt_s)
+        if self._interface is ControlInterface.VELOCITY:
+            climb = climb_rate_for_height(
+                self._pid.gains,
+                reading.height_m,
+                self._height_ref_m,
+                climb_rate,
+                self.config.max_climb_mps,
+            )
+            return VelocityCommand((velocity[0], velocity[1], climb), self._yaw_ref_rad)
+        target = ControlTarget(
+            velocity_enu_mps=velocity,
+            height_m=self._height_ref_m,
+            yaw_enu_rad=self._yaw_ref_rad,
+            climb_rate_mps=climb_rate,
+        )
+        return self._pid.step(reading, target, dt_s)
+
+    def _step_height_ref(
+        self, mode: FlightMode, reading: VehicleReading, dt_s: float
+    ) -> float:
+        """Move the reference height towards its goal; returns its rate [m/s]."""
         if mode is FlightMode.TAKEOFF:
             climb_limit_mps = self.config.takeoff_climb_mps
         elif mode is FlightMode.LANDING:
@@ -386,14 +726,7 @@ class VehicleAgent:
                 self._height_ref_m = lead_limit_m
         if mode is FlightMode.LANDING:
             self._height_ref_m = max(self._height_ref_m, -1.0)
-        climb_rate = step_m / dt_s if dt_s > 0.0 else 0.0
-        target = ControlTarget(
-            velocity_enu_mps=velocity,
-            height_m=self._height_ref_m,
-            yaw_enu_rad=self._yaw_ref_rad,
-            climb_rate_mps=climb_rate,
-        )
-        return self._pid.step(reading, target, dt_s)
+        return step_m / dt_s if dt_s > 0.0 else 0.0
 
     # ------------------------------------------------------------------ commands
 
@@ -412,14 +745,35 @@ class VehicleAgent:
         return encode(self.handle_command(command))
 
     def handle_command(self, command: Command) -> CommandReply:
-        """Execute an operator command; thread-safe, returns at once."""
+        """Execute an operator command; thread-safe.
+
+        Returns at once for a vehicle the agent flies itself; with an autopilot,
+        once the autopilot answered (the reply carries its result and reason).
+        """
         if command.vehicle_id != self.vehicle_id:
             return self._reply(
                 command.kind, False, f"command for {command.vehicle_id!r}"
             )
         with self._lock:
-            handler = self._HANDLERS[command.kind]
-            accepted, reason = handler(self, command)
+            if self._command_busy:
+                outcome: _Outcome = (False, "busy with the previous command")
+            elif not self._attached:
+                outcome = (False, "no link to the vehicle yet")
+            else:
+                outcome = self._HANDLERS[command.kind](self, command)
+                if isinstance(outcome, _Pending):
+                    self._command_busy = True
+        if isinstance(outcome, _Pending):
+            try:
+                result = outcome.call()
+            except Exception as exc:  # a backend bug answers, never escapes
+                _log.exception("%s: %s failed", self.vehicle_id, command.kind.value)
+                result = CommandResult(False, f"{type(exc).__name__}: {exc}")
+            with self._lock:
+                self._command_busy = False
+                accepted, reason = outcome.done(result)
+        else:
+            accepted, reason = outcome
         level = logging.INFO if accepted else logging.WARNING
         _log.log(
             level,
@@ -442,29 +796,66 @@ class VehicleAgent:
                 vehicle_id=self.vehicle_id,
                 kind=kind,
                 accepted=accepted,
-                reason=reason,
+                reason=reason[:1000],
                 mode=self._mode,
             )
 
     def _on_ground(self) -> bool:
         return self._mode in ON_GROUND
 
-    def _cmd_arm(self, command: Command) -> tuple[bool, str]:
+    def _preflight_refusal(self) -> str | None:
+        reading = self._reading
+        if reading is None:
+            return "no vehicle state yet"
+        return safety.preflight_refusal(
+            reading.position_enu_m,
+            self._position_valid(reading),
+            reading.battery_fraction,
+            self.limits,
+            fence=self._fence(),
+            duplicate_id=bool(self._link.other_instances()),
+        )
+
+    def _cmd_arm(self, command: Command) -> _Outcome:
         if not self._on_ground():
             return False, f"in flight (mode {self._mode.value})"
+        refusal = self._preflight_refusal()
+        if refusal is not None:
+            return False, f"pre-arm: {refusal}"
+        autopilot = self._autopilot
+        if autopilot is not None:
+
+            def armed(result: CommandResult) -> tuple[bool, str]:
+                if result.accepted:
+                    self._operator_reset()
+                    self._armed = True
+                    self._set_mode(FlightMode.LANDED, "armed by operator")
+                return result.accepted, result.reason
+
+            return _Pending(autopilot.arm, armed)
         self._operator_reset()
         self._armed = True
         self._set_mode(FlightMode.LANDED, "armed by operator")
         return True, "armed"
 
-    def _cmd_disarm(self, command: Command) -> tuple[bool, str]:
+    def _cmd_disarm(self, command: Command) -> _Outcome:
         if not self._on_ground():
             return False, "in flight: LAND first, or KILL to cut the motors"
+        autopilot = self._autopilot
+        if autopilot is not None:
+
+            def disarmed(result: CommandResult) -> tuple[bool, str]:
+                if result.accepted:
+                    self._armed = False
+                    self._set_mode(FlightMode.DISARMED, "disarmed by operator")
+                return result.accepted, result.reason
+
+            return _Pending(autopilot.disarm, disarmed)
         self._armed = False
         self._set_mode(FlightMode.DISARMED, "disarmed by operator")
         return True, "disarmed"
 
-    def _cmd_takeoff(self, command: Command) -> tuple[bool, str]:
+    def _cmd_takeoff(self, command: Command) -> _Outcome:
         if not self._on_ground():
             return False, f"not on the ground (mode {self._mode.value})"
         height_m = command.height_m
@@ -476,26 +867,82 @@ class VehicleAgent:
         reading = self._reading
         if reading is None:
             return False, "no vehicle state yet"
+        refusal = self._preflight_refusal()
+        if refusal is not None:
+            return False, f"pre-arm: {refusal}"
         self._operator_reset()
-        self._armed = True
         self._pid.reset()
         self._hold_enu_m = (reading.position_enu_m[0], reading.position_enu_m[1])
+        self._home_enu_m = self._hold_enu_m
         self._yaw_ref_rad = reading.yaw_enu_rad
-        self._height_ref_m = reading.height_m
         self._height_goal_m = height_m
-        self._set_mode(FlightMode.TAKEOFF, f"take-off to {height_m:.2f} m")
-        return True, f"taking off to {height_m:.2f} m"
+        why = f"take-off to {height_m:.2f} m"
+        autopilot = self._autopilot
+        if autopilot is None:
+            self._armed = True
+            self._height_ref_m = reading.height_m
+            self._set_mode(FlightMode.TAKEOFF, why)
+            return True, f"taking off to {height_m:.2f} m"
+        # The autopilot climbs by itself: no targets meanwhile.
+        self._height_ref_m = height_m
+        self._autopilot_flies = True
+        previous = self._mode
+        self._set_mode(FlightMode.TAKEOFF, why)
 
-    def _cmd_land(self, command: Command) -> tuple[bool, str]:
+        def climbing(result: CommandResult) -> tuple[bool, str]:
+            if result.accepted:
+                self._armed = True
+                return True, f"taking off to {height_m:.2f} m: {result.reason}"
+            self._autopilot_flies = False
+            if self._mode is FlightMode.TAKEOFF:
+                self._set_mode(previous, f"take-off refused: {result.reason}")
+            return False, result.reason
+
+        return _Pending(lambda: autopilot.takeoff(height_m), climbing)
+
+    def _cmd_land(self, command: Command) -> _Outcome:
         if self._on_ground():
             return True, "already on the ground"
         if self._mode is FlightMode.LANDING:
             return True, "already landing"
         assert self._reading is not None
-        self._start_landing(self._reading, "land by operator")
-        return True, "landing"
+        autopilot = self._autopilot
+        if autopilot is None:
+            self._start_landing(self._reading, "land by operator")
+            return True, "landing"
 
-    def _cmd_hold(self, command: Command) -> tuple[bool, str]:
+        def landing(result: CommandResult) -> tuple[bool, str]:
+            if result.accepted:
+                self._operator_hold = False
+                self._autopilot_flies = True
+                self._set_mode(FlightMode.LANDING, "land by operator")
+            return result.accepted, result.reason
+
+        return _Pending(autopilot.land, landing)
+
+    def _cmd_rtl(self, command: Command) -> _Outcome:
+        if self._on_ground():
+            return False, "on the ground"
+        if self._mode in (FlightMode.LANDING, FlightMode.RETURNING):
+            return True, f"already {self._mode.value}"
+        assert self._reading is not None
+        autopilot = self._autopilot
+        if autopilot is None:
+            if self._home_enu_m is None:
+                return False, "no launch point known"
+            self._begin_return(self._reading, "return by operator")
+            return True, "returning to launch"
+
+        def returning(result: CommandResult) -> tuple[bool, str]:
+            if result.accepted:
+                self._operator_hold = False
+                self._autopilot_flies = True
+                self._set_mode(FlightMode.RETURNING, "return by operator")
+            return result.accepted, result.reason
+
+        return _Pending(autopilot.return_to_launch, returning)
+
+    def _cmd_hold(self, command: Command) -> _Outcome:
         if self._on_ground():
             return False, "on the ground"
         if self._safety.latched is not None:
@@ -503,27 +950,55 @@ class VehicleAgent:
                 False,
                 f"failsafe {self._safety.latched.value} is landing the vehicle",
             )
-        assert self._reading is not None
+        reading = self._reading
+        assert reading is not None
+        autopilot = self._autopilot
+        if (
+            autopilot is not None
+            and self._mode in _AUTOPILOT_MANOEUVRES
+            and self._autopilot_flies
+        ):
+
+            def guided(result: CommandResult) -> tuple[bool, str]:
+                if not result.accepted:
+                    return False, result.reason
+                self._autopilot_flies = False
+                self._hold_here(reading)
+                return True, "holding; RESET resumes tracking"
+
+            return _Pending(autopilot.guided, guided)
+        self._hold_here(reading)
+        return True, "holding; RESET resumes tracking"
+
+    def _hold_here(self, reading: VehicleReading) -> None:
         self._operator_hold = True
-        self._hold_enu_m = (
-            self._reading.position_enu_m[0],
-            self._reading.position_enu_m[1],
-        )
-        if self._mode in (FlightMode.LANDING, FlightMode.TAKEOFF):
-            self._height_goal_m = max(self._reading.height_m, self.limits.min_height_m)
+        self._hold_enu_m = (reading.position_enu_m[0], reading.position_enu_m[1])
+        if self._mode in _AUTOPILOT_MANOEUVRES:
+            self._height_goal_m = max(reading.height_m, self.limits.min_height_m)
+            self._height_ref_m = reading.height_m
         if self._mode is FlightMode.TAKEOFF:
             self._flying_since_s = self._clock.monotonic_s()
         self._set_mode(FlightMode.HOLD, "hold by operator")
-        return True, "holding; RESET resumes tracking"
 
-    def _cmd_kill(self, command: Command) -> tuple[bool, str]:
-        self._armed = False
+    def _cmd_kill(self, command: Command) -> _Outcome:
         self._operator_hold = False
         self._set_safety(safety.latch(self._safety, Failsafe.EMERGENCY))
-        self._set_mode(FlightMode.DISARMED, "killed by operator")
-        return True, "motors off"
+        autopilot = self._autopilot
+        if autopilot is None:
+            self._armed = False
+            self._set_mode(FlightMode.DISARMED, "killed by operator")
+            return True, "motors off"
 
-    def _cmd_reset(self, command: Command) -> tuple[bool, str]:
+        def killed(result: CommandResult) -> tuple[bool, str]:
+            if result.accepted:
+                self._armed = False
+                self._autopilot_flies = False
+                self._set_mode(FlightMode.DISARMED, "killed by operator")
+            return result.accepted, result.reason
+
+        return _Pending(autopilot.kill, killed)
+
+    def _cmd_reset(self, command: Command) -> _Outcome:
         if self._on_ground():
             self._operator_reset()
             return True, "failsafes cleared"
@@ -535,12 +1010,13 @@ class VehicleAgent:
         return True, "nothing to reset"
 
     _HANDLERS: ClassVar[
-        dict[CommandKind, Callable[["VehicleAgent", Command], tuple[bool, str]]]
+        dict[CommandKind, Callable[["VehicleAgent", Command], _Outcome]]
     ] = {
         CommandKind.ARM: _cmd_arm,
         CommandKind.DISARM: _cmd_disarm,
         CommandKind.TAKEOFF: _cmd_takeoff,
         CommandKind.LAND: _cmd_land,
+        CommandKind.RTL: _cmd_rtl,
         CommandKind.HOLD: _cmd_hold,
         CommandKind.KILL: _cmd_kill,
         CommandKind.RESET: _cmd_reset,
@@ -606,6 +1082,7 @@ class VehicleAgent:
         ):
             _log.error("%s: non-finite vehicle state, not published", self.vehicle_id)
             return None
+        battery = reading.battery_fraction
         return VehicleState(
             seq=self._state_seq,
             stamp_s=self._clock.wall_s(),
@@ -616,12 +1093,18 @@ class VehicleAgent:
             armed=self._armed,
             mode=self._mode,
             failsafe=self._safety.primary,
+            battery_fraction=1.0
+            if battery is None or not math.isfinite(battery)
+            else min(max(battery, 0.0), 1.0),
             setpoints_received=self._setpoints_received,
             setpoints_rejected=self._setpoints_rejected
             + self._link.setpoint_decode_rejections(),
             target_height_m=None
             if self._mode in ON_GROUND
             else self._target_height_m(),
+            setpoints_not_current=self._setpoints_not_current,
+            position_valid=self._position_valid(reading),
+            instance_id=self.instance_id,
         )
 
     def _target_height_m(self) -> float:

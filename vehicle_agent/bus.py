@@ -8,22 +8,40 @@ Per vehicle (keys from ``groundstation.protocol.Keys``):
 - a liveliness token on ``alive(id)`` (declared last, so that it means "ready");
 - a liveliness subscriber, with history, on ``planner_alive``: tokens counted, and
   the time the last one went away kept for the planner-lost failsafe;
-- a queryable on ``cmd(id)`` that hands the payload to the agent's command handler
-  (which only takes the agent's lock for microseconds) and replies at once.
+- a subscriber on ``world``, keeping the mission's geofence (the agent applies the
+  stricter of it and its own);
+- a subscriber on its own ``state(id)``: a state from another agent instance (a
+  second process claiming the vehicle id) is remembered for a few seconds, and the
+  agent does not fly the vehicle meanwhile;
+- a queryable on ``cmd(id)``: the callback queues the query, and one command
+  thread per vehicle runs the agent's handler and replies. A command to a vehicle
+  with an autopilot waits for the autopilot's acknowledgement, which must not
+  happen on Zenoh's threads; commands run one at a time, in order.
 
 Several buses (``vehicle-agent --swarm N``) share one session from
 ``open_session``. Vehicle ids are validated once here with ``zenoh.KeyExpr``.
 """
 
 import logging
+import queue
 import threading
 from collections.abc import Callable
 from typing import Any
 
 import zenoh
 
-from groundstation.protocol import Event, Keys, Setpoint, VehicleState, encode
+from groundstation.protocol import (
+    DecodeError,
+    Event,
+    Keys,
+    Setpoint,
+    VehicleState,
+    World,
+    decode,
+    encode,
+)
 from groundstation.protocol.inbox import LatestByKey, Received
+from groundstation.protocol.messages import Geofence
 from groundstation.protocol.transport import ZenohEndpoints
 from vehicle_agent.clock import Clock
 
@@ -31,6 +49,11 @@ _log = logging.getLogger(__name__)
 
 CommandHandler = Callable[[bytes | None], bytes]
 """Command payload (None if the query had none) in, encoded CommandReply out."""
+
+DUPLICATE_MEMORY_S = 5.0
+"""A state from another instance of this vehicle id counts for this long [s]."""
+MAX_QUEUED_COMMANDS = 16
+"""Commands waiting for the command thread; more are answered with no reply."""
 
 
 def zenoh_config(endpoints: ZenohEndpoints) -> Any:
@@ -55,7 +78,14 @@ class AgentBus:
     Call ``start(handler)`` once the agent exists, ``close()`` to undeclare.
     """
 
-    def __init__(self, session: Any, keys: Keys, vehicle_id: str, clock: Clock) -> None:
+    def __init__(
+        self,
+        session: Any,
+        keys: Keys,
+        vehicle_id: str,
+        clock: Clock,
+        instance_id: str = "",
+    ) -> None:
         zenoh.KeyExpr(keys.state(vehicle_id))  # raises for an unusable id
         self.vehicle_id = vehicle_id
         self.keys = keys
@@ -69,6 +99,12 @@ class AgentBus:
         self._planner_tokens: set[str] = set()
         self._planner_seen = False
         self._planner_lost_since_s: float | None = None
+        self._instance_id = instance_id
+        self._world_lock = threading.Lock()
+        self._geofence: Geofence | None = None
+        self._others: dict[str, float] = {}
+        self._queries: queue.Queue[Any] = queue.Queue(MAX_QUEUED_COMMANDS)
+        self._command_thread: threading.Thread | None = None
         self._declared: list[Any] = []
         self._state_pub: Any = None
         self._event_pub: Any = None
@@ -92,6 +128,16 @@ class AgentBus:
                 self.keys.planner_alive, self._on_planner, history=True
             )
         )
+        self._declared.append(s.declare_subscriber(self.keys.world, self._on_world))
+        self._declared.append(
+            s.declare_subscriber(self.keys.state(self.vehicle_id), self._on_own_state)
+        )
+        self._command_thread = threading.Thread(
+            target=self._serve_commands,
+            name=f"{self.vehicle_id}-commands",
+            daemon=True,
+        )
+        self._command_thread.start()
         self._declared.append(
             s.declare_queryable(self.keys.cmd(self.vehicle_id), self._on_query)
         )
@@ -111,6 +157,7 @@ class AgentBus:
             except Exception as exc:  # a closing session may refuse; nothing to do
                 _log.debug("undeclare failed: %s", exc)
         self._declared.clear()
+        self._queries.put(None)
 
     # ---------------------------------------------------------------- callbacks
 
@@ -139,15 +186,52 @@ class AgentBus:
         except Exception:
             _log.exception("planner liveliness callback failed")
 
+    def _on_world(self, sample: Any) -> None:
+        try:
+            world = decode(sample.payload.to_bytes(), World)
+        except DecodeError as exc:
+            _log.warning("%s: world rejected: %s", self.vehicle_id, exc)
+            return
+        except Exception:
+            _log.exception("world callback failed")
+            return
+        with self._world_lock:
+            self._geofence = world.geofence
+
+    def _on_own_state(self, sample: Any) -> None:
+        try:
+            state = decode(sample.payload.to_bytes(), VehicleState)
+        except Exception:  # our own key: a bad payload is someone else's
+            return
+        if state.instance_id and state.instance_id != self._instance_id:
+            with self._world_lock:
+                first = state.instance_id not in self._others
+                self._others[state.instance_id] = self._clock.monotonic_s()
+            if first:
+                _log.error(
+                    "%s: another agent (instance %s) publishes this vehicle's state",
+                    self.vehicle_id,
+                    state.instance_id,
+                )
+
     def _on_query(self, query: Any) -> None:
         try:
-            payload = query.payload
-            raw = payload.to_bytes() if payload is not None else None
-            assert self._handler is not None
-            reply = self._handler(raw)
-            query.reply(query.key_expr, reply)
-        except Exception:
-            _log.exception("%s: command query failed", self.vehicle_id)
+            self._queries.put_nowait(query)
+        except queue.Full:
+            _log.warning("%s: command queue full: query dropped", self.vehicle_id)
+
+    def _serve_commands(self) -> None:
+        while (query := self._queries.get()) is not None:
+            try:
+                payload = query.payload
+                raw = payload.to_bytes() if payload is not None else None
+                assert self._handler is not None
+                reply = self._handler(raw)
+                query.reply(query.key_expr, reply)
+            except Exception:
+                _log.exception("%s: command query failed", self.vehicle_id)
+            finally:
+                del query  # dropping the query sends its final reply
 
     # ------------------------------------------------------------ AgentLink API
 
@@ -160,6 +244,21 @@ class AgentBus:
     def planner_lost_since_s(self) -> float | None:
         with self._planner_lock:
             return self._planner_lost_since_s
+
+    def mission_geofence(self) -> Geofence | None:
+        with self._world_lock:
+            return self._geofence
+
+    def other_instances(self) -> frozenset[str]:
+        now_s = self._clock.monotonic_s()
+        with self._world_lock:
+            for instance, seen_s in list(self._others.items()):
+                if now_s - seen_s > DUPLICATE_MEMORY_S:
+                    del self._others[instance]
+                    _log.warning(
+                        "%s: instance %s gone quiet", self.vehicle_id, instance
+                    )
+            return frozenset(self._others)
 
     def publish_state(self, state: VehicleState) -> None:
         self._put(self._state_pub, state)

@@ -78,6 +78,9 @@ class PidGains:
     """Hover and hold: target velocity per metre of position error [1/s]."""
     max_position_speed_mps: float = 2.0
     """Hover and hold: the position loop's speed limit [m/s]."""
+    height_velocity_p_per_s: float = 1.0
+    """Velocity interface: climb rate per metre of height error [1/s] (on top of
+    the reference height's own rate)."""
 
     def __post_init__(self) -> None:
         for name in (
@@ -165,6 +168,31 @@ def position_hold_velocity(
         scale = gains.max_position_speed_mps / speed
         ve, vn = ve * scale, vn * scale
     return ve, vn
+
+
+def climb_rate_for_height(
+    gains: PidGains,
+    height_m: float,
+    reference_m: float,
+    reference_rate_mps: float,
+    max_climb_mps: float,
+) -> float:
+    """The vertical speed that flies the reference height, for a velocity target.
+
+    Args:
+        gains: uses ``height_velocity_p_per_s``.
+        height_m: measured height [m].
+        reference_m: reference height [m].
+        reference_rate_mps: the reference's rate of change (feed-forward) [m/s].
+        max_climb_mps: the result is clamped to ±this [m/s].
+
+    Returns:
+        Up velocity [m/s]; 0 for non-finite inputs.
+    """
+    climb = _finite(reference_rate_mps) + gains.height_velocity_p_per_s * _finite(
+        reference_m - height_m
+    )
+    return _clamp(climb, -max_climb_mps, max_climb_mps)
 
 
 def step(

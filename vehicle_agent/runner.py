@@ -42,6 +42,10 @@ class AgentLoop:
         self._sleep = sleep
         self.overruns = 0
 
+    def add_stepper(self, stepper: Stepper) -> None:
+        """Call ``stepper`` too, after the others, from the next period on."""
+        self._steppers.append(stepper)
+
     def run_once(self) -> None:
         """One period's work, without waiting."""
         for agent in self._agents:

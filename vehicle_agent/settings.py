@@ -54,6 +54,38 @@ class AgentSettings(BaseSettings):
     """Hover after take-off without any setpoint for this long, then land [s]."""
     geofence_radius_m: float = Field(default=100.0, gt=2.0, le=10_000.0)
     """Horizontal geofence around the origin: outside it the vehicle returns [m]."""
+    battery_low_action: Literal["rtl", "land"] = "rtl"
+    """What a low battery does: return to launch and land there, or land."""
+    on_exit: Literal["land", "hold"] = "land"
+    """SIGTERM/SIGINT while flying: land first (default), or leave the vehicle to
+    its autopilot (its guided timeout stops it; its GCS failsafe lands it)."""
+    exit_landing_timeout_s: float = Field(default=60.0, gt=0.0, le=600.0)
+    """Longest wait for the landing before the process exits anyway [s]."""
+    sim_control: Literal["attitude", "velocity"] = "attitude"
+    """Sim backend: fly the agent's attitude commands (the paper's PID), or its
+    velocity targets through a stand-in velocity loop."""
+    battery_initial: float = Field(default=1.0, ge=0.0, le=1.0)
+    """Sim backend: the battery's charge at start (realistic world)."""
+    start_height_m: float = Field(default=0.0, ge=0.0, le=100.0)
+    """Sim backend: start hovering at this height (0: on the ground)."""
+    mavlink: str | None = None
+    """MAVLink backend: pymavlink connection string (``tcp:127.0.0.1:5760``,
+    ``udpin:0.0.0.0:14550``, ``/dev/ttyACM0``)."""
+    mavlink_baud: int = Field(default=115200, gt=0)
+    """MAVLink backend: serial baud rate."""
+    mavlink_control: Literal["velocity", "attitude"] = "velocity"
+    """MAVLink backend: GUIDED velocity targets, or attitude targets from the
+    agent's own PID (needs ``GUID_OPTIONS`` bit 3 on the autopilot)."""
+    mavlink_target_system: int | None = Field(default=None, ge=1, le=255)
+    """MAVLink backend: the autopilot's system id; default: its first heartbeat."""
+    mavlink_system_id: int = Field(default=245, ge=1, le=255)
+    """MAVLink backend: the agent's own system id (set ``SYSID_MYGCS`` to it)."""
+    mavlink_wait_s: float = Field(default=10.0, gt=0.0, le=600.0)
+    """MAVLink backend: wait this long for the autopilot at start [s]; the agent
+    runs on (reporting the link lost) if it does not answer."""
+    origin: tuple[float, float, float] | None = None
+    """The mission's WGS84 origin (latitude [deg], longitude [deg], altitude [m]):
+    with it, a MAVLink vehicle's place comes from its EKF origin."""
     log_level: str = "INFO"
 
     @field_validator("vehicle_id", "id_prefix")
@@ -69,6 +101,19 @@ class AgentSettings(BaseSettings):
 
     @model_validator(mode="after")
     def _starts(self) -> "AgentSettings":
+        if self.backend == "mavlink":
+            if not self.mavlink:
+                raise ValueError("--backend mavlink needs --mavlink CONNECTION")
+            if self.swarm is not None:
+                raise ValueError(
+                    "--swarm is for the sim backend: one agent per autopilot"
+                )
+        if self.origin is not None:
+            lat, lon, _ = self.origin
+            if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0) or not all(
+                math.isfinite(v) for v in self.origin
+            ):
+                raise ValueError(f"origin {self.origin} is not a WGS84 position")
         count = self.swarm if self.swarm is not None else 1
         if self.start_enu and len(self.start_enu) != count:
             raise ValueError(

@@ -86,6 +86,9 @@ class EventKind(enum.StrEnum):
     CRASHED = "crashed"
     BATTERY = "battery"
     LINK = "link"
+    COMMAND_RESULT = "command_result"
+    """What the flight controller answered to a manoeuvre the agent started by
+    itself (a failsafe's land or return): its result code and reason."""
 
 
 class CommandKind(enum.StrEnum):

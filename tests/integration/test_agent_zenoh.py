@@ -232,7 +232,7 @@ def test_agent_takes_off_tracks_holds_and_lands_over_zenoh(processes):
         router.close()
 
 
-def test_cli_help_and_mavlink_backend_not_available():
+def test_cli_help_and_mavlink_backend_needs_a_connection():
     import subprocess
 
     out = subprocess.run(
@@ -243,6 +243,7 @@ def test_cli_help_and_mavlink_backend_not_available():
     )
     assert out.returncode == 0
     assert "--swarm" in out.stdout
+    assert "--mavlink-control" in out.stdout
     out = subprocess.run(
         [sys.executable, "-m", "vehicle_agent", "--backend", "mavlink"],
         capture_output=True,
@@ -250,4 +251,4 @@ def test_cli_help_and_mavlink_backend_not_available():
         timeout=30,
     )
     assert out.returncode == 2
-    assert "not available yet" in out.stderr
+    assert "--backend mavlink needs --mavlink CONNECTION" in out.stderr

@@ -7,16 +7,34 @@ time). ``SimBackend`` is a ``VehicleBackend`` view onto one of its vehicles.
 
 The only module of the agent that imports ``simulator``; the conversion between the
 agent's ``AttitudeCommand`` and the simulator's (the same convention, different
-classes) happens here. When the simulator offers noisy sensors (``sensed``), the
-agent flies on them; until then on the truth.
+classes) happens here. The agent flies on the simulator's sensed state (noisy
+sensors and GPS in the realistic world), with its battery and position validity.
+
+Both control interfaces work: ``attitude`` hands the agent's attitude commands to
+the model; ``velocity`` stands in for a flight controller's velocity loop with a
+velocity-height PID of its own (the climb rate integrated into a reference
+height), so the agent's velocity path can be flown without an autopilot. A
+simulated vehicle has no autopilot modes: the agent arms, takes off and lands it
+itself (``autopilot`` is None).
 """
 
+import dataclasses
+import math
 import threading
 import zlib
 from collections.abc import Sequence
 
 import simulator
-from vehicle_agent.vehicle import AttitudeCommand, VehicleReading
+from vehicle_agent.backends.base import Autopilot
+from vehicle_agent.control import ControlTarget, VelocityHeightPid
+from vehicle_agent.vehicle import (
+    MOTORS_OFF,
+    AttitudeCommand,
+    ControlCommand,
+    ControlInterface,
+    VehicleReading,
+    VelocityCommand,
+)
 
 
 def vehicle_key(vehicle_id: str) -> int:
@@ -40,6 +58,9 @@ class SimWorld:
         time_scale: simulated seconds per loop second (1 is real time).
         realistic: the simulator's full world (wind, turbulence, noisy sensors
             with GPS, battery, collisions); False flies the ideal model.
+        battery_initial: the battery's charge at start, 0..1 (realistic world).
+        start_heights_m: each vehicle's start height [m]; above 0 it starts
+            hovering there (an agent restarted next to a flying vehicle).
     """
 
     def __init__(
@@ -53,6 +74,8 @@ class SimWorld:
         rate_hz: float = 200.0,
         time_scale: float = 1.0,
         realistic: bool = False,
+        battery_initial: float = 1.0,
+        start_heights_m: Sequence[float] = (),
     ) -> None:
         if not start_enu_m:
             raise ValueError("a world needs at least one vehicle")
@@ -62,6 +85,18 @@ class SimWorld:
             raise ValueError("one vehicle id per vehicle, or none")
         if not time_scale > 0.0:
             raise ValueError("time_scale must be > 0")
+        if not 0.0 <= battery_initial <= 1.0:
+            raise ValueError("battery_initial must be in [0, 1]")
+        if start_heights_m and len(start_heights_m) != len(start_enu_m):
+            raise ValueError("one start height per vehicle, or none")
+        config = simulator.SimConfig() if realistic else simulator.SimConfig.ideal()
+        if realistic:
+            config = dataclasses.replace(
+                config,
+                battery=dataclasses.replace(
+                    config.battery, initial_fraction=battery_initial
+                ),
+            )
         self.time_scale = time_scale
         self._lock = threading.Lock()
         self._swarm = simulator.PelicanSwarm(
@@ -71,12 +106,13 @@ class SimWorld:
             seed=seed,
             vehicle_keys=[vehicle_key(v) for v in vehicle_ids] if vehicle_ids else None,
             process_noise=process_noise,
-            config=simulator.SimConfig() if realistic else simulator.SimConfig.ideal(),
+            config=config,
         )
         for index, (east, north) in enumerate(start_enu_m):
             yaw = yaws_enu_rad[index] if yaws_enu_rad else 0.0
+            up = start_heights_m[index] if start_heights_m else 0.0
             self._swarm.reset_vehicle(
-                index, position_enu_m=(east, north, 0.0), yaw_enu_rad=yaw
+                index, position_enu_m=(east, north, up), yaw_enu_rad=yaw
             )
 
     @property
@@ -94,17 +130,17 @@ class SimWorld:
         with self._lock:
             self._swarm.step(loop_dt_s * self.time_scale)
 
-    def backend(self, index: int) -> "SimBackend":
-        """The backend of vehicle ``index``."""
+    def backend(
+        self, index: int, interface: ControlInterface = ControlInterface.ATTITUDE
+    ) -> "SimBackend":
+        """The backend of vehicle ``index``, taking ``interface``'s commands."""
         if not 0 <= index < self.num_vehicles:
             raise IndexError(f"no vehicle {index} in a world of {self.num_vehicles}")
-        return SimBackend(self, index)
+        return SimBackend(self, index, interface)
 
     def read(self, index: int) -> VehicleReading:
         with self._lock:
-            sensed = getattr(self._swarm, "sensed", None)
-            truth = self._swarm.truth(index)
-            source = sensed(index) if callable(sensed) else truth
+            source = self._swarm.sensed(index)
         position = source.position_enu_m
         velocity = source.velocity_enu_mps
         return VehicleReading(
@@ -117,7 +153,9 @@ class SimWorld:
             yaw_enu_rad=float(source.yaw_enu_rad),
             roll_rad=float(source.roll_rad),
             pitch_rad=float(source.pitch_rad),
-            on_ground=bool(truth.on_ground),
+            on_ground=bool(source.on_ground),
+            battery_fraction=float(source.battery_fraction),
+            position_valid=bool(source.position_valid),
         )
 
     def send(self, index: int, command: AttitudeCommand) -> None:
@@ -134,14 +172,68 @@ class SimWorld:
 
 
 class SimBackend:
-    """A ``VehicleBackend`` onto vehicle ``index`` of a ``SimWorld``."""
+    """A ``VehicleBackend`` onto vehicle ``index`` of a ``SimWorld``.
 
-    def __init__(self, world: SimWorld, index: int) -> None:
+    Args:
+        world: the simulated world.
+        index: the vehicle's index in it.
+        interface: the command ``send`` takes; with ``VELOCITY`` a
+            velocity-height PID of the backend's own flies the velocity targets.
+    """
+
+    def __init__(
+        self,
+        world: SimWorld,
+        index: int,
+        interface: ControlInterface = ControlInterface.ATTITUDE,
+    ) -> None:
         self.world = world
         self.index = index
+        self._interface = interface
+        self._velocity_loop = VelocityHeightPid()
+        self._height_ref_m: float | None = None
+        self._last_time_s: float | None = None
+
+    @property
+    def interface(self) -> ControlInterface:
+        return self._interface
+
+    @property
+    def autopilot(self) -> Autopilot | None:
+        return None
 
     def read(self) -> VehicleReading:
         return self.world.read(self.index)
 
-    def send(self, command: AttitudeCommand) -> None:
+    def send(self, command: ControlCommand | None) -> None:
+        if command is None:
+            return
+        if isinstance(command, VelocityCommand):
+            command = self._fly_velocity(command)
+        else:
+            self._height_ref_m = None
         self.world.send(self.index, command)
+
+    def _fly_velocity(self, command: VelocityCommand) -> AttitudeCommand:
+        """The stand-in autopilot's velocity loop: velocity target in, attitude out."""
+        reading = self.read()
+        now_s = self.world.time_s
+        dt_s = 0.0 if self._last_time_s is None else now_s - self._last_time_s
+        self._last_time_s = now_s
+        if reading.on_ground and command.velocity_enu_mps[2] <= 0.0:
+            self._height_ref_m = None
+            self._velocity_loop.reset()
+            return MOTORS_OFF
+        if self._height_ref_m is None:
+            self._height_ref_m = reading.height_m
+        climb_mps = command.velocity_enu_mps[2]
+        if math.isfinite(climb_mps):
+            self._height_ref_m += climb_mps * dt_s
+        yaw = command.yaw_enu_rad
+        target = ControlTarget(
+            velocity_enu_mps=command.velocity_enu_mps[:2],
+            height_m=self._height_ref_m,
+            yaw_enu_rad=reading.yaw_enu_rad if yaw is None else yaw,
+            climb_rate_mps=climb_mps if math.isfinite(climb_mps) else 0.0,
+        )
+        return self._velocity_loop.step(reading, target, dt_s)

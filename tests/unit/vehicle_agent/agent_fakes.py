@@ -2,25 +2,54 @@
 
 from dataclasses import dataclass, field, replace
 
+import msgspec
+
 from groundstation.protocol import Event, EventKind, Setpoint, VehicleState
 from groundstation.protocol.inbox import Received
+from groundstation.protocol.messages import Geofence
+from vehicle_agent.backends.base import Autopilot
 from vehicle_agent.clock import ManualClock
-from vehicle_agent.vehicle import AttitudeCommand, VehicleReading
+from vehicle_agent.vehicle import (
+    ControlCommand,
+    ControlInterface,
+    VehicleReading,
+)
 
 
 @dataclass
 class FakeLink:
-    """An in-memory AgentLink: the test offers setpoints, reads what was published."""
+    """An in-memory AgentLink: the test offers setpoints, reads what was published.
+
+    ``offer`` stands for a live planner: it stamps the setpoint with the clock's
+    wall time and the next sequence number, so that the stream is current;
+    ``offer_as_is`` delivers a setpoint exactly as given (a replay, a stale one).
+    """
 
     clock: ManualClock
     latest: Received[Setpoint] | None = None
     decode_rejections: int = 0
     planner_lost_at_s: float | None = None
+    geofence: Geofence | None = None
+    others: frozenset[str] = frozenset()
     states: list[VehicleState] = field(default_factory=list)
     events: list[Event] = field(default_factory=list)
+    next_seq: int = 1
 
     def offer(self, setpoint: Setpoint) -> None:
+        live = msgspec.structs.replace(
+            setpoint, seq=self.next_seq, stamp_s=self.clock.wall_s()
+        )
+        self.next_seq += 1
+        self.offer_as_is(live)
+
+    def offer_as_is(self, setpoint: Setpoint) -> None:
         self.latest = Received(setpoint, self.clock.monotonic_s())
+
+    def mission_geofence(self) -> Geofence | None:
+        return self.geofence
+
+    def other_instances(self) -> frozenset[str]:
+        return self.others
 
     def latest_setpoint(self) -> Received[Setpoint] | None:
         return self.latest
@@ -53,12 +82,14 @@ class FakeBackend:
             on_ground=True,
         )
     )
-    sent: list[AttitudeCommand] = field(default_factory=list)
+    sent: list[ControlCommand | None] = field(default_factory=list)
+    interface: ControlInterface = ControlInterface.ATTITUDE
+    autopilot: Autopilot | None = None
 
     def read(self) -> VehicleReading:
         return self.reading
 
-    def send(self, command: AttitudeCommand) -> None:
+    def send(self, command: ControlCommand | None) -> None:
         self.sent.append(command)
 
     def place(self, east: float, north: float, up: float) -> None:

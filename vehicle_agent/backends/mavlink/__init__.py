@@ -1,0 +1,275 @@
+"""The MAVLink backend: the agent flying an ArduPilot autopilot (ArduCopter 4.x).
+
+``MavlinkBackend`` is a ``VehicleBackend`` and the vehicle's ``Autopilot``:
+
+- it reads the vehicle from the autopilot's telemetry (``telemetry``), mapped into
+  the mission frame (``frames``: the one place NED meets ENU);
+- it sends the agent's command every tick, as ArduCopter's GUIDED mode takes it:
+  ``velocity`` (the default) as SET_POSITION_TARGET_LOCAL_NED in MAV_FRAME_LOCAL_NED
+  with the velocity-only type mask (3527, or 1479 with a yaw rate), all three axes
+  set; ``attitude`` as SET_ATTITUDE_TARGET (quaternion, body yaw rate, normalised
+  thrust), which needs ``GUID_OPTIONS`` bit 3 so that ArduCopter reads the thrust
+  as thrust (``check_configuration`` refuses to fly without it). Targets are sent
+  only while the autopilot is in GUIDED; resent every tick, they outlast
+  ArduCopter's 3 s guided timeout;
+- its heartbeat goes out from ``send``, that is from the agent's loop thread, at
+  1 Hz: a stalled loop stops it, and ArduCopter's GCS failsafe (``FS_GCS_ENABLE``
+  with ``SYSID_MYGCS`` set to the agent's system id) lands the vehicle;
+- the manoeuvres are COMMAND_LONGs with acks and retries (``link``): GUIDED,
+  arm, MAV_CMD_NAV_TAKEOFF (param7: height above home), LAND and RTL modes, and
+  the forced disarm (param2 21196) of the operator's kill.
+"""
+
+import logging
+import math
+import time
+from collections.abc import Callable
+
+from vehicle_agent.backends.base import Autopilot, CommandResult
+from vehicle_agent.backends.mavlink import ardupilot as ap
+from vehicle_agent.backends.mavlink.frames import (
+    MissionFrame,
+    enu_to_ned,
+    euler_to_quaternion,
+    yaw_enu_to_ned,
+)
+from vehicle_agent.backends.mavlink.link import LinkConfig, MavlinkLink
+from vehicle_agent.backends.mavlink.telemetry import Telemetry
+from vehicle_agent.control import wrap_angle_rad
+from vehicle_agent.vehicle import (
+    AttitudeCommand,
+    ControlCommand,
+    ControlInterface,
+    VehicleReading,
+    VelocityCommand,
+)
+
+__all__ = ["LinkConfig", "MavlinkBackend"]
+
+_log = logging.getLogger(__name__)
+
+YAW_P_PER_S = 1.5
+"""Velocity interface: yaw rate per radian of heading error [1/s]."""
+MAX_YAW_RATE_RADPS = 1.0
+"""Velocity interface: the yaw-rate target's clamp [rad/s]."""
+
+
+class MavlinkBackend:
+    """One ArduCopter over MAVLink; see the module docstring.
+
+    Args:
+        link_config: how to reach the autopilot.
+        interface: the control interface the agent flies it with.
+        mission_origin_deg: the mission's WGS84 origin (latitude, longitude); the
+            EKF origin's place in the mission frame then comes from the autopilot.
+            None: the EKF frame is the mission frame shifted by ``origin_enu_m``.
+        origin_enu_m: the EKF origin in the mission frame [m], without a mission
+            origin.
+        clock: monotonic seconds.
+    """
+
+    def __init__(
+        self,
+        link_config: LinkConfig,
+        interface: ControlInterface = ControlInterface.VELOCITY,
+        *,
+        mission_origin_deg: tuple[float, float] | None = None,
+        origin_enu_m: tuple[float, float] = (0.0, 0.0),
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self._interface = interface
+        self._telemetry = Telemetry(mission_origin_deg, MissionFrame(origin_enu_m))
+        self.link = MavlinkLink(link_config, self._telemetry, clock)
+        self._last_reading: VehicleReading | None = None
+
+    # ------------------------------------------------------------- lifecycle
+
+    def start(self, wait_s: float) -> bool:
+        """Start the link and wait up to ``wait_s`` for the autopilot's heartbeat."""
+        self.link.start()
+        return self.link.wait_for_autopilot(wait_s)
+
+    def close(self) -> None:
+        self.link.close()
+
+    def check_configuration(self, agent_system_id: int) -> str | None:
+        """Why the autopilot's parameters do not allow this agent to fly, or None.
+
+        The attitude interface needs ``GUID_OPTIONS`` bit 3 (thrust as thrust):
+        without it ArduCopter reads the PID's throttle as a climb rate. A GCS
+        failsafe that does not watch the agent's system id is logged as a warning.
+        """
+        if self._interface is ControlInterface.ATTITUDE:
+            options = self.link.read_param("GUID_OPTIONS")
+            if options is None:
+                return "GUID_OPTIONS could not be read from the autopilot"
+            if not int(options) & ap.GUID_OPTIONS_THRUST_AS_THRUST:
+                return (
+                    f"GUID_OPTIONS is {int(options)}: --mavlink-control attitude needs "
+                    f"bit 3 ({ap.GUID_OPTIONS_THRUST_AS_THRUST}, SetAttitudeTarget "
+                    "interprets thrust as thrust) set on the autopilot"
+                )
+        gcs = self.link.read_param("SYSID_MYGCS")
+        enabled = self.link.read_param("FS_GCS_ENABLE")
+        if enabled is not None and int(enabled) == 0:
+            _log.warning(
+                "FS_GCS_ENABLE is 0: the autopilot will not land if this agent stops"
+            )
+        elif gcs is not None and int(gcs) != agent_system_id:
+            _log.warning(
+                "SYSID_MYGCS is %d, not this agent's system id %d: the GCS failsafe "
+                "does not watch this agent",
+                int(gcs),
+                agent_system_id,
+            )
+        return None
+
+    # ---------------------------------------------------------- the backend
+
+    @property
+    def interface(self) -> ControlInterface:
+        return self._interface
+
+    @property
+    def autopilot(self) -> Autopilot | None:
+        return self
+
+    def read(self) -> VehicleReading:
+        reading = self.link.reading()
+        self._last_reading = reading
+        return reading
+
+    def send(self, command: ControlCommand | None) -> None:
+        self.link.heartbeat_if_due()
+        reading = self._last_reading
+        target = self.link.target_system
+        if (
+            command is None
+            or target is None
+            or reading is None
+            or not reading.link_ok
+            or reading.autopilot_mode != ap.CopterMode.GUIDED.name
+        ):
+            return
+        boot_ms = self.link.boot_ms()
+        if isinstance(command, VelocityCommand):
+            self._send_velocity(command, reading, target, boot_ms)
+        else:
+            self._send_attitude(command, reading, target, boot_ms)
+
+    def _send_velocity(
+        self,
+        command: VelocityCommand,
+        reading: VehicleReading,
+        target: int,
+        boot_ms: int,
+    ) -> None:
+        vx, vy, vz = enu_to_ned(command.velocity_enu_mps)
+        if not all(math.isfinite(v) for v in (vx, vy, vz)):
+            vx = vy = vz = 0.0
+        yaw_rate_ned = 0.0
+        mask = ap.VELOCITY_ONLY_MASK
+        if command.yaw_enu_rad is not None and math.isfinite(command.yaw_enu_rad):
+            error = wrap_angle_rad(command.yaw_enu_rad - reading.yaw_enu_rad)
+            rate_enu = min(
+                max(YAW_P_PER_S * error, -MAX_YAW_RATE_RADPS), MAX_YAW_RATE_RADPS
+            )
+            yaw_rate_ned = -rate_enu
+            mask = ap.VELOCITY_YAW_RATE_MASK
+        self.link.send(
+            lambda mav: mav.set_position_target_local_ned_encode(
+                boot_ms,
+                target,
+                ap.MAV_COMP_ID_AUTOPILOT1,
+                ap.MAV_FRAME_LOCAL_NED,
+                mask,
+                0.0,
+                0.0,
+                0.0,
+                vx,
+                vy,
+                vz,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                yaw_rate_ned,
+            )
+        )
+
+    def _send_attitude(
+        self,
+        command: AttitudeCommand,
+        reading: VehicleReading,
+        target: int,
+        boot_ms: int,
+    ) -> None:
+        # The model's convention is aviation's: negative pitch noses down (forward),
+        # positive roll right, positive yaw rate clockwise seen from above.
+        yaw_ned = yaw_enu_to_ned(reading.yaw_enu_rad)
+        q = euler_to_quaternion(command.roll_rad, command.pitch_rad, yaw_ned)
+        thrust = min(max(command.throttle, 0.0), 1.0)
+        self.link.send(
+            lambda mav: mav.set_attitude_target_encode(
+                boot_ms,
+                target,
+                ap.MAV_COMP_ID_AUTOPILOT1,
+                ap.ATTITUDE_ROLL_PITCH_RATE_IGNORE,
+                q,
+                0.0,
+                0.0,
+                command.yaw_rate_rad_s,
+                thrust,
+            )
+        )
+
+    # ---------------------------------------------------------- the autopilot
+
+    def _set_mode(self, mode: ap.CopterMode) -> CommandResult:
+        return self.link.command(
+            ap.MAV_CMD_DO_SET_MODE,
+            (ap.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, int(mode)),
+            f"mode {mode.name}",
+        )
+
+    def guided(self) -> CommandResult:
+        return self._set_mode(ap.CopterMode.GUIDED)
+
+    def arm(self) -> CommandResult:
+        if self.link.reading().autopilot_mode != ap.CopterMode.GUIDED.name:
+            result = self.guided()
+            if not result.accepted:
+                return result
+        return self.link.command(ap.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,), "arm")
+
+    def disarm(self) -> CommandResult:
+        return self.link.command(ap.MAV_CMD_COMPONENT_ARM_DISARM, (0.0,), "disarm")
+
+    def takeoff(self, height_m: float) -> CommandResult:
+        reading = self.link.reading()
+        if not reading.armed:
+            result = self.arm()
+            if not result.accepted:
+                return result
+        elif reading.autopilot_mode != ap.CopterMode.GUIDED.name:
+            result = self.guided()
+            if not result.accepted:
+                return result
+        return self.link.command(
+            ap.MAV_CMD_NAV_TAKEOFF,
+            (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, height_m),
+            f"take-off to {height_m:.1f} m",
+        )
+
+    def land(self) -> CommandResult:
+        return self._set_mode(ap.CopterMode.LAND)
+
+    def return_to_launch(self) -> CommandResult:
+        return self._set_mode(ap.CopterMode.RTL)
+
+    def kill(self) -> CommandResult:
+        return self.link.command(
+            ap.MAV_CMD_COMPONENT_ARM_DISARM,
+            (0.0, ap.FORCE_ARM_DISARM),
+            "forced disarm",
+        )

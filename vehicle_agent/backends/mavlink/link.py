@@ -1,0 +1,446 @@
+"""The MAVLink link to one autopilot: connection, reader thread, commands with acks.
+
+``MavlinkLink`` owns a pymavlink connection (any connection string pymavlink
+takes: ``tcp:HOST:PORT``, ``udpin:``/``udpout:``/``udp:``, a serial device with
+its baud rate) and one reader thread that
+
+- (re)connects: a failed connection is retried every ``reconnect_s``; a link whose
+  autopilot heartbeat has been silent for twice ``link_timeout_s`` is closed and
+  opened anew (a TCP peer that went away without a FIN);
+- discovers the autopilot's system id from its first heartbeat (unless given) and
+  then listens to that system's autopilot component only;
+- asks for the telemetry streams with MAV_CMD_SET_MESSAGE_INTERVAL after every
+  (re)connection, and again while position reports do not come;
+- folds telemetry into a ``Telemetry``, logs every STATUSTEXT, and hands
+  COMMAND_ACK and PARAM_VALUE to the thread waiting for them.
+
+Commands (``command``) are COMMAND_LONG transactions, one at a time: each waits
+``ack_timeout_s`` for its COMMAND_ACK (longer while the autopilot answers
+IN_PROGRESS), is resent up to ``retries`` times with ``confirmation`` counting the
+tries, and returns the result code with the autopilot's own explanation (the
+STATUSTEXTs of warning severity or worse that arrived meanwhile). A refusal is
+not retried: only silence is.
+
+Sending (``send``) is thread-safe and never raises: without a connection the
+message is dropped and the reader's reconnection restores the link. This is the
+only module of the agent that imports pymavlink.
+"""
+
+import contextlib
+import logging
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from pymavlink import mavutil
+
+from vehicle_agent.backends.base import CommandResult
+from vehicle_agent.backends.mavlink import ardupilot as ap
+from vehicle_agent.backends.mavlink.telemetry import Telemetry
+from vehicle_agent.vehicle import VehicleReading
+
+_log = logging.getLogger(__name__)
+
+
+class LinkClosed(ConnectionError):
+    """The autopilot's end of the connection closed."""
+
+
+@dataclass(frozen=True)
+class LinkConfig:
+    """How to reach one autopilot, and how patiently."""
+
+    url: str
+    """A pymavlink connection string: ``tcp:127.0.0.1:5760``, ``udpin:0.0.0.0:14550``,
+    ``/dev/ttyACM0``..."""
+    baud: int = 115200
+    """Serial baud rate (serial devices only)."""
+    system_id: int = ap.DEFAULT_AGENT_SYSTEM_ID
+    """The agent's own MAVLink system id."""
+    component_id: int = ap.MAV_COMP_ID_ONBOARD_COMPUTER
+    """The agent's own component id."""
+    target_system: int | None = None
+    """The autopilot's system id; None: from its first heartbeat."""
+    link_timeout_s: float = 3.0
+    """Autopilot heartbeat silence after which the link counts as lost [s]."""
+    ack_timeout_s: float = 1.0
+    """Wait for one COMMAND_ACK [s]."""
+    retries: int = 2
+    """Resends of a command that got no COMMAND_ACK."""
+    reconnect_s: float = 1.0
+    """Pause between connection attempts [s]."""
+
+    def __post_init__(self) -> None:
+        if not self.url:
+            raise ValueError("a MAVLink connection string is needed")
+        for name in ("system_id", "component_id"):
+            if not 1 <= getattr(self, name) <= 255:
+                raise ValueError(f"{name} must be in 1..255")
+        if self.target_system is not None and not 1 <= self.target_system <= 255:
+            raise ValueError("target_system must be in 1..255")
+        for name in ("link_timeout_s", "ack_timeout_s", "reconnect_s"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name} must be > 0")
+        if self.retries < 0:
+            raise ValueError("retries must be >= 0")
+
+
+class MavlinkLink:
+    """One autopilot over MAVLink; see the module docstring.
+
+    Args:
+        config: connection and timeouts.
+        telemetry: where the autopilot's telemetry is folded in.
+        clock: monotonic seconds.
+    """
+
+    def __init__(
+        self,
+        config: LinkConfig,
+        telemetry: Telemetry,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.config = config
+        self._telemetry = telemetry
+        self._clock = clock
+        self._conn: Any = None
+        self._connected_s = 0.0
+        self._target: int | None = config.target_system
+        self._lock = threading.Lock()
+        """Guards telemetry, acks, params and texts."""
+        self._changed = threading.Condition(self._lock)
+        self._send_lock = threading.Lock()
+        self._transaction = threading.Lock()
+        self._acks: dict[int, int] = {}
+        self._params: dict[str, float] = {}
+        self._texts: deque[tuple[int, int, str]] = deque(maxlen=32)
+        self._text_count = 0
+        self._streams_requested_s = -1.0e9
+        self._outage_logged = False
+        self._last_heartbeat_sent_s = -1.0e9
+        self._stop = threading.Event()
+        self._thread = threading.Thread(
+            target=self._run, name="mavlink-reader", daemon=True
+        )
+        self._boot_s = clock()
+
+    # ------------------------------------------------------------- lifecycle
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=2.0)
+        self._drop()
+
+    def wait_for_autopilot(self, timeout_s: float) -> bool:
+        """Block until the autopilot's heartbeat is current; False on timeout."""
+        deadline = self._clock() + timeout_s
+        with self._changed:
+            while not self._telemetry.link_ok(
+                self._clock(), self.config.link_timeout_s
+            ):
+                remaining = deadline - self._clock()
+                if remaining <= 0.0:
+                    return False
+                self._changed.wait(min(remaining, 0.1))
+        return True
+
+    @property
+    def target_system(self) -> int | None:
+        return self._target
+
+    def reading(self) -> VehicleReading:
+        """The vehicle as the telemetry says now."""
+        with self._lock:
+            return self._telemetry.reading(self._clock(), self.config.link_timeout_s)
+
+    # ------------------------------------------------------------- sending
+
+    def send(self, build: Callable[[Any], Any]) -> bool:
+        """Encode ``build(mav)`` and send it; False when there is no link."""
+        conn = self._conn
+        if conn is None:
+            return False
+        try:
+            with self._send_lock:
+                conn.mav.send(build(conn.mav))
+        except Exception as exc:  # a dead socket: the reader reconnects
+            _log.debug("send failed: %s", exc)
+            return False
+        return True
+
+    def heartbeat_if_due(self) -> None:
+        """Our heartbeat at 1 Hz: called from the thread that knows we are healthy."""
+        now_s = self._clock()
+        if now_s - self._last_heartbeat_sent_s < 1.0:
+            return
+        self._last_heartbeat_sent_s = now_s
+        self.send(
+            lambda mav: mav.heartbeat_encode(
+                ap.MAV_TYPE_ONBOARD_CONTROLLER,
+                ap.MAV_AUTOPILOT_INVALID,
+                0,
+                0,
+                ap.MAV_STATE_ACTIVE,
+            )
+        )
+
+    def boot_ms(self) -> int:
+        """Milliseconds since the link was made (the targets' time_boot_ms)."""
+        return int((self._clock() - self._boot_s) * 1000.0) & 0xFFFFFFFF
+
+    def command(
+        self, command: int, params: tuple[float, ...], label: str
+    ) -> CommandResult:
+        """A COMMAND_LONG transaction; see the module docstring.
+
+        Args:
+            command: the MAV_CMD.
+            params: param1..param7 (fewer are padded with zeros).
+            label: the command in words, for the result.
+        """
+        padded = (tuple(float(p) for p in params) + (0.0,) * 7)[:7]
+        with self._transaction:
+            target = self._target
+            if target is None or self._conn is None:
+                return CommandResult(False, f"{label}: no link to the autopilot")
+            tries = self.config.retries + 1
+            for attempt in range(tries):
+                with self._lock:
+                    self._acks.pop(command, None)
+                    texts_before = self._text_count
+                sent = self._send_command_long(target, command, padded, attempt)
+                if not sent:
+                    return CommandResult(False, f"{label}: no link to the autopilot")
+                result = self._wait_ack(command)
+                if result is None:
+                    _log.warning(
+                        "%s: no COMMAND_ACK (try %d/%d)", label, attempt + 1, tries
+                    )
+                    continue
+                accepted = result == ap.MavResult.ACCEPTED
+                reason = f"{label}: {_result_name(result)}"
+                explanation = self._texts_since(texts_before)
+                if explanation and not accepted:
+                    reason = f"{reason}: {explanation}"
+                return CommandResult(accepted, reason)
+            return CommandResult(False, f"{label}: no COMMAND_ACK in {tries} tries")
+
+    def _wait_ack(self, command: int) -> int | None:
+        deadline = self._clock() + self.config.ack_timeout_s
+        with self._changed:
+            while True:
+                result = self._acks.pop(command, None)
+                if result == ap.MavResult.IN_PROGRESS:
+                    deadline = self._clock() + self.config.ack_timeout_s
+                elif result is not None:
+                    return result
+                remaining = deadline - self._clock()
+                if remaining <= 0.0:
+                    return None
+                self._changed.wait(remaining)
+
+    def _texts_since(self, count: int) -> str:
+        with self._lock:
+            new = [t for t in self._texts if t[0] > count]
+        return "; ".join(
+            text for _, severity, text in new if severity <= ap.MAV_SEVERITY_WARNING
+        )
+
+    def read_param(self, name: str) -> float | None:
+        """A parameter's value (PARAM_REQUEST_READ, retried); None if unanswered."""
+        target = self._target
+        if target is None:
+            return None
+        for _ in range(self.config.retries + 1):
+            with self._lock:
+                self._params.pop(name, None)
+            self.send(
+                lambda mav: mav.param_request_read_encode(
+                    target, ap.MAV_COMP_ID_AUTOPILOT1, name.encode(), -1
+                )
+            )
+            deadline = self._clock() + self.config.ack_timeout_s
+            with self._changed:
+                while name not in self._params:
+                    remaining = deadline - self._clock()
+                    if remaining <= 0.0:
+                        break
+                    self._changed.wait(remaining)
+                if name in self._params:
+                    return self._params[name]
+        return None
+
+    # ------------------------------------------------------------- the reader
+
+    def _open(self) -> Any:
+        cfg = self.config
+        conn = mavutil.mavlink_connection(
+            cfg.url,
+            baud=cfg.baud,
+            source_system=cfg.system_id,
+            source_component=cfg.component_id,
+            autoreconnect=False,
+            retries=0,
+            dialect="ardupilotmega",
+        )
+
+        def closed() -> None:
+            raise LinkClosed("the autopilot closed the connection")
+
+        # pymavlink would print and retry by itself: the reader decides instead.
+        conn.handle_eof = closed
+        conn.handle_disconnect = closed
+        return conn
+
+    def _drop(self) -> None:
+        conn, self._conn = self._conn, None
+        if conn is not None:
+            with contextlib.suppress(Exception):
+                conn.close()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            if self._conn is None and not self._connect():
+                self._stop.wait(self.config.reconnect_s)
+                continue
+            try:
+                msg = self._conn.recv_match(blocking=True, timeout=0.05)
+            except Exception as exc:
+                _log.warning("link to the autopilot lost: %s", exc)
+                self._drop()
+                continue
+            now_s = self._clock()
+            if msg is not None:
+                self._dispatch(msg, now_s)
+            self._keep_up(now_s)
+
+    def _connect(self) -> bool:
+        try:
+            conn = self._open()
+        except Exception as exc:
+            if not self._outage_logged:
+                _log.warning(
+                    "cannot reach the autopilot at %s: %s", self.config.url, exc
+                )
+                self._outage_logged = True
+            return False
+        self._outage_logged = False
+        self._conn = conn
+        self._connected_s = self._clock()
+        self._streams_requested_s = -1.0e9
+        _log.info("connected to %s", self.config.url)
+        return True
+
+    def _keep_up(self, now_s: float) -> None:
+        """Ask for the streams when needed; reopen a link gone silent."""
+        with self._lock:
+            heard_s = self._telemetry.heartbeat_s
+            position_s = self._telemetry.position_s
+        since_connect_s = now_s - self._connected_s
+        silent_s = (
+            since_connect_s
+            if heard_s is None
+            else now_s - max(heard_s, self._connected_s)
+        )
+        if silent_s > 2.0 * self.config.link_timeout_s:
+            _log.warning("no autopilot heartbeat for %.1f s: reconnecting", silent_s)
+            self._drop()
+            return
+        if self._target is None or heard_s is None or heard_s < self._connected_s:
+            return
+        stale = position_s is None or now_s - position_s > 3.0
+        first = self._streams_requested_s < self._connected_s
+        if first or (stale and now_s - self._streams_requested_s > 3.0):
+            self._streams_requested_s = now_s
+            self._request_streams()
+
+    def _send_command_long(
+        self,
+        target: int,
+        command: int,
+        params: tuple[float, ...],
+        confirmation: int = 0,
+    ) -> bool:
+        """Send one COMMAND_LONG without waiting for its acknowledgement."""
+        padded = (tuple(float(p) for p in params) + (0.0,) * 7)[:7]
+
+        def build(mav: Any) -> Any:
+            return mav.command_long_encode(
+                target, ap.MAV_COMP_ID_AUTOPILOT1, command, confirmation, *padded
+            )
+
+        return self.send(build)
+
+    def _request_streams(self) -> None:
+        target = self._target
+        assert target is not None
+        for msg_id, rate_hz in ap.TELEMETRY_RATES_HZ.items():
+            self._send_command_long(
+                target, ap.MAV_CMD_SET_MESSAGE_INTERVAL, (msg_id, 1.0e6 / rate_hz)
+            )
+        for msg_id in (ap.MSG_GPS_GLOBAL_ORIGIN, ap.MSG_HOME_POSITION):
+            self._send_command_long(target, ap.MAV_CMD_REQUEST_MESSAGE, (msg_id,))
+
+    def _dispatch(self, msg: Any, now_s: float) -> None:
+        kind = msg.get_type()
+        if kind == "BAD_DATA":
+            return
+        source = msg.get_srcSystem()
+        if self._target is None:
+            if (
+                kind == "HEARTBEAT"
+                and int(msg.autopilot) != ap.MAV_AUTOPILOT_INVALID
+                and int(msg.type)
+                not in (ap.MAV_TYPE_GCS, ap.MAV_TYPE_ONBOARD_CONTROLLER)
+            ):
+                self._target = source
+                _log.info("autopilot found: system %d", source)
+            else:
+                return
+        if (
+            source != self._target
+            or msg.get_srcComponent() != ap.MAV_COMP_ID_AUTOPILOT1
+        ):
+            return
+        with self._changed:
+            if kind == "COMMAND_ACK":
+                self._acks[int(msg.command)] = int(msg.result)
+            elif kind == "PARAM_VALUE":
+                name = msg.param_id
+                if isinstance(name, bytes):
+                    name = name.decode("ascii", errors="replace")
+                self._params[str(name).rstrip("\x00")] = float(msg.param_value)
+            elif kind == "STATUSTEXT":
+                self._status_text(msg)
+            else:
+                if kind == "HEARTBEAT" and not self._telemetry.link_ok(
+                    now_s, self.config.link_timeout_s
+                ):
+                    _log.info("autopilot heartbeat (system %d)", source)
+                self._telemetry.handle(msg, now_s)
+            self._changed.notify_all()
+
+    def _status_text(self, msg: Any) -> None:
+        text = msg.text
+        if isinstance(text, bytes):
+            text = text.decode("utf-8", errors="replace")
+        text = str(text).rstrip("\x00")
+        severity = int(msg.severity)
+        self._text_count += 1
+        self._texts.append((self._text_count, severity, text))
+        level = logging.WARNING if severity <= ap.MAV_SEVERITY_WARNING else logging.INFO
+        _log.log(level, "autopilot: %s", text)
+
+
+def _result_name(result: int) -> str:
+    try:
+        return ap.MavResult(result).name
+    except ValueError:
+        return f"result {result}"
