@@ -37,6 +37,15 @@ def _add_zenoh_args(parser: argparse.ArgumentParser, mode: bool = True) -> None:
     )
 
 
+def _wgs84(text: str) -> object:
+    from groundstation.demo_sitl import Wgs84Point
+
+    try:
+        return Wgs84Point.parse(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="groundstation",
@@ -95,6 +104,28 @@ def _parser() -> argparse.ArgumentParser:
         default="realistic",
         help="the simulated vehicles' world: wind, noisy sensors, battery "
         "(realistic, default) or the bare model with perfect sensors (ideal)",
+    )
+
+    demo.add_argument(
+        "--backend",
+        choices=["sim", "sitl"],
+        default="sim",
+        help="sim: agents simulate their vehicles (default); sitl: 'simulator sitl' "
+        "serves ArduCopter-like autopilots and each agent flies one over MAVLink",
+    )
+    demo.add_argument(
+        "--origin",
+        type=_wgs84,
+        default=None,
+        metavar="LAT,LON,ALT",
+        help="the mission's WGS84 origin for --backend sitl (default ArduPilot "
+        "SITL's home, CMAC)",
+    )
+    demo.add_argument(
+        "--sitl-base-port",
+        type=int,
+        default=5760,
+        help="TCP port of the SITL's vehicle 0; vehicle i on + 10 i (5760)",
     )
 
     bench = sub.add_parser("bench", help="benchmarks")
@@ -161,18 +192,18 @@ def _run_serve(args: argparse.Namespace) -> int:
 
 def _run_demo(args: argparse.Namespace) -> int:
     from groundstation.demo import DemoOptions, run_demo
+    from groundstation.demo_sitl import DEFAULT_ORIGIN
     from groundstation.mission.scenarios import get_scenario
 
     if args.vehicles < 1:
         print("--vehicles must be at least 1", file=sys.stderr)
         return 2
+    if args.origin is not None and args.backend != "sitl":
+        print("groundstation demo: --origin needs --backend sitl", file=sys.stderr)
+        return 2
     try:
         get_scenario(args.scenario).check_vehicle_count(args.vehicles)
-    except (KeyError, ValueError) as exc:
-        print(f"groundstation demo: {exc.args[0]}", file=sys.stderr)
-        return 2
-    return run_demo(
-        DemoOptions(
+        opts = DemoOptions(
             vehicles=args.vehicles,
             scenario=args.scenario,
             duration_s=args.duration,
@@ -187,8 +218,14 @@ def _run_demo(args: argparse.Namespace) -> int:
             log_dir=args.log_dir,
             sim_world=args.sim_world,
             planner_mode=args.planner_mode,
+            backend=args.backend,
+            origin=args.origin or DEFAULT_ORIGIN,
+            sitl_base_port=args.sitl_base_port,
         )
-    )
+    except (KeyError, ValueError) as exc:
+        print(f"groundstation demo: {exc.args[0]}", file=sys.stderr)
+        return 2
+    return run_demo(opts)
 
 
 def _run_bench(args: argparse.Namespace) -> int:

@@ -1,9 +1,11 @@
 """``groundstation demo``: the whole system on one machine, the embedded default.
 
 One process holds the Zenoh router, the ground-station service (mission control,
-the 15 Hz planner loop) and the REST API; the operator UI and the simulated vehicle
-agents run as separate processes connected to that router, exactly as they would
-on separate machines. The demo waits for the vehicles, starts the mission, shows
+the 15 Hz planner loop) and the REST API; the operator UI and the vehicle agents run
+as separate processes connected to that router, exactly as they would on separate
+machines. The agents fly simulated vehicles in-process (``backend="sim"``) or, over
+MAVLink, the simulated ArduCopters of ``simulator sitl`` (``backend="sitl"``,
+``groundstation.demo_sitl``). The demo waits for the vehicles, starts the mission, shows
 one live status line, and at the end (or on Ctrl-C) lands everyone, writes the
 report and stops every process by PID.
 """
@@ -24,6 +26,15 @@ import uvicorn
 
 from groundstation.api.app import create_app
 from groundstation.bus import open_router
+from groundstation.demo_sitl import (
+    DEFAULT_ORIGIN,
+    Wgs84Point,
+    mavlink_agent_command,
+    sitl_command,
+    sitl_home,
+    wait_for_sitl,
+)
+from groundstation.mission.geofence import mission_geofence
 from groundstation.mission.report import build_report
 from groundstation.mission.scenarios import get_scenario
 from groundstation.processes import Child, spawn, stop_all
@@ -56,6 +67,24 @@ class DemoOptions:
     """``exact`` (Algorithm 1) or ``swarm`` (neighbour cut-off, large M)."""
     sim_world: str = "realistic"
     """The agents' simulated world: ``realistic`` (wind, noisy sensors) or ``ideal``."""
+    backend: Literal["sim", "sitl"] = "sim"
+    """``sim``: agents simulate their vehicles; ``sitl``: ``simulator sitl`` serves
+    them over MAVLink and each agent runs ``--backend mavlink``."""
+    origin: Wgs84Point = DEFAULT_ORIGIN
+    """The mission's WGS84 origin (``sitl``: the agents' ``--origin``)."""
+    sitl_base_port: int = 5760
+    """TCP port of the SITL's vehicle 0; vehicle i on ``+ 10 i`` (``sitl``)."""
+
+    def __post_init__(self) -> None:
+        if self.backend not in ("sim", "sitl"):
+            raise ValueError(f"unknown backend {self.backend!r}: sim or sitl")
+        if self.backend == "sitl" and self.swarm_process:
+            raise ValueError("--swarm-process runs simulated agents: --backend sim")
+        if not 1 <= self.sitl_base_port <= 65535 - 10 * (self.vehicles - 1):
+            raise ValueError(
+                f"SITL ports {self.sitl_base_port} + 10 i do not fit "
+                f"{self.vehicles} vehicles"
+            )
 
 
 class _ApiServer:
@@ -83,33 +112,79 @@ class _ApiServer:
 
 
 def geofence_radius_m(scenario_name: str, num_vehicles: int) -> float:
-    """The simulated agents' geofence: 100 m, or room around a larger scenario.
+    """The demo agents' local geofence: 100 m, or the mission's fence if larger.
 
     A ring of d = M metres beyond ten vehicles (the scaling run) flies outside
-    the agents' default 100 m fence; the fence grows to 1.5 times the scenario's
-    extent (its take-off layout, its ring radius) plus 10 m.
+    the agents' default 100 m fence; their local fence grows to the fence mission
+    control publishes for the scenario (``groundstation.mission.geofence``), so
+    that the mission's fence is the one that applies.
     """
     scenario = get_scenario(scenario_name)
-    layout = scenario.layout_m(num_vehicles)
-    extent = float(np.max(np.hypot(layout[:, 0], layout[:, 1]))) if len(layout) else 0
-    radius = getattr(scenario.default_params(num_vehicles), "radius_m", 0.0)
-    return max(100.0, 1.5 * max(extent, float(radius)) + 10.0)
+    params = scenario.default_params(num_vehicles)
+    fence = mission_geofence(scenario, params, scenario.heights_m(num_vehicles))
+    return max(100.0, fence.radius_m)
 
 
-def _agent_commands(opts: DemoOptions, router: str) -> list[tuple[str, list[str]]]:
-    layout = get_scenario(opts.scenario).layout_m(opts.vehicles)
-    common = [
-        "--backend",
-        "sim",
+def _vehicle_ids(count: int) -> list[str]:
+    return [f"uav-{i + 1:02d}" for i in range(count)]
+
+
+def _zenoh_agent_args(opts: DemoOptions, router: str) -> list[str]:
+    """The agents' options shared by both backends: network and local fence."""
+    return [
         "--namespace",
         opts.namespace,
         "--mode",
         "peer",
         "--connect",
         router,
+        f"--geofence-radius-m={geofence_radius_m(opts.scenario, opts.vehicles):.1f}",
+    ]
+
+
+def _sitl_command(opts: DemoOptions) -> list[str]:
+    layout = get_scenario(opts.scenario).layout_m(opts.vehicles)
+    return sitl_command(
+        sys.executable,
+        opts.vehicles,
+        opts.sitl_base_port,
+        sitl_home(opts.origin, layout),
+        opts.sim_world,
+        opts.seed,
+    )
+
+
+def _start_sitl_agents(
+    opts: DemoOptions, router: str, log_dir: Path, children: list[Child]
+) -> None:
+    """Start the SITL, wait for its endpoints, start one MAVLink agent each.
+
+    Raises:
+        RuntimeError: the SITL did not get ready.
+    """
+    sitl = spawn("sitl", _sitl_command(opts), log_dir)
+    children.append(sitl)
+    print("waiting for simulator sitl ...", flush=True)
+    endpoints = wait_for_sitl(sitl, opts.vehicles)
+    zenoh_args = _zenoh_agent_args(opts, router)
+    for vehicle_id, endpoint in zip(
+        _vehicle_ids(opts.vehicles), endpoints, strict=True
+    ):
+        argv = mavlink_agent_command(
+            sys.executable, vehicle_id, endpoint, opts.origin, zenoh_args
+        )
+        children.append(spawn(f"agent-{vehicle_id}", argv, log_dir))
+
+
+def _agent_commands(opts: DemoOptions, router: str) -> list[tuple[str, list[str]]]:
+    """The simulated agents' processes (``backend="sim"``): name and argv each."""
+    layout = get_scenario(opts.scenario).layout_m(opts.vehicles)
+    common = [
+        "--backend",
+        "sim",
+        *_zenoh_agent_args(opts, router),
         "--sim-world",
         opts.sim_world,
-        f"--geofence-radius-m={geofence_radius_m(opts.scenario, opts.vehicles):.1f}",
     ]
     exe = [sys.executable, "-m", "vehicle_agent"]
     if opts.swarm_process:
@@ -188,8 +263,11 @@ def run_demo(opts: DemoOptions) -> int:
     api: _ApiServer | None = None
     exit_code = 0
     try:
-        for name, argv in _agent_commands(opts, router_locator):
-            children.append(spawn(name, argv, log_dir))
+        if opts.backend == "sitl":
+            _start_sitl_agents(opts, router_locator, log_dir, children)
+        else:
+            for name, argv in _agent_commands(opts, router_locator):
+                children.append(spawn(name, argv, log_dir))
         settings = GroundstationSettings(
             namespace=opts.namespace,
             connect=[router_locator],
@@ -241,6 +319,9 @@ def run_demo(opts: DemoOptions) -> int:
         print("\ninterrupted: landing and stopping", flush=True)
         if service is not None:
             _land(service)
+    except RuntimeError as exc:
+        print(f"groundstation demo: {exc}", file=sys.stderr, flush=True)
+        exit_code = 1
     finally:
         if service is not None and opts.report is not None:
             _write_report(opts, service)
@@ -327,6 +408,7 @@ def _write_report(opts: DemoOptions, service: GroundstationService) -> None:
         service.bus.events(),
         extra={
             "scenario": opts.scenario,
+            "backend": opts.backend,
             "num_vehicles": opts.vehicles,
             "seed": opts.seed,
             "duration_s": opts.duration_s,

@@ -88,8 +88,9 @@ class MissionError(RuntimeError):
 class MissionTimeouts:
     state_fresh_s: float = 1.0
     """A vehicle state older than this is not used for planning [s]."""
-    preflight_s: float = 10.0
-    """Vehicles must be alive, fresh and on the ground within this [s]."""
+    preflight_s: float = 20.0
+    """Vehicles must be alive, fresh, on the ground (or flying) and report a valid
+    position within this [s] (a GPS fix and an EKF take seconds after boot)."""
     takeoff_s: float = 40.0
     """All vehicles must hover at their heights within this [s]."""
     landing_s: float = 40.0
@@ -459,7 +460,11 @@ class MissionControl:
         waiting = []
         for vehicle_id in mission.vehicles:
             state = self._fresh(mission, states, vehicle_id, now_s)
-            if state is None or state.mode not in _ON_GROUND | _FLYING:
+            if (
+                state is None
+                or state.mode not in _ON_GROUND | _FLYING
+                or not state.position_valid  # the agent refuses take-off without
+            ):
                 waiting.append(vehicle_id)
         if not waiting:
             self._enter(mission, MissionPhase.TAKEOFF, now_s)

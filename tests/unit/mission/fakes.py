@@ -28,6 +28,7 @@ class FakeBus:
         self.published: list[tuple[str, Message]] = []
         self.commands: list[Command] = []
         self.refuse: set[str] = set()
+        self.position_invalid: set[str] = set()
         self.registry = VehicleRegistry(clock=clock.now_s)
         self._lock = threading.Lock()
 
@@ -49,6 +50,7 @@ class FakeBus:
                     yaw_rad=0.0,
                     armed=self.modes[v] != FlightMode.LANDED,
                     mode=self.modes[v],
+                    position_valid=v not in self.position_invalid,
                 ),
                 now,
             )

@@ -103,7 +103,7 @@ def test_preflight_waits_for_a_conflict_and_names_it_when_it_gives_up(
     run_ticks(
         control,
         clock,
-        160,
+        330,  # past MissionTimeouts.preflight_s (20 s)
         each=lambda: claim(bus, "uav-01", ["a", "b"], clock.now_s()),
     )
     assert mission.phase in (MissionPhase.LANDING, MissionPhase.IDLE)
@@ -123,3 +123,16 @@ def test_command_replies_are_recorded_with_their_reason(mission_setup) -> None:
     accepted = bus.registry.last_command("uav-01")
     assert accepted is not None
     assert accepted.accepted
+
+
+def test_preflight_waits_for_a_valid_position(mission_setup) -> None:
+    clock, bus, control = mission_setup
+    bus.position_invalid.add("uav-02")
+    mission = control.start("holding", {}, None, clock.now_s())
+    run_ticks(control, clock, 5)
+    assert mission.phase == MissionPhase.PREFLIGHT
+    assert not [c for c in bus.commands if c.kind == CommandKind.TAKEOFF]
+    bus.position_invalid.clear()  # the GPS fix and the EKF are in
+    run_ticks(control, clock, 5)
+    assert mission.phase in (MissionPhase.TAKEOFF, MissionPhase.RUNNING)
+    assert len([c for c in bus.commands if c.kind == CommandKind.TAKEOFF]) == 3

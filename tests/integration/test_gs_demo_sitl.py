@@ -1,0 +1,102 @@
+"""``groundstation demo --backend sitl``: the ring over MAVLink, and the SITL it runs.
+
+The flight needs the agent's MAVLink backend and the SITL's ``--gcs-sysid``; each
+test skips, saying which is missing, until they exist.
+"""
+
+import json
+import subprocess
+import sys
+from functools import cache
+
+import pytest
+
+from groundstation.demo import DemoOptions, _sitl_command
+from groundstation.demo_sitl import wait_for_sitl
+from groundstation.processes import spawn, stop_all
+from tests.conftest import REPO, free_port
+
+pytestmark = [pytest.mark.integration]
+
+
+@cache
+def _help(*module_and_args: str) -> str:
+    done = subprocess.run(
+        [sys.executable, "-m", *module_and_args, "--help"],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=60,
+        check=False,
+    )
+    return done.stdout + done.stderr
+
+
+def _need_sitl_gcs_sysid() -> None:
+    if "--gcs-sysid" not in _help("simulator", "sitl"):
+        pytest.skip("simulator sitl has no --gcs-sysid yet")
+
+
+def _need_mavlink_agent() -> None:
+    if "--mavlink" not in _help("vehicle_agent", "--backend", "mavlink"):
+        pytest.skip("vehicle-agent --backend mavlink does not list --mavlink yet")
+
+
+@pytest.mark.timeout(120)
+def test_the_demo_starts_the_sitl_and_reads_its_ports(tmp_path) -> None:
+    _need_sitl_gcs_sysid()
+    base = free_port()
+    opts = DemoOptions(vehicles=2, backend="sitl", sitl_base_port=base)
+    sitl = spawn("sitl", _sitl_command(opts), tmp_path)
+    try:
+        endpoints = wait_for_sitl(sitl, 2, timeout_s=60.0)
+    finally:
+        stop_all([sitl])
+    assert [(e.system_id, e.url) for e in endpoints] == [
+        (1, f"tcp:127.0.0.1:{base}"),
+        (2, f"tcp:127.0.0.1:{base + 10}"),
+    ]
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(420)
+def test_the_sitl_demo_forms_the_ring(processes, tmp_path) -> None:
+    _need_sitl_gcs_sysid()
+    _need_mavlink_agent()
+    report = tmp_path / "r.json"
+    demo = processes.start(
+        "demo",
+        "-m",
+        "groundstation",
+        "demo",
+        "--backend",
+        "sitl",
+        "--vehicles",
+        "3",
+        "--scenario",
+        "holding",
+        "--duration",
+        "20",
+        "--headless",
+        "--report",
+        str(report),
+        "--router-port",
+        str(free_port()),
+        "--api-port",
+        str(free_port()),
+        "--web-port",
+        str(free_port()),
+        "--sitl-base-port",
+        str(free_port()),
+        "--log-dir",
+        str(tmp_path / "logs"),
+    )
+    code = demo.wait(400)
+    assert code == 0, processes.log("demo")
+    r = json.loads(report.read_text())
+    assert r["backend"] == "sitl"
+    assert r["num_vehicles"] == 3
+    assert 5.0 <= r["radius_mean_m"] <= 10.0, r
+    assert r["min_separation_m"] >= 1.5, r
+    assert r["angular_gap_cv"] < 0.35, r
+    assert all(n > 100 for n in r["setpoints_received"].values()), r
