@@ -5,7 +5,8 @@ sitl``) serves each vehicle ``i`` on TCP port ``5760 + 10 i`` with system id
 ``1 + i``, speaking enough of ArduCopter's MAVLink for a ground station or
 pymavlink's ``mavutil`` to fly it: heartbeat and modes, arming with pre-arm
 checks, take-off, GUIDED velocity and attitude targets with ArduCopter's guided
-timeout, telemetry at requested rates, a GCS failsafe.
+timeout and ``GUID_OPTIONS``, telemetry at requested rates, a GCS failsafe on the
+heartbeats of ``SYSID_MYGCS``, a few parameters writable with PARAM_SET.
 
 Modules, from the wire in:
 
@@ -14,7 +15,7 @@ Modules, from the wire in:
 - :mod:`~simulator.sitl.server`: the process loop (one thread: sockets + physics);
 - :mod:`~simulator.sitl.endpoint`: one vehicle's TCP clients and message dispatch;
 - :mod:`~simulator.sitl.telemetry`: message contents and stream rates;
-- :mod:`~simulator.sitl.parameters`: the read-only parameters GCSes fetch;
+- :mod:`~simulator.sitl.parameters`: the parameters GCSes fetch, and PARAM_SET;
 - :mod:`~simulator.sitl.autopilot`: the ArduCopter behaviour (pure);
 - :mod:`~simulator.sitl.control`: its position/velocity/height controller (pure);
 - :mod:`~simulator.sitl.setpoints`, :mod:`~simulator.sitl.modes`,

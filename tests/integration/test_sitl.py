@@ -64,7 +64,14 @@ def start_sitl(processes: Processes, vehicles: int, *extra: str) -> int:
 class GroundStation:
     """A minimal pymavlink ground station for one vehicle."""
 
-    def __init__(self, port: int, connect_timeout_s: float = 30.0) -> None:
+    def __init__(
+        self,
+        port: int,
+        connect_timeout_s: float = 30.0,
+        source_system: int = 255,
+        source_component: int = 190,
+        mav_type: int = MAV.MAV_TYPE_GCS,
+    ) -> None:
         deadline = time.monotonic() + connect_timeout_s
         while True:
             try:
@@ -75,8 +82,11 @@ class GroundStation:
                     raise
                 time.sleep(0.2)
         self.m: Any = mavutil.mavlink_connection(
-            f"tcp:127.0.0.1:{port}", source_system=255, source_component=190
+            f"tcp:127.0.0.1:{port}",
+            source_system=source_system,
+            source_component=source_component,
         )
+        self.mav_type = mav_type
         self.latest: dict[str, Any] = {}
         self.texts: list[str] = []
         self.acks: list[Any] = []
@@ -106,7 +116,7 @@ class GroundStation:
             now = time.monotonic()
             if self.heartbeats and now - self._last_hb >= 1.0:
                 self.m.mav.heartbeat_send(
-                    MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 0
+                    self.mav_type, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 0
                 )
                 self._last_hb = now
             msg = self.m.recv_match(blocking=True, timeout=0.02)
@@ -472,5 +482,139 @@ def test_attitude_targets_fly_the_vehicle(processes: Processes) -> None:
         assert gcs.latest["ATTITUDE"].pitch == pytest.approx(-0.1, abs=0.03)
         assert gcs.north_m() - start_north > 2.0
         assert gcs.height_m() == pytest.approx(start_height, abs=1.0)
+    finally:
+        gcs.close()
+
+
+def test_gcs_failsafe_watches_sysid_mygcs_not_the_gcs_type(
+    processes: Processes,
+) -> None:
+    # The vehicle agent: MAV_TYPE_ONBOARD_CONTROLLER, system 245, component 191.
+    base = start_sitl(
+        processes, 1, "--gcs-sysid", "245", "--gcs-timeout", "2", "--world", "ideal"
+    )
+    agent = GroundStation(
+        base,
+        source_system=245,
+        source_component=191,
+        mav_type=MAV.MAV_TYPE_ONBOARD_CONTROLLER,
+    )
+    bystander = GroundStation(base)  # a MAV_TYPE_GCS at 255 that keeps beating
+    stop = threading.Event()
+
+    def keep_beating() -> None:
+        while not stop.is_set():
+            bystander.pump(0.2)
+
+    thread = threading.Thread(target=keep_beating)
+    thread.start()
+    try:
+        agent.wait(lambda: agent.ready, 20, "readiness")
+        agent.take_off(3.0)
+        agent.heartbeats = False
+        silent_at = time.monotonic()
+        agent.wait(lambda: agent.mode == 9, 5, "mode LAND")
+        assert time.monotonic() - silent_at > 1.5
+        assert any("GCS Failsafe" in t for t in agent.texts)
+    finally:
+        stop.set()
+        thread.join(5)
+        agent.close()
+        bystander.close()
+
+
+def _param(gcs: GroundStation, name: str, value: float) -> float:
+    """PARAM_SET ``name`` and return the value the vehicle answers with."""
+    gcs.latest.pop("PARAM_VALUE", None)
+    gcs.m.param_set_send(name, value)
+
+    def answered() -> bool:
+        msg = gcs.latest.get("PARAM_VALUE")
+        return msg is not None and msg.param_id == name
+
+    gcs.wait(answered, 3, f"PARAM_VALUE {name}")
+    return float(gcs.latest["PARAM_VALUE"].param_value)
+
+
+def test_low_battery_origin_home_and_parameters(processes: Processes) -> None:
+    base = start_sitl(processes, 1, "--world", "ideal", "--battery-initial", "0.25")
+    gcs = GroundStation(base)
+    try:
+        gcs.wait(lambda: "BATTERY_STATUS" in gcs.latest, 5, "BATTERY_STATUS")
+        battery = gcs.latest["BATTERY_STATUS"]
+        assert battery.battery_remaining == pytest.approx(25, abs=1)
+        assert battery.voltages[0] / 1000.0 == pytest.approx(10.75, abs=0.1)
+        gcs.wait(lambda: "SYS_STATUS" in gcs.latest, 3, "SYS_STATUS")
+        assert gcs.latest["SYS_STATUS"].battery_remaining == pytest.approx(25, abs=1)
+
+        gcs.wait(lambda: gcs.ready, 20, "readiness")
+        gcs.latest.pop("GPS_GLOBAL_ORIGIN", None)
+        ack = gcs.command(MAV.MAV_CMD_REQUEST_MESSAGE, 49)
+        assert ack.result == MAV.MAV_RESULT_ACCEPTED
+        gcs.wait(lambda: "GPS_GLOBAL_ORIGIN" in gcs.latest, 3, "GPS_GLOBAL_ORIGIN")
+        origin = gcs.latest["GPS_GLOBAL_ORIGIN"]
+        # LOCAL_POSITION_NED's zero is the origin: the global position is the
+        # origin moved by the local one (1e-7 deg of latitude is 1.1 cm).
+        gcs.pump(0.3)
+        lp, gp = gcs.latest["LOCAL_POSITION_NED"], gcs.latest["GLOBAL_POSITION_INT"]
+        north_m = (gp.lat - origin.latitude) * 1e-7 * math.pi / 180.0 * 6_378_100.0
+        assert north_m == pytest.approx(lp.x, abs=0.05)
+        assert gp.alt - origin.altitude == pytest.approx(-lp.z * 1000.0, abs=50)
+
+        assert gcs.set_mode(4).result == MAV.MAV_RESULT_ACCEPTED
+        gcs.latest.pop("HOME_POSITION", None)
+        assert gcs.arm().result == MAV.MAV_RESULT_ACCEPTED  # home is set again
+        gcs.wait(lambda: "HOME_POSITION" in gcs.latest, 3, "HOME_POSITION")
+        home, lp = gcs.latest["HOME_POSITION"], gcs.latest["LOCAL_POSITION_NED"]
+        assert (home.x, home.y, home.z) == pytest.approx((lp.x, lp.y, lp.z), abs=0.1)
+
+        assert _param(gcs, "GUID_TIMEOUT", 1.0) == pytest.approx(1.0)
+        assert _param(gcs, "RTL_ALT", 5000) == 1500  # read-only: unchanged
+        assert _param(gcs, "FS_GCS_TIMEOUT", 500) == pytest.approx(5.0)  # range
+        assert _param(gcs, "SYSID_MYGCS", 245) == 245
+        gcs.m.param_fetch_one("SYSID_MYGCS")
+        gcs.pump(0.5)
+        assert gcs.latest["PARAM_VALUE"].param_value == 245
+    finally:
+        gcs.close()
+
+
+def test_thrust_as_thrust_takes_off_and_levels_after_the_timeout(
+    processes: Processes,
+) -> None:
+    base = start_sitl(processes, 1, "--world", "ideal")
+    gcs = GroundStation(base)
+    try:
+        gcs.wait(lambda: gcs.ready, 20, "readiness")
+        assert _param(gcs, "GUID_OPTIONS", 8) == 8
+        assert gcs.set_mode(4).result == MAV.MAV_RESULT_ACCEPTED
+        assert gcs.arm().result == MAV.MAV_RESULT_ACCEPTED
+        start_height = gcs.height_m()
+        # Level, facing north, the attitude and thrust used and rates ignored;
+        # collective thrust a little above the Pelican's hover throttle (0.59).
+        level = [1.0, 0.0, 0.0, 0.0]
+        end = time.monotonic() + 3.0
+        while time.monotonic() < end:
+            gcs.m.mav.set_attitude_target_send(
+                0, gcs.m.target_system, 1, 0b0000_0111, level, 0, 0, 0, 0.67
+            )
+            gcs.pump(0.1)
+        assert gcs.height_m() - start_height > 1.0
+        assert gcs.latest["VFR_HUD"].throttle == 67
+        # No more targets: after GUID_TIMEOUT (3 s) the vehicle holds its height.
+        stopped_at = time.monotonic()
+        gcs.wait(
+            lambda: (
+                abs(gcs.latest["LOCAL_POSITION_NED"].vz) < 0.2
+                and time.monotonic() - stopped_at > 3.0
+            ),
+            8,
+            "the climb to stop",
+        )
+        held = gcs.height_m()
+        gcs.pump(2.0)
+        assert gcs.height_m() == pytest.approx(held, abs=0.5)
+        assert gcs.mode == 4
+        assert gcs.armed
     finally:
         gcs.close()
