@@ -171,6 +171,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         help="horizontal geofence around the origin [m] (100)",
     )
+    for name, default in (("takeoff", 0.4), ("low", 0.25), ("critical", 0.12)):
+        p.add_argument(
+            f"--battery-{name}-fraction",
+            dest=f"battery_{name}_fraction",
+            type=float,
+            help=f"battery {name} threshold, 0..1 ({default})",
+        )
     p.add_argument(
         "--battery-low-action",
         dest="battery_low_action",
@@ -275,6 +282,9 @@ def failsafe_limits(settings: AgentSettings) -> FailsafeLimits:
     return FailsafeLimits(
         idle_hover_s=settings.idle_hover_s,
         geofence_radius_m=settings.geofence_radius_m,
+        battery_takeoff_fraction=settings.battery_takeoff_fraction,
+        battery_low_fraction=settings.battery_low_fraction,
+        battery_critical_fraction=settings.battery_critical_fraction,
         battery_low_action=FailsafeAction.RETURN_TO_LAUNCH
         if settings.battery_low_action == "rtl"
         else FailsafeAction.LAND,
@@ -359,16 +369,6 @@ def run(settings: AgentSettings) -> int:
 
     clock = MonotonicClock()
     ids = settings.vehicle_ids()
-    try:
-        vehicles = _Backends(settings, ids)
-    except _Refused as exc:
-        _log.error("refusing to fly: %s", exc)
-        return 2
-    limits = failsafe_limits(settings)
-    config = AgentConfig(
-        rate_hz=settings.rate_hz,
-        state_rate_hz=min(settings.state_rate_hz, settings.rate_hz),
-    )
     stop = threading.Event()
     urgent = threading.Event()
 
@@ -381,8 +381,22 @@ def run(settings: AgentSettings) -> int:
         stop.set()
 
     signal.signal(signal.SIGINT, _stop)
-    signal.signal(signal.SIGTERM, _stop)
+    signal.signal(signal.SIGTERM, _stop)  # before connecting: startup can be slow
 
+    try:
+        limits = failsafe_limits(settings)
+    except ValueError as exc:
+        _log.error("invalid failsafe limits: %s", exc)
+        return 2
+    try:
+        vehicles = _Backends(settings, ids)
+    except _Refused as exc:
+        _log.error("refusing to fly: %s", exc)
+        return 2
+    config = AgentConfig(
+        rate_hz=settings.rate_hz,
+        state_rate_hz=min(settings.state_rate_hz, settings.rate_hz),
+    )
     session: Any = open_session(settings.endpoints())
     buses: list[AgentBus] = []
     agents: list[VehicleAgent] = []
@@ -406,6 +420,8 @@ def run(settings: AgentSettings) -> int:
         loop = AgentLoop(
             agents, clock, rate_hz=settings.rate_hz, steppers=vehicles.steppers
         )
+        for bus in buses:
+            bus.declare_publishers()
         loop.run_once()  # every agent has a reading before it takes commands
         if settings.backend == "sim":
             _wait_for_positions(loop, vehicles.backends, settings.rate_hz)

@@ -217,6 +217,7 @@ class VehicleAgent:
         self._last_rejection_event_s = -math.inf
 
         self._flying_since_s = 0.0
+        self._last_position_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._hold_enu_m = (0.0, 0.0)
         self._home_enu_m: tuple[float, float] | None = None
         self._height_goal_m = 0.0
@@ -651,7 +652,8 @@ class VehicleAgent:
                 or (mode in _AUTOPILOT_MANOEUVRES and self._autopilot_flies)
             ):
                 self._pid.reset()
-                self._height_ref_m = reading.height_m
+                if mode is not FlightMode.TAKEOFF:  # its reference is the goal
+                    self._height_ref_m = reading.height_m
                 return None
         elif mode in ON_GROUND or not self._armed:
             self._pid.reset()
@@ -1041,11 +1043,38 @@ class VehicleAgent:
         old = self._safety
         self._safety = new_state
         for failsafe in sorted(new_state.active - old.active):
-            _log.warning("%s: failsafe entered: %s", self.vehicle_id, failsafe.value)
-            self._queue_event(EventKind.FAILSAFE_ENTERED, failsafe=failsafe)
+            detail = self._failsafe_detail(failsafe)
+            _log.warning(
+                "%s: failsafe entered: %s (%s)", self.vehicle_id, failsafe.value, detail
+            )
+            self._queue_event(
+                EventKind.FAILSAFE_ENTERED, failsafe=failsafe, detail=detail
+            )
         for failsafe in sorted(old.active - new_state.active):
             _log.info("%s: failsafe left: %s", self.vehicle_id, failsafe.value)
             self._queue_event(EventKind.FAILSAFE_LEFT, failsafe=failsafe)
+
+    def _failsafe_detail(self, failsafe: Failsafe) -> str:
+        """What the operator needs to know of a failsafe as it is entered."""
+        reading = self._reading
+        if reading is None:
+            return ""
+        e, n, u = reading.position_enu_m
+        where = f"at ({e:.1f}, {n:.1f}, {u:.1f}) m"
+        if failsafe is Failsafe.GEOFENCE:
+            f = self._fence()
+            return (
+                f"{where}; fence radius {f.radius_m:.1f} m, floor {f.floor_m:.1f} m, "
+                f"ceiling {f.ceiling_m:.1f} m"
+            )
+        if failsafe in (Failsafe.BATTERY_LOW, Failsafe.BATTERY_CRITICAL):
+            battery = reading.battery_fraction
+            return f"{where}; battery {battery:.0%}" if battery is not None else where
+        if failsafe is Failsafe.POSITION_INVALID:
+            return (
+                f"estimate flagged {reading.position_valid}, age {reading.age_s:.1f} s"
+            )
+        return where
 
     def _queue_event(
         self,
@@ -1071,28 +1100,31 @@ class VehicleAgent:
             )
         )
 
-    def _vehicle_state(self, reading: VehicleReading) -> VehicleState | None:
+    def _vehicle_state(self, reading: VehicleReading) -> VehicleState:
         self._state_seq += 1
         position = _finite_vec(reading.position_enu_m)
-        velocity = _finite_vec(reading.velocity_enu_mps)
-        if (
-            position is None
-            or velocity is None
-            or not math.isfinite(reading.yaw_enu_rad)
-        ):
-            _log.error("%s: non-finite vehicle state, not published", self.vehicle_id)
-            return None
+        if position is None:
+            # Published all the same, flagged invalid, at the last known position:
+            # the ground station must see a vehicle whose estimate is gone.
+            position = self._last_position_m
+        else:
+            self._last_position_m = position
+        velocity = _finite_vec(reading.velocity_enu_mps) or (0.0, 0.0, 0.0)
+        yaw = reading.yaw_enu_rad if math.isfinite(reading.yaw_enu_rad) else 0.0
         battery = reading.battery_fraction
+        failsafe = self._safety.primary
+        if failsafe is None and not reading.link_ok:
+            failsafe = Failsafe.AUTOPILOT_LINK_LOST
         return VehicleState(
             seq=self._state_seq,
             stamp_s=self._clock.wall_s(),
             vehicle_id=self.vehicle_id,
             position_m=position,
             velocity_mps=velocity,
-            yaw_rad=wrap_angle_rad(reading.yaw_enu_rad),
+            yaw_rad=wrap_angle_rad(yaw),
             armed=self._armed,
             mode=self._mode,
-            failsafe=self._safety.primary,
+            failsafe=failsafe,
             battery_fraction=1.0
             if battery is None or not math.isfinite(battery)
             else min(max(battery, 0.0), 1.0),
@@ -1103,7 +1135,7 @@ class VehicleAgent:
             if self._mode in ON_GROUND
             else self._target_height_m(),
             setpoints_not_current=self._setpoints_not_current,
-            position_valid=self._position_valid(reading),
+            position_valid=self._position_valid(reading) and self._attached,
             instance_id=self.instance_id,
         )
 

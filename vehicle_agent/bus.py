@@ -117,9 +117,7 @@ class AgentBus:
         """Declare publishers, subscribers, the queryable, then the token."""
         self._handler = handler
         s = self._session
-        self._state_pub = s.declare_publisher(self.keys.state(self.vehicle_id))
-        self._event_pub = s.declare_publisher(self.keys.event(self.vehicle_id))
-        self._declared += [self._state_pub, self._event_pub]
+        self.declare_publishers()
         self._declared.append(
             s.declare_subscriber(self._setpoint_key, self._on_setpoint)
         )
@@ -145,6 +143,16 @@ class AgentBus:
             s.liveliness().declare_token(self.keys.alive(self.vehicle_id))
         )
         _log.info("%s: on zenoh under %s", self.vehicle_id, self.keys.root)
+
+    def declare_publishers(self) -> None:
+        """Declare the state and event publishers (before the first tick, so that
+        the events of the agent's first reading are not lost); idempotent."""
+        if self._state_pub is not None:
+            return
+        s = self._session
+        self._state_pub = s.declare_publisher(self.keys.state(self.vehicle_id))
+        self._event_pub = s.declare_publisher(self.keys.event(self.vehicle_id))
+        self._declared += [self._state_pub, self._event_pub]
 
     def close(self) -> None:
         """Undeclare everything (the token first, so peers see us go at once)."""

@@ -54,6 +54,12 @@ class AgentSettings(BaseSettings):
     """Hover after take-off without any setpoint for this long, then land [s]."""
     geofence_radius_m: float = Field(default=100.0, gt=2.0, le=10_000.0)
     """Horizontal geofence around the origin: outside it the vehicle returns [m]."""
+    battery_takeoff_fraction: float = Field(default=0.4, ge=0.0, le=1.0)
+    """No take-off below this charge."""
+    battery_low_fraction: float = Field(default=0.25, ge=0.0, le=1.0)
+    """Flying at or below this charge: ``battery_low_action``."""
+    battery_critical_fraction: float = Field(default=0.12, ge=0.0, le=1.0)
+    """Airborne at or below this charge: land where the vehicle is."""
     battery_low_action: Literal["rtl", "land"] = "rtl"
     """What a low battery does: return to launch and land there, or land."""
     on_exit: Literal["land", "hold"] = "land"

@@ -49,6 +49,7 @@ STREAMS: dict[int, float | None] = {
     mavlink2.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 0.1,
     mavlink2.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 0.1,
     mavlink2.MAVLINK_MSG_ID_VFR_HUD: 0.25,
+    mavlink2.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0,
     mavlink2.MAVLINK_MSG_ID_BATTERY_STATUS: 1.0,
     mavlink2.MAVLINK_MSG_ID_EKF_STATUS_REPORT: 1.0,
     mavlink2.MAVLINK_MSG_ID_HOME_POSITION: None,
@@ -218,6 +219,7 @@ class TelemetrySource:
             mavlink2.MAVLINK_MSG_ID_LOCAL_POSITION_NED: self._local_position,
             mavlink2.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: self._global_position,
             mavlink2.MAVLINK_MSG_ID_VFR_HUD: self._vfr_hud,
+            mavlink2.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: self._extended_sys_state,
             mavlink2.MAVLINK_MSG_ID_BATTERY_STATUS: self._battery_status,
             mavlink2.MAVLINK_MSG_ID_EKF_STATUS_REPORT: self._ekf_status,
             mavlink2.MAVLINK_MSG_ID_HOME_POSITION: self.home_position,
@@ -353,6 +355,19 @@ class TelemetrySource:
             _clamp_int(ve * 100.0, -32768, 32767),
             _clamp_int(-vu * 100.0, -32768, 32767),
             _clamp_int(heading * 100.0, 0, 35999),
+        )
+
+    def _extended_sys_state(self, mav: Any, snap: VehicleSnapshot) -> Any:
+        """EXTENDED_SYS_STATE: ArduCopter's land detector as MAV_LANDED_STATE
+        (ON_GROUND while ``land_complete``, else IN_AIR; no VTOL state)."""
+        del snap
+        landed = (
+            mavlink2.MAV_LANDED_STATE_ON_GROUND
+            if self._ap.landed
+            else mavlink2.MAV_LANDED_STATE_IN_AIR
+        )
+        return mav.extended_sys_state_encode(
+            mavlink2.MAV_VTOL_STATE_UNDEFINED, landed
         )
 
     def _vfr_hud(self, mav: Any, snap: VehicleSnapshot) -> Any | None:

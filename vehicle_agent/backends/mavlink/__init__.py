@@ -226,11 +226,21 @@ class MavlinkBackend:
     # ---------------------------------------------------------- the autopilot
 
     def _set_mode(self, mode: ap.CopterMode) -> CommandResult:
-        return self.link.command(
+        result = self.link.command(
             ap.MAV_CMD_DO_SET_MODE,
             (ap.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, int(mode)),
             f"mode {mode.name}",
         )
+        if result.accepted:
+            self.link.expect(custom_mode=int(mode))
+        return result
+
+    def _arm_disarm(self, arm: bool, force: bool, label: str) -> CommandResult:
+        params = (1.0 if arm else 0.0, ap.FORCE_ARM_DISARM if force else 0.0)
+        result = self.link.command(ap.MAV_CMD_COMPONENT_ARM_DISARM, params, label)
+        if result.accepted:
+            self.link.expect(armed=arm)
+        return result
 
     def guided(self) -> CommandResult:
         return self._set_mode(ap.CopterMode.GUIDED)
@@ -240,10 +250,10 @@ class MavlinkBackend:
             result = self.guided()
             if not result.accepted:
                 return result
-        return self.link.command(ap.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,), "arm")
+        return self._arm_disarm(True, False, "arm")
 
     def disarm(self) -> CommandResult:
-        return self.link.command(ap.MAV_CMD_COMPONENT_ARM_DISARM, (0.0,), "disarm")
+        return self._arm_disarm(False, False, "disarm")
 
     def takeoff(self, height_m: float) -> CommandResult:
         reading = self.link.reading()
@@ -268,8 +278,4 @@ class MavlinkBackend:
         return self._set_mode(ap.CopterMode.RTL)
 
     def kill(self) -> CommandResult:
-        return self.link.command(
-            ap.MAV_CMD_COMPONENT_ARM_DISARM,
-            (0.0, ap.FORCE_ARM_DISARM),
-            "forced disarm",
-        )
+        return self._arm_disarm(False, True, "forced disarm")

@@ -138,8 +138,12 @@ class MavlinkLink:
             self._thread.join(timeout=2.0)
         self._drop()
 
-    def wait_for_autopilot(self, timeout_s: float) -> bool:
-        """Block until the autopilot's heartbeat is current; False on timeout."""
+    def wait_for_autopilot(self, timeout_s: float, settle_s: float = 3.0) -> bool:
+        """Block until the autopilot's heartbeat is current; False on timeout.
+
+        Then wait up to ``settle_s`` more for a position in a known frame, so that
+        the agent's first reading of a vehicle in flight is complete.
+        """
         deadline = self._clock() + timeout_s
         with self._changed:
             while not self._telemetry.link_ok(
@@ -149,11 +153,26 @@ class MavlinkLink:
                 if remaining <= 0.0:
                     return False
                 self._changed.wait(min(remaining, 0.1))
+            settled = self._clock() + settle_s
+            while (
+                self._telemetry.position_s is None or self._telemetry.frame is None
+            ) and self._clock() < settled:
+                self._changed.wait(0.1)
         return True
 
     @property
     def target_system(self) -> int | None:
         return self._target
+
+    def expect(self, armed: bool | None = None, custom_mode: int | None = None) -> None:
+        """Take an acknowledged arm, disarm or mode change as the new state until
+        the autopilot's next heartbeat says otherwise (heartbeats come at 1 Hz: an
+        accepted command must not read as undone meanwhile)."""
+        with self._lock:
+            if armed is not None:
+                self._telemetry.armed = armed
+            if custom_mode is not None:
+                self._telemetry.custom_mode = custom_mode
 
     def reading(self) -> VehicleReading:
         """The vehicle as the telemetry says now."""

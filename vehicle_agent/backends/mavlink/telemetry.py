@@ -14,9 +14,12 @@ latest values and turns them into a ``VehicleReading`` in the mission frame:
   else disarmed, or armed within 0.2 m of the EKF origin's height and still;
 - the battery from BATTERY_STATUS (else SYS_STATUS) remaining percent.
 
-With a mission origin (WGS84) the EKF origin's place in the mission frame comes
-from GPS_GLOBAL_ORIGIN, or from HOME_POSITION (its WGS84 position less its local
-one); without, the EKF frame is the mission frame shifted by a fixed offset.
+Heights are above home (where the vehicle armed, HOME_POSITION's local z), the
+reference of ArduCopter's own take-off altitude; before home is known, above the
+EKF origin. With a mission origin (WGS84) the EKF origin's place in the mission
+frame comes from GPS_GLOBAL_ORIGIN, or from HOME_POSITION (its WGS84 position less
+its local one); without, the EKF frame is the mission frame shifted by a fixed
+offset.
 
 Pure: message objects are read by attribute (pymavlink's, or any stand-in), time
 is passed in; the link serialises calls.
@@ -68,6 +71,8 @@ class Telemetry:
     ekf_flags: int = 0
     gps_fix: int = 0
     landed_state: int = ap.MAV_LANDED_STATE_UNDEFINED
+    home_up_m: float = 0.0
+    """Home's height above the EKF origin [m] (HOME_POSITION's -z)."""
     origin_from_gps: bool = False
     """The frame came from GPS_GLOBAL_ORIGIN (HOME_POSITION no longer moves it)."""
 
@@ -146,6 +151,8 @@ class Telemetry:
 
     def _home(self, msg: Any, now_s: float) -> None:
         del now_s
+        if math.isfinite(float(msg.z)):
+            self.home_up_m = -float(msg.z)
         if self.mission_origin_deg is None or self.origin_from_gps:
             return
         home_e, home_n = geodetic_offset_enu_m(
@@ -183,12 +190,14 @@ class Telemetry:
         position_ned = self.position_ned_m
         if position_ned is None or frame is None:
             position_enu = (math.nan, math.nan, math.nan)
-            height_m = 0.0 if position_ned is None else -position_ned[2]
+            height_m = 0.0
             if position_ned is not None:
+                height_m = -position_ned[2] - self.home_up_m
                 position_enu = (math.nan, math.nan, height_m)
         else:
-            position_enu = frame.position_enu_m(position_ned)
-            height_m = position_enu[2]
+            east, north, up = frame.position_enu_m(position_ned)
+            height_m = up - self.home_up_m
+            position_enu = (east, north, height_m)
         age_s = math.inf if self.position_s is None else now_s - self.position_s
         velocity_enu = ned_to_enu(self.velocity_ned_mps)
         if self.landed_state != ap.MAV_LANDED_STATE_UNDEFINED:
