@@ -7,7 +7,7 @@ import msgspec
 from groundstation.protocol import Event, EventKind, Setpoint, VehicleState
 from groundstation.protocol.inbox import Received
 from groundstation.protocol.messages import Geofence
-from vehicle_agent.backends.base import Autopilot
+from vehicle_agent.backends.base import Autopilot, CommandResult
 from vehicle_agent.clock import ManualClock
 from vehicle_agent.vehicle import (
     ControlCommand,
@@ -116,3 +116,58 @@ def setpoint(
         heading_rad=heading_rad,
         ttl_s=ttl_s,
     )
+
+
+@dataclass
+class FakeAutopilot:
+    """An autopilot that answers as told and records the manoeuvres asked of it."""
+
+    calls: list[str] = field(default_factory=list)
+    refuse: dict[str, str] = field(default_factory=dict)
+    """Manoeuvre name -> the reason it is refused with."""
+
+    def _answer(self, name: str) -> CommandResult:
+        self.calls.append(name)
+        if name in self.refuse:
+            return CommandResult(False, f"{name}: FAILED: {self.refuse[name]}")
+        return CommandResult(True, f"{name}: ACCEPTED")
+
+    def arm(self) -> CommandResult:
+        return self._answer("arm")
+
+    def disarm(self) -> CommandResult:
+        return self._answer("disarm")
+
+    def takeoff(self, height_m: float) -> CommandResult:
+        return self._answer("takeoff")
+
+    def land(self) -> CommandResult:
+        return self._answer("land")
+
+    def return_to_launch(self) -> CommandResult:
+        return self._answer("rtl")
+
+    def kill(self) -> CommandResult:
+        return self._answer("kill")
+
+    def guided(self) -> CommandResult:
+        return self._answer("guided")
+
+
+def autopilot_reading(
+    up_m: float = 0.0,
+    armed: bool = False,
+    mode: str = "GUIDED",
+    **overrides: object,
+) -> VehicleReading:
+    """What a MAVLink backend reads of an ArduCopter."""
+    base = VehicleReading(
+        position_enu_m=(0.0, 0.0, up_m),
+        velocity_enu_mps=(0.0, 0.0, 0.0),
+        yaw_enu_rad=0.0,
+        on_ground=up_m <= 0.05,
+        battery_fraction=0.9,
+        armed=armed,
+        autopilot_mode=mode,
+    )
+    return replace(base, **overrides)  # type: ignore[arg-type]

@@ -1,0 +1,233 @@
+"""The agent with an autopilot behind its backend (the MAVLink path), on fakes.
+
+The autopilot flies take-off, landing and return itself: the agent starts them,
+sends no targets meanwhile, follows what the autopilot reports and never cuts the
+motors of a vehicle it finds in the air.
+"""
+
+import time
+from dataclasses import dataclass, replace
+
+import pytest
+
+from groundstation.protocol import Command, CommandKind, EventKind, Failsafe, FlightMode
+from tests.unit.vehicle_agent.agent_fakes import (
+    FakeAutopilot,
+    FakeBackend,
+    FakeLink,
+    autopilot_reading,
+    setpoint,
+)
+from vehicle_agent.agent import VehicleAgent
+from vehicle_agent.clock import ManualClock
+from vehicle_agent.vehicle import MOTORS_OFF, ControlInterface, VelocityCommand
+
+DT = 0.02
+
+
+@dataclass
+class Rig:
+    clock: ManualClock
+    link: FakeLink
+    backend: FakeBackend
+    autopilot: FakeAutopilot
+    agent: VehicleAgent
+
+
+def make(reading=None) -> Rig:
+    clock = ManualClock()
+    link = FakeLink(clock)
+    autopilot = FakeAutopilot()
+    backend = FakeBackend(
+        reading=reading or autopilot_reading(),
+        interface=ControlInterface.VELOCITY,
+        autopilot=autopilot,
+    )
+    agent = VehicleAgent("uav-01", backend, link, clock)
+    agent.tick()
+    return Rig(clock, link, backend, autopilot, agent)
+
+
+def run(rig: Rig, seconds: float, planner: bool = False) -> None:
+    for k in range(round(seconds / DT)):
+        if planner and k % 3 == 0:
+            rig.link.offer(setpoint(height_m=3.0))
+        rig.clock.advance(DT)
+        rig.agent.tick()
+
+
+def wait_for_maneuvers(agent, autopilot, count, timeout_s=2.0):
+    deadline = time.monotonic() + timeout_s
+    while len(autopilot.calls) < count and time.monotonic() < deadline:
+        time.sleep(0.01)
+    time.sleep(0.02)
+    agent.tick()
+
+
+def cmd(kind, height_m=None):
+    return Command(
+        seq=1, stamp_s=1.7e9, vehicle_id="uav-01", kind=kind, height_m=height_m
+    )
+
+
+def test_on_the_ground_nothing_is_sent():
+    rig = make()
+    run(rig, 1.0)
+    assert set(rig.backend.sent) == {None}
+    assert rig.agent.mode is FlightMode.DISARMED
+
+
+def test_take_off_is_the_autopilots_and_sends_no_targets():
+    rig = make()
+    reply = rig.agent.handle_command(cmd(CommandKind.TAKEOFF, 3.0))
+    assert reply.accepted, reply.reason
+    assert "takeoff: ACCEPTED" in reply.reason
+    assert rig.autopilot.calls == ["takeoff"]
+    assert rig.agent.mode is FlightMode.TAKEOFF
+    rig.backend.reading = autopilot_reading(1.5, armed=True)
+    rig.backend.sent.clear()
+    run(rig, 1.0)
+    assert set(rig.backend.sent) == {None}  # the autopilot climbs by itself
+    rig.backend.reading = autopilot_reading(2.9, armed=True)
+    run(rig, 0.1)
+    assert rig.agent.mode is FlightMode.HOVER
+    run(rig, 0.5, planner=True)
+    assert rig.agent.mode is FlightMode.TRACKING
+    sent = rig.backend.sent[-1]
+    assert isinstance(sent, VelocityCommand)
+    assert sent.velocity_enu_mps[0] == pytest.approx(1.0)
+    assert sent.velocity_enu_mps[2] > 0.0  # 2.9 m to 3.0 m: climbing
+
+
+def test_a_refused_take_off_names_the_autopilots_reason_and_stays_on_the_ground():
+    rig = make()
+    rig.autopilot.refuse["takeoff"] = "PreArm: Need Position Estimate"
+    reply = rig.agent.handle_command(cmd(CommandKind.TAKEOFF, 3.0))
+    assert not reply.accepted
+    assert "PreArm: Need Position Estimate" in reply.reason
+    assert rig.agent.mode is FlightMode.DISARMED
+
+
+def test_pre_arm_checks_come_first():
+    rig = make(autopilot_reading(battery_fraction=0.2))
+    reply = rig.agent.handle_command(cmd(CommandKind.TAKEOFF, 3.0))
+    assert not reply.accepted
+    assert "battery 20%" in reply.reason
+    assert rig.autopilot.calls == []
+
+
+def test_attaches_to_a_vehicle_in_flight_without_cutting_its_motors():
+    rig = make(autopilot_reading(4.0, armed=True))
+    assert rig.agent.mode is FlightMode.HOLD
+    assert rig.agent.armed
+    run(rig, 1.0)
+    assert MOTORS_OFF not in rig.backend.sent
+    assert "kill" not in rig.autopilot.calls
+    assert "disarm" not in rig.autopilot.calls
+    hold = rig.backend.sent[-1]
+    assert isinstance(hold, VelocityCommand)  # holding where it was found
+    assert abs(hold.velocity_enu_mps[0]) < 0.1
+    events = [e for e in rig.link.events if e.kind is EventKind.MODE_CHANGED]
+    assert "attached to a vehicle in flight" in events[0].detail
+
+
+def test_attaches_to_a_landing_vehicle_and_follows_it():
+    rig = make(autopilot_reading(4.0, armed=True, mode="LAND"))
+    assert rig.agent.mode is FlightMode.LANDING
+    run(rig, 0.5)
+    assert set(rig.backend.sent) == {None}
+    rig.backend.reading = autopilot_reading(0.0, armed=False, mode="LAND")
+    run(rig, 0.1)
+    assert rig.agent.mode is FlightMode.LANDED
+
+
+def test_the_autopilots_own_landing_is_followed():
+    rig = make(autopilot_reading(3.0, armed=True))
+    run(rig, 0.5, planner=True)
+    assert rig.agent.mode is FlightMode.TRACKING
+    rig.backend.reading = autopilot_reading(
+        3.0, armed=True, mode="LAND"
+    )  # GCS failsafe
+    run(rig, 0.1)
+    assert rig.agent.mode is FlightMode.LANDING
+    rig.backend.sent.clear()
+    run(rig, 0.5, planner=True)
+    assert set(rig.backend.sent) == {None}
+
+
+def test_a_failsafe_landing_asks_the_autopilot_off_the_loop_thread():
+    rig = make(autopilot_reading(3.0, armed=True))
+    run(rig, 0.5, planner=True)
+    rig.link.planner_lost_at_s = rig.clock.monotonic_s()
+    run(rig, 6.0)
+    assert rig.agent.mode is FlightMode.LANDING
+    wait_for_maneuvers(rig.agent, rig.autopilot, 1)
+    assert rig.autopilot.calls == ["land"]
+    results = [e for e in rig.link.events if e.kind is EventKind.COMMAND_RESULT]
+    assert results
+    assert "land accepted" in results[0].detail
+
+
+def test_a_refused_failsafe_landing_is_flown_by_the_agent():
+    rig = make(autopilot_reading(3.0, armed=True))
+    rig.autopilot.refuse["land"] = "Mode change to LAND failed"
+    run(rig, 0.5, planner=True)
+    rig.link.planner_lost_at_s = rig.clock.monotonic_s()
+    run(rig, 6.0)
+    wait_for_maneuvers(rig.agent, rig.autopilot, 1)
+    run(rig, 0.5)
+    assert rig.agent.mode is FlightMode.LANDING
+    descent = rig.backend.sent[-1]
+    assert isinstance(descent, VelocityCommand)
+    assert descent.velocity_enu_mps[2] < 0.0
+
+
+def test_low_battery_asks_for_rtl():
+    rig = make(autopilot_reading(3.0, armed=True))
+    run(rig, 0.3, planner=True)
+    rig.backend.reading = replace(rig.backend.reading, battery_fraction=0.2)
+    run(rig, 0.1, planner=True)
+    assert rig.agent.mode is FlightMode.RETURNING
+    wait_for_maneuvers(rig.agent, rig.autopilot, 1)
+    assert rig.autopilot.calls == ["rtl"]
+
+
+def test_kill_is_a_forced_disarm():
+    rig = make(autopilot_reading(3.0, armed=True))
+    reply = rig.agent.handle_command(cmd(CommandKind.KILL))
+    assert reply.accepted
+    assert rig.autopilot.calls == ["kill"]
+    assert rig.agent.mode is FlightMode.DISARMED
+    assert Failsafe.EMERGENCY in rig.agent.active_failsafes
+
+
+def test_link_lost_is_reported_and_nothing_is_sent_on_its_return_but_targets():
+    rig = make(autopilot_reading(3.0, armed=True))
+    run(rig, 0.3, planner=True)
+    rig.backend.reading = replace(rig.backend.reading, link_ok=False)
+    run(rig, 0.5, planner=True)
+    assert rig.agent.failsafe is Failsafe.AUTOPILOT_LINK_LOST
+    assert rig.link.states[-1].failsafe is Failsafe.AUTOPILOT_LINK_LOST
+    rig.backend.reading = replace(rig.backend.reading, link_ok=True)
+    run(rig, 0.5, planner=True)
+    assert rig.agent.mode is FlightMode.TRACKING
+    assert rig.autopilot.calls == []  # no re-take-off, no disarm
+
+
+def test_a_failing_tick_holds_with_a_zero_velocity_target():
+    rig = make(autopilot_reading(3.0, armed=True))
+    run(rig, 0.3, planner=True)
+
+    def broken():
+        raise RuntimeError("sensor driver bug")
+
+    rig.backend.read = broken  # type: ignore[method-assign]
+    rig.backend.sent.clear()
+    rig.clock.advance(DT)
+    rig.agent.tick()
+    assert rig.backend.sent == [VelocityCommand((0.0, 0.0, 0.0))]
+    del rig.backend.read
+    run(rig, 0.1, planner=True)
+    assert Failsafe.AGENT_FAULT in {
+        e.failsafe for e in rig.link.events if e.kind is EventKind.FAILSAFE_ENTERED
+    }

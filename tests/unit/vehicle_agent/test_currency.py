@@ -1,0 +1,55 @@
+"""SetpointGate: stale stamps, replayed sequences and older missions are refused."""
+
+import msgspec
+
+from tests.unit.vehicle_agent.agent_fakes import setpoint
+from vehicle_agent.currency import SetpointGate
+
+NOW = 1.7e9
+
+
+def _sp(seq: int, stamp_s: float = NOW, mission_id: str = "m1"):
+    return msgspec.structs.replace(
+        setpoint(seq=seq), stamp_s=stamp_s, mission_id=mission_id
+    )
+
+
+def test_a_growing_sequence_is_current():
+    gate = SetpointGate(max_clock_skew_s=2.0)
+    for seq in range(1, 5):
+        assert gate.refusal(_sp(seq, NOW + 0.1 * seq), NOW + 0.1 * seq) is None
+
+
+def test_a_replayed_sequence_is_refused():
+    gate = SetpointGate(max_clock_skew_s=2.0)
+    assert gate.refusal(_sp(5), NOW) is None
+    reason = gate.refusal(_sp(5), NOW)
+    assert reason == "sequence 5 not above 5"
+    assert gate.refusal(_sp(3), NOW) is not None
+    assert gate.refusal(_sp(6), NOW) is None
+
+
+def test_a_stamp_far_from_the_agents_clock_is_refused_either_way():
+    gate = SetpointGate(max_clock_skew_s=2.0)
+    assert "from the agent's clock" in (gate.refusal(_sp(1, NOW - 3.0), NOW) or "")
+    assert "from the agent's clock" in (gate.refusal(_sp(2, NOW + 3.0), NOW) or "")
+    assert gate.refusal(_sp(3, NOW - 1.9), NOW) is None
+
+
+def test_a_newer_mission_replaces_the_old_one_an_older_one_never_does():
+    gate = SetpointGate(max_clock_skew_s=2.0)
+    assert gate.refusal(_sp(100, NOW, "old"), NOW) is None
+    # A new mission (its own numbering, a newer stamp) takes over.
+    assert gate.refusal(_sp(1, NOW + 0.5, "new"), NOW + 0.5) is None
+    # The old mission's stream, even with a higher sequence, is refused.
+    reason = gate.refusal(_sp(101, NOW + 0.4, "old"), NOW + 0.6)
+    assert reason is not None
+    assert "older" in reason
+    assert gate.refusal(_sp(2, NOW + 0.7, "new"), NOW + 0.7) is None
+
+
+def test_a_refused_setpoint_changes_nothing():
+    gate = SetpointGate(max_clock_skew_s=2.0)
+    assert gate.refusal(_sp(5), NOW) is None
+    assert gate.refusal(_sp(9, NOW - 10.0), NOW) is not None
+    assert gate.refusal(_sp(6), NOW) is None  # 9 was never taken
