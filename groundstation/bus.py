@@ -19,6 +19,7 @@ import zenoh
 
 from groundstation.mission.registry import VehicleRegistry
 from groundstation.protocol import (
+    COMMAND_REPLY_TIMEOUT_S,
     Command,
     CommandReply,
     DecodeError,
@@ -211,7 +212,9 @@ class GroundstationBus:
                 self._publishers[key] = publisher
         publisher.put(payload)
 
-    def send_command(self, command: Command, timeout_s: float = 2.0) -> CommandReply:
+    def send_command(
+        self, command: Command, timeout_s: float = COMMAND_REPLY_TIMEOUT_S
+    ) -> CommandReply:
         """Query the agent's command queryable and return its validated reply.
 
         A reply that does not answer this command (from another vehicle id, to

@@ -34,6 +34,7 @@ from groundstation.mission.scenarios import (
 from groundstation.planner.mppi import PathIntegralPlanner
 from groundstation.planner.scenarios import mouse_flee_velocity_mps
 from groundstation.protocol import (
+    COMMAND_REPLY_TIMEOUT_S,
     Box,
     Command,
     CommandKind,
@@ -96,7 +97,7 @@ class MissionTimeouts:
     landing_s: float = 40.0
     """After this, the mission is idle even if some vehicle did not report landed."""
     height_tolerance_m: float = 0.35
-    command_s: float = 2.0
+    command_s: float = COMMAND_REPLY_TIMEOUT_S
     """Timeout of one command query to an agent [s]."""
 
 

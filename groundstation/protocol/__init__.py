@@ -15,6 +15,7 @@ from groundstation.protocol.codec import (
 )
 from groundstation.protocol.keys import DEFAULT_NAMESPACE, Keys, validate_vehicle_id
 from groundstation.protocol.messages import (
+    COMMAND_REPLY_TIMEOUT_S,
     SCHEMA_VERSION,
     Box,
     Command,
@@ -37,6 +38,7 @@ from groundstation.protocol.messages import (
 )
 
 __all__ = [
+    "COMMAND_REPLY_TIMEOUT_S",
     "DEFAULT_NAMESPACE",
     "MAX_PAYLOAD_BYTES",
     "SCHEMA_VERSION",

@@ -179,6 +179,12 @@ class Setpoint(_Message, frozen=True, kw_only=True, tag="setpoint"):
     """After this long without a newer setpoint the agent holds position."""
 
 
+COMMAND_REPLY_TIMEOUT_S = 10.0
+"""How long a command's sender waits for the agent's reply [s]: an agent with an
+autopilot answers once the autopilot acknowledged (a take-off is a mode change, an
+arm and a take-off command, each up to three tries of 1 s)."""
+
+
 class Command(_Message, frozen=True, kw_only=True, tag="command"):
     """Sent as the payload of a query to ``Keys.cmd(vehicle_id)``."""
 
