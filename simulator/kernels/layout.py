@@ -133,8 +133,16 @@ S_EST_HIST = 38
 S_PEND_VALID = 41
 S_ROT = 42
 """9 values: body-to-NED rotation of the orientation estimate, row-major, refreshed
-with the estimate (50 Hz) so that the 200 Hz estimator needs no trigonometry."""
-SENS_SIZE = 51
+with the estimate (50 Hz) so that the 200 Hz estimator needs no trigonometry, and
+carried between estimates by the gyroscope, every step (the autopilot's attitude runs
+at its IMU's rate)."""
+S_TRANSPORT = 51
+"""3 values: ``omega x v`` of the true body rates and body velocity at the end of
+the last step (body) [m/s²], the start of the next step's accelerometer average."""
+S_ROT_MID = 54
+"""9 values: the same rotation at the middle of the last step, row-major, with which
+the estimator rotates that step's accelerometer reading."""
+SENS_SIZE = 63
 
 # Battery state, one row per vehicle: (N, BAT_SIZE).
 B_SOC = 0
