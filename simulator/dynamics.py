@@ -637,6 +637,18 @@ class PelicanSwarm:
             return self.yaws_enu_rad()
         return frames.yaws_ned_to_enu(self._sens[:, lay.S_ATT_EST + 2])
 
+    def sensed_attitudes_rad(self) -> FloatArray:
+        """(N, 2) estimated roll and pitch [rad] (the truth in noise-free mode)."""
+        if not self.sensors_enabled:
+            return self._state[:, lay.PHI : lay.THETA + 1].copy()
+        return self._sens[:, lay.S_ATT_EST : lay.S_ATT_EST + 2].copy()
+
+    def positions_valid(self) -> npt.NDArray[np.bool_]:
+        """(N,) the estimate has had its first GPS fix (always in noise-free mode)."""
+        if not self.sensors_enabled:
+            return np.ones(self._n, dtype=np.bool_)
+        return self._sens[:, lay.S_GPS_COUNT] >= 1.0
+
     def sensor_readings(self, index: int) -> SensorReadings:
         """The raw sensor outputs of vehicle ``index`` (see :class:`SensorReadings`).
 

@@ -365,7 +365,7 @@ class _Refused(RuntimeError):
 
 def run(settings: AgentSettings) -> int:
     """Run the agents of ``settings`` until SIGINT or SIGTERM."""
-    from vehicle_agent.bus import AgentBus, open_session
+    from vehicle_agent.bus import AgentBus, SessionEndpoints, open_session
 
     clock = MonotonicClock()
     ids = settings.vehicle_ids()
@@ -398,13 +398,13 @@ def run(settings: AgentSettings) -> int:
         state_rate_hz=min(settings.state_rate_hz, settings.rate_hz),
     )
     session: Any = open_session(settings.endpoints())
+    shared = SessionEndpoints(session, Keys(settings.namespace), clock)
     buses: list[AgentBus] = []
     agents: list[VehicleAgent] = []
     try:
-        keys = Keys(settings.namespace)
         for vehicle_id, backend in zip(ids, vehicles.backends, strict=True):
             instance_id = secrets.token_hex(4)
-            bus = AgentBus(session, keys, vehicle_id, clock, instance_id)
+            bus = AgentBus(shared, vehicle_id, clock, instance_id)
             buses.append(bus)
             agents.append(
                 VehicleAgent(
@@ -425,6 +425,7 @@ def run(settings: AgentSettings) -> int:
         loop.run_once()  # every agent has a reading before it takes commands
         if settings.backend == "sim":
             _wait_for_positions(loop, vehicles.backends, settings.rate_hz)
+        shared.start()
         for bus, agent in zip(buses, agents, strict=True):
             bus.start(agent.handle_command_payload)
         _log.info(
@@ -442,6 +443,7 @@ def run(settings: AgentSettings) -> int:
             agent.close()
         for bus in buses:
             bus.close()
+        shared.close()
         session.close()
         vehicles.close()
         _log.info("stopped")

@@ -83,6 +83,8 @@ ON_GROUND = frozenset({FlightMode.DISARMED, FlightMode.LANDED, FlightMode.CRASHE
 FLYING = frozenset({FlightMode.HOVER, FlightMode.TRACKING, FlightMode.HOLD})
 """Modes in which the planner's failsafes (stale, link, planner, fence) apply."""
 AIRBORNE = FLYING | {FlightMode.TAKEOFF, FlightMode.LANDING, FlightMode.RETURNING}
+GROUND_STATE_DIVIDER = 5
+"""Disarmed on the ground, states go out at ``state_rate_hz`` / this."""
 _AUTOPILOT_MANOEUVRES = frozenset(
     {FlightMode.TAKEOFF, FlightMode.LANDING, FlightMode.RETURNING}
 )
@@ -299,7 +301,12 @@ class VehicleAgent:
                 _log.exception("%s: tick failed: holding", self.vehicle_id)
                 self._fault = True
                 command = self._safe_command()
-            publish_state = self._ticks % self._state_every == 0
+            # On the ground and disarmed a fifth of the rate is enough (the ground
+            # station's freshness limit is a second); any event publishes at once.
+            every = self._state_every
+            if self._mode in ON_GROUND and not self._armed:
+                every *= GROUND_STATE_DIVIDER
+            publish_state = self._ticks % every == 0 or bool(self._pending_events)
             self._ticks += 1
             state = None
             if publish_state and self._reading is not None:

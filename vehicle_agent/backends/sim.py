@@ -19,10 +19,13 @@ itself (``autopilot`` is None).
 """
 
 import dataclasses
+import logging
 import math
 import threading
 import zlib
 from collections.abc import Sequence
+
+import numpy as np
 
 import simulator
 from vehicle_agent.backends.base import Autopilot
@@ -35,6 +38,8 @@ from vehicle_agent.vehicle import (
     VehicleReading,
     VelocityCommand,
 )
+
+_log = logging.getLogger(__name__)
 
 
 def vehicle_key(vehicle_id: str) -> int:
@@ -114,6 +119,14 @@ class SimWorld:
             self._swarm.reset_vehicle(
                 index, position_enu_m=(east, north, up), yaw_enu_rad=yaw
             )
+        # Commands are collected and applied together at the next step, and the
+        # readings built for all vehicles at once after it: per-vehicle calls
+        # into the swarm cost more than the agents' own logic at 100 vehicles.
+        self._commands = np.array(
+            [self._swarm.command(i).as_tuple() for i in range(len(start_enu_m))],
+            dtype=np.float64,
+        )
+        self._readings: list[VehicleReading] | None = None
 
     @property
     def num_vehicles(self) -> int:
@@ -126,9 +139,12 @@ class SimWorld:
             return self._swarm.time_s
 
     def advance(self, loop_dt_s: float) -> None:
-        """Step the swarm by ``loop_dt_s * time_scale`` simulated seconds."""
+        """Apply the commands sent since the last step, then step the swarm by
+        ``loop_dt_s * time_scale`` simulated seconds."""
         with self._lock:
+            self._swarm.set_commands(self._commands)
             self._swarm.step(loop_dt_s * self.time_scale)
+            self._readings = None
 
     def backend(
         self, index: int, interface: ControlInterface = ControlInterface.ATTITUDE
@@ -139,36 +155,59 @@ class SimWorld:
         return SimBackend(self, index, interface)
 
     def read(self, index: int) -> VehicleReading:
+        """Vehicle ``index``'s sensed state after the last step."""
         with self._lock:
-            source = self._swarm.sensed(index)
-        position = source.position_enu_m
-        velocity = source.velocity_enu_mps
-        return VehicleReading(
-            position_enu_m=(float(position[0]), float(position[1]), float(position[2])),
-            velocity_enu_mps=(
-                float(velocity[0]),
-                float(velocity[1]),
-                float(velocity[2]),
-            ),
-            yaw_enu_rad=float(source.yaw_enu_rad),
-            roll_rad=float(source.roll_rad),
-            pitch_rad=float(source.pitch_rad),
-            on_ground=bool(source.on_ground),
-            battery_fraction=float(source.battery_fraction),
-            position_valid=bool(source.position_valid),
-        )
+            readings = self._readings
+            if readings is None:
+                readings = self._readings = self._read_all()
+            return readings[index]
+
+    def _read_all(self) -> list[VehicleReading]:
+        sw = self._swarm
+        positions = sw.sensed_positions_enu_m().tolist()
+        velocities = sw.sensed_velocities_enu_mps().tolist()
+        yaws = sw.sensed_yaws_enu_rad().tolist()
+        attitudes = sw.sensed_attitudes_rad().tolist()
+        grounded = sw.on_ground().tolist()
+        batteries = sw.battery_fractions().tolist()
+        valid = sw.positions_valid().tolist()
+        return [
+            VehicleReading(
+                position_enu_m=(p[0], p[1], p[2]),
+                velocity_enu_mps=(v[0], v[1], v[2]),
+                yaw_enu_rad=yaw,
+                roll_rad=att[0],
+                pitch_rad=att[1],
+                on_ground=ground,
+                battery_fraction=battery,
+                position_valid=ok,
+            )
+            for p, v, yaw, att, ground, battery, ok in zip(
+                positions,
+                velocities,
+                yaws,
+                attitudes,
+                grounded,
+                batteries,
+                valid,
+                strict=True,
+            )
+        ]
 
     def send(self, index: int, command: AttitudeCommand) -> None:
+        """Fly ``command`` from the next step on (a non-finite one is refused and
+        the previous command kept: one agent's bug must not stop the world)."""
+        values = (
+            command.pitch_rad,
+            command.roll_rad,
+            command.throttle,
+            command.yaw_rate_rad_s,
+        )
+        if not all(math.isfinite(v) for v in values):
+            _log.error("vehicle %d: non-finite command %s refused", index, command)
+            return
         with self._lock:
-            self._swarm.set_command(
-                index,
-                simulator.AttitudeCommand(
-                    pitch_rad=command.pitch_rad,
-                    roll_rad=command.roll_rad,
-                    throttle=command.throttle,
-                    yaw_rate_rad_s=command.yaw_rate_rad_s,
-                ),
-            )
+            self._commands[index] = values
 
 
 class SimBackend:

@@ -64,9 +64,14 @@ def test_starts_disarmed_and_publishes_state(rig):
     assert link.states[-1].target_height_m is None
 
 
-def test_state_is_published_at_25_hz(rig):
+def test_state_is_published_at_25_hz_armed_and_5_hz_disarmed_on_the_ground(rig):
     run(rig, 1.0)
-    assert 25 <= len(rig[1].states) <= 27
+    assert 5 <= len(rig[1].states) <= 7
+    assert rig[3].handle_command(command(CommandKind.ARM)).accepted
+    run(rig, 0.1)
+    before = len(rig[1].states)
+    run(rig, 1.0)
+    assert 25 <= len(rig[1].states) - before <= 27
 
 
 def test_take_off_hover_and_idle_without_setpoints(rig):
