@@ -366,9 +366,7 @@ class TelemetrySource:
             if self._ap.landed
             else mavlink2.MAV_LANDED_STATE_IN_AIR
         )
-        return mav.extended_sys_state_encode(
-            mavlink2.MAV_VTOL_STATE_UNDEFINED, landed
-        )
+        return mav.extended_sys_state_encode(mavlink2.MAV_VTOL_STATE_UNDEFINED, landed)
 
     def _vfr_hud(self, mav: Any, snap: VehicleSnapshot) -> Any | None:
         est = self._ap.estimate

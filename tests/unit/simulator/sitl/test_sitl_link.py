@@ -622,3 +622,21 @@ def test_battery_messages_follow_the_reading(link: Link) -> None:
     assert msgs["SYS_STATUS"].voltage_battery == 10_740
     assert msgs["BATTERY_STATUS"].battery_remaining == 25
     assert msgs["BATTERY_STATUS"].voltages[0] == 10_740
+
+
+def test_extended_sys_state_reports_the_land_detector(link: Link) -> None:
+    ack = link.command(
+        MAV.MAV_CMD_SET_MESSAGE_INTERVAL, MAV.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, 1e5
+    )
+    assert ack.result == MAV.MAV_RESULT_ACCEPTED
+    link.endpoint.send_telemetry(snapshot(0.2))
+    states = [m for m in link.received() if m.get_type() == "EXTENDED_SYS_STATE"]
+    assert states
+    assert states[-1].landed_state == MAV.MAV_LANDED_STATE_ON_GROUND
+    link.command(MAV.MAV_CMD_DO_SET_MODE, 1, 4)
+    link.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    link.command(MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 5)
+    assert not link.ap.landed
+    link.endpoint.send_telemetry(snapshot(0.4))
+    states = [m for m in link.received() if m.get_type() == "EXTENDED_SYS_STATE"]
+    assert states[-1].landed_state == MAV.MAV_LANDED_STATE_IN_AIR
