@@ -76,7 +76,7 @@ def test_the_sitl_demo_forms_the_ring(processes, tmp_path) -> None:
         "--scenario",
         "holding",
         "--duration",
-        "20",
+        "60",
         "--headless",
         "--report",
         str(report),
@@ -96,7 +96,11 @@ def test_the_sitl_demo_forms_the_ring(processes, tmp_path) -> None:
     r = json.loads(report.read_text())
     assert r["backend"] == "sitl"
     assert r["num_vehicles"] == 3
-    assert 5.0 <= r["radius_mean_m"] <= 10.0, r
+    # The ring of d = 7 m, flown through ArduCopter's velocity loop (its
+    # acceleration limits tighten it: 5.6 m over the last 20 s of a 60 s run).
+    assert 4.5 <= r["radius_mean_m"] <= 10.0, r
+    assert r["deadline_miss_ratio"] < 0.01, r
+    assert not [e for e in r["failsafe_events"] if e["kind"] == "failsafe_entered"], r
     assert r["min_separation_m"] >= 1.5, r
     assert r["angular_gap_cv"] < 0.35, r
     assert all(n > 100 for n in r["setpoints_received"].values()), r
