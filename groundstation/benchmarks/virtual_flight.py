@@ -56,7 +56,9 @@ class _VirtualClock:
         return self.now_s
 
     def wall_s(self) -> float:
-        return 1.7e9 + self.now_s
+        # The real wall clock: mission control stamps its messages with it, and
+        # the agents refuse setpoints stamped far from their own wall clock.
+        return time.time()
 
 
 class _Link:
