@@ -171,6 +171,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         help="horizontal geofence around the origin [m] (100)",
     )
+    p.add_argument(
+        "--geofence-land-s",
+        dest="geofence_land_s",
+        type=float,
+        help="land after this long outside the geofence (20)",
+    )
     for name, default in (("takeoff", 0.4), ("low", 0.25), ("critical", 0.12)):
         p.add_argument(
             f"--battery-{name}-fraction",
@@ -282,6 +288,7 @@ def failsafe_limits(settings: AgentSettings) -> FailsafeLimits:
     return FailsafeLimits(
         idle_hover_s=settings.idle_hover_s,
         geofence_radius_m=settings.geofence_radius_m,
+        geofence_land_s=settings.geofence_land_s,
         battery_takeoff_fraction=settings.battery_takeoff_fraction,
         battery_low_fraction=settings.battery_low_fraction,
         battery_critical_fraction=settings.battery_critical_fraction,

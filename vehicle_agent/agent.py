@@ -581,6 +581,16 @@ class VehicleAgent:
             if mode in FLYING:
                 self._begin_return(reading, f"failsafe {decision.failsafe}")
             return
+        if action is FailsafeAction.RETURN and mode is FlightMode.TAKEOFF:
+            # Climbing through the ceiling or out of the fence: stop there (an
+            # autopilot's own take-off gives way to our targets).
+            self._autopilot_flies = False
+            self._flying_since_s = now_s
+            inside = safety.inside_geofence_point(
+                reading.position_enu_m, self.limits, self._fence()
+            )
+            self._start_hold(inside[:2], inside[2], "geofence during take-off")
+            return
         if mode not in FLYING:
             return
         if action is FailsafeAction.BRAKE:
@@ -879,6 +889,12 @@ class VehicleAgent:
         refusal = self._preflight_refusal()
         if refusal is not None:
             return False, f"pre-arm: {refusal}"
+        fence = self._fence()
+        if height_m > fence.ceiling_m - fence.margin_m:
+            return False, (
+                f"height {height_m} m above the fence's ceiling {fence.ceiling_m} m "
+                f"less its margin {fence.margin_m} m"
+            )
         self._operator_reset()
         self._pid.reset()
         self._hold_enu_m = (reading.position_enu_m[0], reading.position_enu_m[1])

@@ -54,6 +54,8 @@ class AgentSettings(BaseSettings):
     """Hover after take-off without any setpoint for this long, then land [s]."""
     geofence_radius_m: float = Field(default=100.0, gt=2.0, le=10_000.0)
     """Horizontal geofence around the origin: outside it the vehicle returns [m]."""
+    geofence_land_s: float = Field(default=20.0, gt=0.0, le=600.0)
+    """Outside the fence this long (returning inside did not work): land [s]."""
     battery_takeoff_fraction: float = Field(default=0.4, ge=0.0, le=1.0)
     """No take-off below this charge."""
     battery_low_fraction: float = Field(default=0.25, ge=0.0, le=1.0)

@@ -10,7 +10,14 @@ from dataclasses import dataclass, replace
 
 import pytest
 
-from groundstation.protocol import Command, CommandKind, EventKind, Failsafe, FlightMode
+from groundstation.protocol import (
+    Command,
+    CommandKind,
+    EventKind,
+    Failsafe,
+    FlightMode,
+    Geofence,
+)
 from tests.unit.vehicle_agent.agent_fakes import (
     FakeAutopilot,
     FakeBackend,
@@ -231,3 +238,20 @@ def test_a_failing_tick_holds_with_a_zero_velocity_target():
     assert Failsafe.AGENT_FAULT in {
         e.failsafe for e in rig.link.events if e.kind is EventKind.FAILSAFE_ENTERED
     }
+
+
+def test_a_take_off_through_the_mission_ceiling_stops_at_it():
+    rig = make()
+    rig.link.geofence = Geofence(radius_m=30.0, floor_m=0.0, ceiling_m=5.0)
+    refused = rig.agent.handle_command(cmd(CommandKind.TAKEOFF, 4.5))
+    assert not refused.accepted
+    assert "ceiling" in refused.reason
+    assert rig.agent.handle_command(cmd(CommandKind.TAKEOFF, 3.5)).accepted
+    # The autopilot overshoots its take-off through the ceiling.
+    rig.backend.reading = autopilot_reading(5.5, armed=True)
+    run(rig, 0.1)
+    assert rig.agent.mode is FlightMode.HOLD
+    assert Failsafe.GEOFENCE in rig.agent.active_failsafes
+    hold = rig.backend.sent[-1]
+    assert isinstance(hold, VelocityCommand)  # our targets now, not its take-off
+    assert hold.velocity_enu_mps[2] < 0.0
