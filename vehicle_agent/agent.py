@@ -34,9 +34,8 @@ import logging
 import math
 import secrets
 import threading
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import ClassVar, Protocol
+from typing import Protocol
 
 from groundstation.protocol import (
     Command,
@@ -54,9 +53,10 @@ from groundstation.protocol import (
 )
 from groundstation.protocol.inbox import Received
 from groundstation.protocol.messages import Geofence
-from vehicle_agent import safety
+from vehicle_agent import commands, safety
 from vehicle_agent.backends.base import CommandResult, VehicleBackend
 from vehicle_agent.clock import Clock
+from vehicle_agent.commands import Outcome, Pending
 from vehicle_agent.control import (
     ControlTarget,
     PidGains,
@@ -67,6 +67,7 @@ from vehicle_agent.control import (
 )
 from vehicle_agent.currency import SetpointGate
 from vehicle_agent.maneuvers import ManeuverRunner
+from vehicle_agent.modes import AIRBORNE, AUTOPILOT_MANOEUVRES, FLYING, ON_GROUND
 from vehicle_agent.safety import FailsafeAction, FailsafeLimits, Fence, SafetyState
 from vehicle_agent.vehicle import (
     MOTORS_OFF,
@@ -79,16 +80,8 @@ from vehicle_agent.vehicle import (
 
 _log = logging.getLogger(__name__)
 
-ON_GROUND = frozenset({FlightMode.DISARMED, FlightMode.LANDED, FlightMode.CRASHED})
-FLYING = frozenset({FlightMode.HOVER, FlightMode.TRACKING, FlightMode.HOLD})
-"""Modes in which the planner's failsafes (stale, link, planner, fence) apply."""
-AIRBORNE = FLYING | {FlightMode.TAKEOFF, FlightMode.LANDING, FlightMode.RETURNING}
 GROUND_STATE_DIVIDER = 5
 """Disarmed on the ground, states go out at ``state_rate_hz`` / this."""
-_AUTOPILOT_MANOEUVRES = frozenset(
-    {FlightMode.TAKEOFF, FlightMode.LANDING, FlightMode.RETURNING}
-)
-"""Modes that an autopilot flies by itself once the agent started them."""
 
 
 class AgentLink(Protocol):
@@ -154,18 +147,6 @@ class AgentConfig:
         for name in ("takeoff_climb_mps", "landing_descent_mps", "max_climb_mps"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be > 0")
-
-
-@dataclass(frozen=True)
-class _Pending:
-    """A command that needs the autopilot: the blocking call, then its outcome
-    (run under the agent's lock)."""
-
-    call: Callable[[], CommandResult]
-    done: Callable[[CommandResult], tuple[bool, str]]
-
-
-_Outcome = tuple[bool, str] | _Pending
 
 
 class VehicleAgent:
@@ -666,7 +647,7 @@ class VehicleAgent:
             if (
                 reading.armed is not True
                 or mode in ON_GROUND
-                or (mode in _AUTOPILOT_MANOEUVRES and self._autopilot_flies)
+                or (mode in AUTOPILOT_MANOEUVRES and self._autopilot_flies)
             ):
                 self._pid.reset()
                 if mode is not FlightMode.TAKEOFF:  # its reference is the goal
@@ -775,14 +756,14 @@ class VehicleAgent:
             )
         with self._lock:
             if self._command_busy:
-                outcome: _Outcome = (False, "busy with the previous command")
+                outcome: Outcome = (False, "busy with the previous command")
             elif not self._attached:
                 outcome = (False, "no link to the vehicle yet")
             else:
-                outcome = self._HANDLERS[command.kind](self, command)
-                if isinstance(outcome, _Pending):
+                outcome = commands.HANDLERS[command.kind](self, command)
+                if isinstance(outcome, Pending):
                     self._command_busy = True
-        if isinstance(outcome, _Pending):
+        if isinstance(outcome, Pending):
             try:
                 result = outcome.call()
             except Exception as exc:  # a backend bug answers, never escapes
@@ -818,238 +799,6 @@ class VehicleAgent:
                 reason=reason[:1000],
                 mode=self._mode,
             )
-
-    def _on_ground(self) -> bool:
-        return self._mode in ON_GROUND
-
-    def _preflight_refusal(self) -> str | None:
-        reading = self._reading
-        if reading is None:
-            return "no vehicle state yet"
-        return safety.preflight_refusal(
-            reading.position_enu_m,
-            self._position_valid(reading),
-            reading.battery_fraction,
-            self.limits,
-            fence=self._fence(),
-            duplicate_id=bool(self._link.other_instances()),
-        )
-
-    def _cmd_arm(self, command: Command) -> _Outcome:
-        if not self._on_ground():
-            return False, f"in flight (mode {self._mode.value})"
-        refusal = self._preflight_refusal()
-        if refusal is not None:
-            return False, f"pre-arm: {refusal}"
-        autopilot = self._autopilot
-        if autopilot is not None:
-
-            def armed(result: CommandResult) -> tuple[bool, str]:
-                if result.accepted:
-                    self._operator_reset()
-                    self._armed = True
-                    self._set_mode(FlightMode.LANDED, "armed by operator")
-                return result.accepted, result.reason
-
-            return _Pending(autopilot.arm, armed)
-        self._operator_reset()
-        self._armed = True
-        self._set_mode(FlightMode.LANDED, "armed by operator")
-        return True, "armed"
-
-    def _cmd_disarm(self, command: Command) -> _Outcome:
-        if not self._on_ground():
-            return False, "in flight: LAND first, or KILL to cut the motors"
-        autopilot = self._autopilot
-        if autopilot is not None:
-
-            def disarmed(result: CommandResult) -> tuple[bool, str]:
-                if result.accepted:
-                    self._armed = False
-                    self._set_mode(FlightMode.DISARMED, "disarmed by operator")
-                return result.accepted, result.reason
-
-            return _Pending(autopilot.disarm, disarmed)
-        self._armed = False
-        self._set_mode(FlightMode.DISARMED, "disarmed by operator")
-        return True, "disarmed"
-
-    def _cmd_takeoff(self, command: Command) -> _Outcome:
-        if not self._on_ground():
-            return False, f"not on the ground (mode {self._mode.value})"
-        height_m = command.height_m
-        if height_m is None:
-            return False, "takeoff needs height_m"
-        low, high = self.limits.min_height_m, self.limits.max_height_m
-        if not low <= height_m <= high:
-            return False, f"height {height_m} m outside [{low}, {high}] m"
-        reading = self._reading
-        if reading is None:
-            return False, "no vehicle state yet"
-        refusal = self._preflight_refusal()
-        if refusal is not None:
-            return False, f"pre-arm: {refusal}"
-        fence = self._fence()
-        if height_m > fence.ceiling_m - fence.margin_m:
-            return False, (
-                f"height {height_m} m above the fence's ceiling {fence.ceiling_m} m "
-                f"less its margin {fence.margin_m} m"
-            )
-        self._operator_reset()
-        self._pid.reset()
-        self._hold_enu_m = (reading.position_enu_m[0], reading.position_enu_m[1])
-        self._home_enu_m = self._hold_enu_m
-        self._yaw_ref_rad = reading.yaw_enu_rad
-        self._height_goal_m = height_m
-        why = f"take-off to {height_m:.2f} m"
-        autopilot = self._autopilot
-        if autopilot is None:
-            self._armed = True
-            self._height_ref_m = reading.height_m
-            self._set_mode(FlightMode.TAKEOFF, why)
-            return True, f"taking off to {height_m:.2f} m"
-        # The autopilot climbs by itself: no targets meanwhile.
-        self._height_ref_m = height_m
-        self._autopilot_flies = True
-        previous = self._mode
-        self._set_mode(FlightMode.TAKEOFF, why)
-
-        def climbing(result: CommandResult) -> tuple[bool, str]:
-            if result.accepted:
-                self._armed = True
-                return True, f"taking off to {height_m:.2f} m: {result.reason}"
-            self._autopilot_flies = False
-            if self._mode is FlightMode.TAKEOFF:
-                self._set_mode(previous, f"take-off refused: {result.reason}")
-            return False, result.reason
-
-        return _Pending(lambda: autopilot.takeoff(height_m), climbing)
-
-    def _cmd_land(self, command: Command) -> _Outcome:
-        if self._on_ground():
-            return True, "already on the ground"
-        if self._mode is FlightMode.LANDING:
-            return True, "already landing"
-        assert self._reading is not None
-        autopilot = self._autopilot
-        if autopilot is None:
-            self._start_landing(self._reading, "land by operator")
-            return True, "landing"
-
-        def landing(result: CommandResult) -> tuple[bool, str]:
-            if result.accepted:
-                self._operator_hold = False
-                self._autopilot_flies = True
-                self._set_mode(FlightMode.LANDING, "land by operator")
-            return result.accepted, result.reason
-
-        return _Pending(autopilot.land, landing)
-
-    def _cmd_rtl(self, command: Command) -> _Outcome:
-        if self._on_ground():
-            return False, "on the ground"
-        if self._mode in (FlightMode.LANDING, FlightMode.RETURNING):
-            return True, f"already {self._mode.value}"
-        assert self._reading is not None
-        autopilot = self._autopilot
-        if autopilot is None:
-            if self._home_enu_m is None:
-                return False, "no launch point known"
-            self._begin_return(self._reading, "return by operator")
-            return True, "returning to launch"
-
-        def returning(result: CommandResult) -> tuple[bool, str]:
-            if result.accepted:
-                self._operator_hold = False
-                self._autopilot_flies = True
-                self._set_mode(FlightMode.RETURNING, "return by operator")
-            return result.accepted, result.reason
-
-        return _Pending(autopilot.return_to_launch, returning)
-
-    def _cmd_hold(self, command: Command) -> _Outcome:
-        if self._on_ground():
-            return False, "on the ground"
-        if self._safety.latched is not None:
-            return (
-                False,
-                f"failsafe {self._safety.latched.value} is landing the vehicle",
-            )
-        reading = self._reading
-        assert reading is not None
-        autopilot = self._autopilot
-        if (
-            autopilot is not None
-            and self._mode in _AUTOPILOT_MANOEUVRES
-            and self._autopilot_flies
-        ):
-
-            def guided(result: CommandResult) -> tuple[bool, str]:
-                if not result.accepted:
-                    return False, result.reason
-                self._autopilot_flies = False
-                self._hold_here(reading)
-                return True, "holding; RESET resumes tracking"
-
-            return _Pending(autopilot.guided, guided)
-        self._hold_here(reading)
-        return True, "holding; RESET resumes tracking"
-
-    def _hold_here(self, reading: VehicleReading) -> None:
-        self._operator_hold = True
-        self._hold_enu_m = (reading.position_enu_m[0], reading.position_enu_m[1])
-        if self._mode in _AUTOPILOT_MANOEUVRES:
-            self._height_goal_m = max(reading.height_m, self.limits.min_height_m)
-            self._height_ref_m = reading.height_m
-        if self._mode is FlightMode.TAKEOFF:
-            self._flying_since_s = self._clock.monotonic_s()
-        self._set_mode(FlightMode.HOLD, "hold by operator")
-
-    def _cmd_kill(self, command: Command) -> _Outcome:
-        self._operator_hold = False
-        self._set_safety(safety.latch(self._safety, Failsafe.EMERGENCY))
-        autopilot = self._autopilot
-        if autopilot is None:
-            self._armed = False
-            self._set_mode(FlightMode.DISARMED, "killed by operator")
-            return True, "motors off"
-
-        def killed(result: CommandResult) -> tuple[bool, str]:
-            if result.accepted:
-                self._armed = False
-                self._autopilot_flies = False
-                self._set_mode(FlightMode.DISARMED, "killed by operator")
-            return result.accepted, result.reason
-
-        return _Pending(autopilot.kill, killed)
-
-    def _cmd_reset(self, command: Command) -> _Outcome:
-        if self._on_ground():
-            self._operator_reset()
-            return True, "failsafes cleared"
-        if self._safety.latched is not None:
-            return False, f"failsafe {self._safety.latched.value} latched: land first"
-        if self._operator_hold:
-            self._operator_hold = False
-            return True, "operator hold released: tracking on fresh setpoints"
-        return True, "nothing to reset"
-
-    _HANDLERS: ClassVar[
-        dict[CommandKind, Callable[["VehicleAgent", Command], _Outcome]]
-    ] = {
-        CommandKind.ARM: _cmd_arm,
-        CommandKind.DISARM: _cmd_disarm,
-        CommandKind.TAKEOFF: _cmd_takeoff,
-        CommandKind.LAND: _cmd_land,
-        CommandKind.RTL: _cmd_rtl,
-        CommandKind.HOLD: _cmd_hold,
-        CommandKind.KILL: _cmd_kill,
-        CommandKind.RESET: _cmd_reset,
-    }
-
-    def _operator_reset(self) -> None:
-        self._operator_hold = False
-        self._set_safety(safety.reset(self._safety))
 
     # ------------------------------------------------------------ state & events
 
