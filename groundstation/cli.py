@@ -114,6 +114,13 @@ def _parser() -> argparse.ArgumentParser:
         "serves ArduCopter-like autopilots and each agent flies one over MAVLink",
     )
     demo.add_argument(
+        "--mavlink-control",
+        choices=["attitude", "velocity"],
+        default="attitude",
+        help="--backend sitl: the agents' PID as attitude targets (default) or "
+        "ArduCopter's GUIDED velocity loop",
+    )
+    demo.add_argument(
         "--origin",
         type=_wgs84,
         default=None,
@@ -221,6 +228,7 @@ def _run_demo(args: argparse.Namespace) -> int:
             backend=args.backend,
             origin=args.origin or DEFAULT_ORIGIN,
             sitl_base_port=args.sitl_base_port,
+            mavlink_control=args.mavlink_control,
         )
     except (KeyError, ValueError) as exc:
         print(f"groundstation demo: {exc.args[0]}", file=sys.stderr)

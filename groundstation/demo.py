@@ -74,6 +74,11 @@ class DemoOptions:
     """The mission's WGS84 origin (``sitl``: the agents' ``--origin``)."""
     sitl_base_port: int = 5760
     """TCP port of the SITL's vehicle 0; vehicle i on ``+ 10 i`` (``sitl``)."""
+    mavlink_control: Literal["attitude", "velocity"] = "attitude"
+    """``sitl``: the agents fly attitude targets from their own PID (the paper's
+    path; on three vehicles its ring is as even as the simulated backend's) or
+    ArduCopter's GUIDED velocity loop (its acceleration limits tighten the ring
+    and slow its spacing: a gap CV of 0.19 and 0.45 in two 60 s runs)."""
 
     def __post_init__(self) -> None:
         if self.backend not in ("sim", "sitl"):
@@ -171,7 +176,12 @@ def _start_sitl_agents(
         _vehicle_ids(opts.vehicles), endpoints, strict=True
     ):
         argv = mavlink_agent_command(
-            sys.executable, vehicle_id, endpoint, opts.origin, zenoh_args
+            sys.executable,
+            vehicle_id,
+            endpoint,
+            opts.origin,
+            zenoh_args,
+            control=opts.mavlink_control,
         )
         children.append(spawn(f"agent-{vehicle_id}", argv, log_dir))
 

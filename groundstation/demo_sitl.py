@@ -31,6 +31,9 @@ GCS_SYSTEM_ID = 245
 one whose heartbeats the SITL's GCS failsafe watches (``simulator sitl
 --gcs-sysid``; on ArduCopter, ``SYSID_MYGCS``): an agent that stops lands its
 vehicle."""
+GUID_OPTIONS_THRUST_AS_THRUST = 8
+"""ArduCopter's ``GUID_OPTIONS`` bit 3: SET_ATTITUDE_TARGET's thrust is thrust, as
+the agents' attitude interface needs (``simulator sitl --guid-options``)."""
 SITL_SPACING_M = 5.0
 """Distance between neighbouring SITL vehicles (``simulator sitl --spacing``) [m]."""
 SITL_PORT_STEP = 10
@@ -141,6 +144,8 @@ def sitl_command(
         str(seed),
         "--gcs-sysid",
         str(GCS_SYSTEM_ID),
+        "--guid-options",
+        str(GUID_OPTIONS_THRUST_AS_THRUST),
     ]
 
 
@@ -200,8 +205,14 @@ def mavlink_agent_command(
     endpoint: SitlEndpoint,
     origin: Wgs84Point,
     zenoh_args: Sequence[str],
+    control: str = "attitude",
 ) -> list[str]:
-    """The argv of one ``vehicle-agent --backend mavlink`` for ``endpoint``."""
+    """The argv of one ``vehicle-agent --backend mavlink`` for ``endpoint``.
+
+    ``control`` is the agent's ``--mavlink-control``: ``attitude`` (the agents'
+    velocity-height PID, the paper's path) or ``velocity`` (ArduCopter's GUIDED
+    velocity loop).
+    """
     return [
         python,
         "-m",
@@ -217,6 +228,8 @@ def mavlink_agent_command(
         "--mavlink-system-id",
         str(GCS_SYSTEM_ID),
         f"--origin={origin.text()}",
+        "--mavlink-control",
+        control,
         *zenoh_args,
     ]
 

@@ -96,9 +96,10 @@ def test_the_sitl_demo_forms_the_ring(processes, tmp_path) -> None:
     r = json.loads(report.read_text())
     assert r["backend"] == "sitl"
     assert r["num_vehicles"] == 3
-    # The ring of d = 7 m, flown through ArduCopter's velocity loop (its
-    # acceleration limits tighten it: 5.6 m over the last 20 s of a 60 s run).
-    assert 4.5 <= r["radius_mean_m"] <= 10.0, r
+    # The simulated demo's thresholds (tests/unit/benchmarks/test_virtual_flight.py)
+    # with the agents' PID flying attitude targets (the demo's default).
+    assert 6.0 <= r["radius_mean_m"] <= 10.0, r
+    assert r["radius_std_m"] < 1.0, r
     assert r["deadline_miss_ratio"] < 0.01, r
     assert not [e for e in r["failsafe_events"] if e["kind"] == "failsafe_entered"], r
     assert r["min_separation_m"] >= 1.5, r

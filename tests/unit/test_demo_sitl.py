@@ -69,6 +69,7 @@ def test_the_commands_of_a_sitl_demo() -> None:
         ("--vehicles", "3"),
         ("--base-port", "6000"),
         ("--gcs-sysid", str(GCS_SYSTEM_ID)),
+        ("--guid-options", "8"),
         ("--seed", "4"),
         ("--world", "realistic"),
     ]:
@@ -86,9 +87,19 @@ def test_the_commands_of_a_sitl_demo() -> None:
         ("--mavlink", "tcp:127.0.0.1:6010"),
         ("--mavlink-target-system", "2"),
         ("--mavlink-system-id", str(GCS_SYSTEM_ID)),
+        ("--mavlink-control", "attitude"),
         ("--connect", "tcp/127.0.0.1:7000"),
     ]:
         assert agent[agent.index(flag) + 1] == value
+    velocity = mavlink_agent_command(
+        "py",
+        "uav-02",
+        SitlEndpoint(1, 2, "tcp:127.0.0.1:6010"),
+        DEFAULT_ORIGIN,
+        zenoh,
+        control="velocity",
+    )
+    assert velocity[velocity.index("--mavlink-control") + 1] == "velocity"
     assert f"--origin={DEFAULT_ORIGIN.text()}" in agent
     assert "--sim-world" not in agent
 
