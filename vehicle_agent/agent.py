@@ -20,7 +20,8 @@ where the agent starts: next to a vehicle already flying it attaches in HOLD and
 never cuts its motors.
 
 Operator commands arrive on the bus's command thread through
-``handle_command_payload``; the agent's state is guarded by one lock that ``tick``
+``handle_command_payload`` (their handlers, one per kind, are in ``commands``; the
+state and event texts the agent publishes are built in ``reporting``); the agent's state is guarded by one lock that ``tick``
 and the command handler take for microseconds. A command that needs the
 autopilot's acknowledgement waits for it outside the lock, so the loop keeps
 ticking meanwhile. Events are queued and published by the next tick.
@@ -53,7 +54,7 @@ from groundstation.protocol import (
 )
 from groundstation.protocol.inbox import Received
 from groundstation.protocol.messages import Geofence
-from vehicle_agent import commands, safety
+from vehicle_agent import commands, reporting, safety
 from vehicle_agent.backends.base import CommandResult, VehicleBackend
 from vehicle_agent.clock import Clock
 from vehicle_agent.commands import Outcome, Pending
@@ -63,7 +64,6 @@ from vehicle_agent.control import (
     VelocityHeightPid,
     climb_rate_for_height,
     position_hold_velocity,
-    wrap_angle_rad,
 )
 from vehicle_agent.currency import SetpointGate
 from vehicle_agent.maneuvers import ManeuverRunner
@@ -291,7 +291,7 @@ class VehicleAgent:
             self._ticks += 1
             state = None
             if publish_state and self._reading is not None:
-                state = self._vehicle_state(self._reading)
+                state = reporting.vehicle_state(self, self._reading)
             events, self._pending_events = self._pending_events, []
         try:
             self._backend.send(command)
@@ -815,7 +815,7 @@ class VehicleAgent:
         old = self._safety
         self._safety = new_state
         for failsafe in sorted(new_state.active - old.active):
-            detail = self._failsafe_detail(failsafe)
+            detail = reporting.failsafe_detail(self, failsafe)
             _log.warning(
                 "%s: failsafe entered: %s (%s)", self.vehicle_id, failsafe.value, detail
             )
@@ -825,28 +825,6 @@ class VehicleAgent:
         for failsafe in sorted(old.active - new_state.active):
             _log.info("%s: failsafe left: %s", self.vehicle_id, failsafe.value)
             self._queue_event(EventKind.FAILSAFE_LEFT, failsafe=failsafe)
-
-    def _failsafe_detail(self, failsafe: Failsafe) -> str:
-        """What the operator needs to know of a failsafe as it is entered."""
-        reading = self._reading
-        if reading is None:
-            return ""
-        e, n, u = reading.position_enu_m
-        where = f"at ({e:.1f}, {n:.1f}, {u:.1f}) m"
-        if failsafe is Failsafe.GEOFENCE:
-            f = self._fence()
-            return (
-                f"{where}; fence radius {f.radius_m:.1f} m, floor {f.floor_m:.1f} m, "
-                f"ceiling {f.ceiling_m:.1f} m"
-            )
-        if failsafe in (Failsafe.BATTERY_LOW, Failsafe.BATTERY_CRITICAL):
-            battery = reading.battery_fraction
-            return f"{where}; battery {battery:.0%}" if battery is not None else where
-        if failsafe is Failsafe.POSITION_INVALID:
-            return (
-                f"estimate flagged {reading.position_valid}, age {reading.age_s:.1f} s"
-            )
-        return where
 
     def _queue_event(
         self,
@@ -858,7 +836,11 @@ class VehicleAgent:
     ) -> None:
         self._event_seq += 1
         reading = self._reading
-        position = _finite_vec(reading.position_enu_m) if reading is not None else None
+        position = (
+            reporting.finite_vec(reading.position_enu_m)
+            if reading is not None
+            else None
+        )
         self._pending_events.append(
             Event(
                 seq=self._event_seq,
@@ -872,52 +854,5 @@ class VehicleAgent:
             )
         )
 
-    def _vehicle_state(self, reading: VehicleReading) -> VehicleState:
-        self._state_seq += 1
-        position = _finite_vec(reading.position_enu_m)
-        if position is None:
-            # Published all the same, flagged invalid, at the last known position:
-            # the ground station must see a vehicle whose estimate is gone.
-            position = self._last_position_m
-        else:
-            self._last_position_m = position
-        velocity = _finite_vec(reading.velocity_enu_mps) or (0.0, 0.0, 0.0)
-        yaw = reading.yaw_enu_rad if math.isfinite(reading.yaw_enu_rad) else 0.0
-        battery = reading.battery_fraction
-        failsafe = self._safety.primary
-        if failsafe is None and not reading.link_ok:
-            failsafe = Failsafe.AUTOPILOT_LINK_LOST
-        return VehicleState(
-            seq=self._state_seq,
-            stamp_s=self._clock.wall_s(),
-            vehicle_id=self.vehicle_id,
-            position_m=position,
-            velocity_mps=velocity,
-            yaw_rad=wrap_angle_rad(yaw),
-            armed=self._armed,
-            mode=self._mode,
-            failsafe=failsafe,
-            battery_fraction=1.0
-            if battery is None or not math.isfinite(battery)
-            else min(max(battery, 0.0), 1.0),
-            setpoints_received=self._setpoints_received,
-            setpoints_rejected=self._setpoints_rejected
-            + self._link.setpoint_decode_rejections(),
-            target_height_m=None
-            if self._mode in ON_GROUND
-            else self._target_height_m(),
-            setpoints_not_current=self._setpoints_not_current,
-            position_valid=self._position_valid(reading) and self._attached,
-            instance_id=self.instance_id,
-        )
-
     def _target_height_m(self) -> float:
         return max(self._height_goal_m, 0.0)
-
-
-def _finite_vec(
-    vector: tuple[float, float, float],
-) -> tuple[float, float, float] | None:
-    if not all(math.isfinite(x) for x in vector):
-        return None
-    return (float(vector[0]), float(vector[1]), float(vector[2]))
