@@ -23,9 +23,9 @@ Operator commands arrive on the bus's command thread through
 ``handle_command_payload`` (their handlers, one per kind, are in ``commands``; the
 state and event texts the agent publishes are built in ``reporting``). The agent's
 state is guarded by one lock that ``tick`` and the command handler take for
-microseconds. A command that needs the
-autopilot's acknowledgement waits for it outside the lock, so the loop keeps
-ticking meanwhile. Events are queued and published by the next tick.
+microseconds. A command that needs the autopilot's acknowledgement waits for it
+outside the lock, so the loop keeps ticking meanwhile. Events are queued and
+published by the next tick.
 
 The agent talks to the network only through an ``AgentLink`` (``bus.AgentBus`` or a
 fake) and to the vehicle only through a ``VehicleBackend``; time comes from an
