@@ -190,6 +190,8 @@ class VehicleAgent:
         self._ticks = 0
         self._fault = False
         self._brake = False
+        self._tick_fence = Fence.local(self.limits)
+        """The fence in force this tick (the local one and the mission's)."""
 
         self._setpoint: Setpoint | None = None
         self._setpoint_s: float | None = None
@@ -328,6 +330,7 @@ class VehicleAgent:
             if not reading.link_ok:
                 return None
             self._attach(reading, now_s)
+        self._tick_fence = self._fence()
         self._poll_setpoint(now_s)
         self._report_maneuvers()
         self._follow_autopilot(reading, now_s)
@@ -457,7 +460,7 @@ class VehicleAgent:
             airborne=self._mode in AIRBORNE,
             position_valid=self._position_valid(reading),
             battery_fraction=reading.battery_fraction,
-            fence=self._fence(),
+            fence=self._tick_fence,
             autopilot_link_ok=reading.link_ok,
             agent_fault=fault,
             duplicate_id=bool(self._link.other_instances()),
@@ -569,7 +572,7 @@ class VehicleAgent:
             self._autopilot_flies = False
             self._flying_since_s = now_s
             inside = safety.inside_geofence_point(
-                reading.position_enu_m, self.limits, self._fence()
+                reading.position_enu_m, self.limits, self._tick_fence
             )
             self._start_hold(inside[:2], inside[2], "geofence during take-off")
             return
@@ -583,7 +586,7 @@ class VehicleAgent:
         elif action is FailsafeAction.RETURN:
             if mode is not FlightMode.HOLD or Failsafe.GEOFENCE in decision.entered:
                 inside = safety.inside_geofence_point(
-                    reading.position_enu_m, self.limits, self._fence()
+                    reading.position_enu_m, self.limits, self._tick_fence
                 )
                 self._start_hold(inside[:2], inside[2], "geofence: returning inside")
         elif action is FailsafeAction.HOLD:
@@ -664,7 +667,7 @@ class VehicleAgent:
                 self._setpoint.velocity_mps,
                 reading.position_enu_m,
                 self.limits,
-                self._fence(),
+                self._tick_fence,
             )
             self._height_goal_m = self._setpoint.height_m
             if self._setpoint.heading_rad is not None:

@@ -81,6 +81,16 @@ def zenoh_config(endpoints: ZenohEndpoints) -> Any:
     return config
 
 
+def _undeclare_all(declared: list[Any]) -> None:
+    """Undeclare Zenoh entities, newest first (a token before what it announces)."""
+    for entity in reversed(declared):
+        try:
+            entity.undeclare()
+        except Exception as exc:  # a closing session may refuse; nothing to do
+            _log.debug("undeclare failed: %s", exc)
+    declared.clear()
+
+
 def open_session(endpoints: ZenohEndpoints) -> Any:
     """Open a Zenoh session as ``endpoints`` say."""
     return zenoh.open(zenoh_config(endpoints))
@@ -125,12 +135,7 @@ class SessionEndpoints:
         if self._closed:
             return
         self._closed = True
-        for entity in reversed(self._declared):
-            try:
-                entity.undeclare()
-            except Exception as exc:  # a closing session may refuse; nothing to do
-                _log.debug("undeclare failed: %s", exc)
-        self._declared.clear()
+        _undeclare_all(self._declared)
         self._queries.put(None)
 
     # ---------------------------------------------------------------- callbacks
@@ -269,12 +274,7 @@ class AgentBus:
         if self._closed:
             return
         self._closed = True
-        for entity in reversed(self._declared):
-            try:
-                entity.undeclare()
-            except Exception as exc:  # a closing session may refuse; nothing to do
-                _log.debug("undeclare failed: %s", exc)
-        self._declared.clear()
+        _undeclare_all(self._declared)
 
     # ---------------------------------------------------------------- draining
 

@@ -71,6 +71,21 @@ def preflight_refusal(agent: "VehicleAgent") -> str | None:
     )
 
 
+def _autopilot_flies(
+    agent: "VehicleAgent", mode: FlightMode, why: str
+) -> Callable[[CommandResult], tuple[bool, str]]:
+    """The outcome of a manoeuvre the autopilot flies once it accepted it."""
+
+    def done(result: CommandResult) -> tuple[bool, str]:
+        if result.accepted:
+            agent._operator_hold = False
+            agent._autopilot_flies = True
+            agent._set_mode(mode, why)
+        return result.accepted, result.reason
+
+    return done
+
+
 def cmd_arm(agent: "VehicleAgent", command: Command) -> Outcome:
     if not on_ground(agent):
         return False, f"in flight (mode {agent._mode.value})"
@@ -175,14 +190,9 @@ def cmd_land(agent: "VehicleAgent", command: Command) -> Outcome:
         agent._start_landing(agent._reading, "land by operator")
         return True, "landing"
 
-    def landing(result: CommandResult) -> tuple[bool, str]:
-        if result.accepted:
-            agent._operator_hold = False
-            agent._autopilot_flies = True
-            agent._set_mode(FlightMode.LANDING, "land by operator")
-        return result.accepted, result.reason
-
-    return Pending(autopilot.land, landing)
+    return Pending(
+        autopilot.land, _autopilot_flies(agent, FlightMode.LANDING, "land by operator")
+    )
 
 
 def cmd_rtl(agent: "VehicleAgent", command: Command) -> Outcome:
@@ -198,14 +208,10 @@ def cmd_rtl(agent: "VehicleAgent", command: Command) -> Outcome:
         agent._begin_return(agent._reading, "return by operator")
         return True, "returning to launch"
 
-    def returning(result: CommandResult) -> tuple[bool, str]:
-        if result.accepted:
-            agent._operator_hold = False
-            agent._autopilot_flies = True
-            agent._set_mode(FlightMode.RETURNING, "return by operator")
-        return result.accepted, result.reason
-
-    return Pending(autopilot.return_to_launch, returning)
+    return Pending(
+        autopilot.return_to_launch,
+        _autopilot_flies(agent, FlightMode.RETURNING, "return by operator"),
+    )
 
 
 def cmd_hold(agent: "VehicleAgent", command: Command) -> Outcome:

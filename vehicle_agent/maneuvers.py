@@ -29,19 +29,11 @@ class ManeuverRunner:
         self._queue: queue.Queue[tuple[str, Maneuver] | None] = queue.Queue()
         self._results: list[tuple[str, CommandResult]] = []
         self._lock = threading.Lock()
-        self._pending = 0
         self._thread: threading.Thread | None = None
-
-    @property
-    def busy(self) -> bool:
-        """A manoeuvre is queued or running."""
-        with self._lock:
-            return self._pending > 0
 
     def start(self, label: str, maneuver: Maneuver) -> None:
         """Queue ``maneuver`` (run after those already queued)."""
         with self._lock:
-            self._pending += 1
             if self._thread is None:
                 self._thread = threading.Thread(
                     target=self._work, name=f"{self._name}-maneuvers", daemon=True
@@ -69,4 +61,3 @@ class ManeuverRunner:
                 result = CommandResult(False, f"{type(exc).__name__}: {exc}")
             with self._lock:
                 self._results.append((label, result))
-                self._pending -= 1

@@ -96,25 +96,19 @@ class Watcher:
                     return e
         return None
 
-    def failsafes_entered(self, since_s: float = 0.0) -> set[Failsafe]:
+    def _failsafes(self, kind: EventKind, since_s: float) -> set[Failsafe]:
         with self.lock:
             return {
                 e.failsafe
                 for t, e in self.events
-                if t >= since_s
-                and e.kind is EventKind.FAILSAFE_ENTERED
-                and e.failsafe is not None
+                if t >= since_s and e.kind is kind and e.failsafe is not None
             }
 
+    def failsafes_entered(self, since_s: float = 0.0) -> set[Failsafe]:
+        return self._failsafes(EventKind.FAILSAFE_ENTERED, since_s)
+
     def failsafes_left(self, since_s: float = 0.0) -> set[Failsafe]:
-        with self.lock:
-            return {
-                e.failsafe
-                for t, e in self.events
-                if t >= since_s
-                and e.kind is EventKind.FAILSAFE_LEFT
-                and e.failsafe is not None
-            }
+        return self._failsafes(EventKind.FAILSAFE_LEFT, since_s)
 
 
 def command(
