@@ -3,7 +3,10 @@
 This package is a leaf: it imports only the standard library and msgspec, so that
 agents on companion computers and the UI import exactly the definitions the planner
 uses without loading numba, FastAPI or Viser. Zenoh itself is not imported here
-either; ``transport`` only describes session settings.
+either; ``transport`` only describes session settings. Two modules are left out
+of this ``__init__`` on purpose, for the programs' entry points and buses only:
+``settings`` (``ZenohSettings`` and its flags, pydantic) and ``zenoh_config``
+(the one ``zenoh.Config`` builder, zenoh).
 """
 
 from groundstation.protocol.codec import (

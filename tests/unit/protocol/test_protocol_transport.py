@@ -10,7 +10,7 @@ from groundstation.protocol.transport import ZenohEndpoints
 
 def test_defaults_are_a_peer_with_multicast_scouting_off() -> None:
     endpoints = ZenohEndpoints()
-    assert endpoints.mode == "peer"
+    assert endpoints.mode is None  # unset: peer, as there is no config file
     assert endpoints.config_file is None
     assert endpoints.overrides() == [
         ("mode", '"peer"'),
