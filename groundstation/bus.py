@@ -32,21 +32,11 @@ from groundstation.protocol import (
 )
 from groundstation.protocol.inbox import LatestByKey, Received
 from groundstation.protocol.transport import ZenohEndpoints
+from groundstation.protocol.zenoh_config import zenoh_config
 
 _log = logging.getLogger(__name__)
 
 _EVENT_HISTORY = 10_000
-
-
-def zenoh_config(endpoints: ZenohEndpoints) -> Any:
-    """A ``zenoh.Config`` from a JSON5 file (if any) and the endpoint overrides."""
-    if endpoints.config_file is not None:
-        config = zenoh.Config.from_file(str(endpoints.config_file))
-    else:
-        config = zenoh.Config()
-    for path, value in endpoints.overrides():
-        config.insert_json5(path, value)
-    return config
 
 
 def open_router(endpoints: ZenohEndpoints) -> Any:

@@ -52,6 +52,7 @@ from groundstation.protocol import (
 from groundstation.protocol.inbox import LatestByKey, Received
 from groundstation.protocol.messages import Geofence
 from groundstation.protocol.transport import ZenohEndpoints
+from groundstation.protocol.zenoh_config import zenoh_config
 from vehicle_agent.clock import Clock
 
 _log = logging.getLogger(__name__)
@@ -68,17 +69,6 @@ SETPOINT_RING = 4
 """Setpoints kept between two loop ticks (15 Hz in, 50 Hz out: one or none)."""
 OWN_STATE_RING = 8
 """Foreign states kept between two ticks (only ever filled by a duplicate)."""
-
-
-def zenoh_config(endpoints: ZenohEndpoints) -> Any:
-    """A ``zenoh.Config`` from a JSON5 file (if given) and the endpoint overrides."""
-    if endpoints.config_file is not None:
-        config = zenoh.Config.from_file(str(endpoints.config_file))
-    else:
-        config = zenoh.Config()
-    for path, value in endpoints.overrides():
-        config.insert_json5(path, value)
-    return config
 
 
 def _undeclare_all(declared: list[Any]) -> None:

@@ -23,22 +23,12 @@ from groundstation.protocol import (
 )
 from groundstation.protocol.inbox import LatestByKey
 from groundstation.protocol.transport import ZenohEndpoints
+from groundstation.protocol.zenoh_config import zenoh_config
 from web.fleet_view import FleetView
 
 _log = logging.getLogger(__name__)
 
 M = TypeVar("M", bound=msgspec.Struct)
-
-
-def zenoh_config(endpoints: ZenohEndpoints) -> Any:
-    """A ``zenoh.Config`` from an optional JSON5 file plus the endpoint overrides."""
-    if endpoints.config_file is not None:
-        config = zenoh.Config.from_file(str(endpoints.config_file))
-    else:
-        config = zenoh.Config()
-    for path, value in endpoints.overrides():
-        config.insert_json5(path, value)
-    return config
 
 
 class WebBus:
