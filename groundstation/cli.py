@@ -2,6 +2,7 @@
 
 import argparse
 import contextlib
+import json
 import logging
 import os
 import secrets
@@ -9,6 +10,11 @@ import signal
 import sys
 import threading
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from groundstation.protocol.transport import ZenohEndpoints
+    from groundstation.settings import GroundstationSettings
 
 
 def _configure_threads() -> None:
@@ -17,24 +23,16 @@ def _configure_threads() -> None:
     os.environ.setdefault("OMP_WAIT_POLICY", "passive")
 
 
-def _add_zenoh_args(parser: argparse.ArgumentParser, mode: bool = True) -> None:
-    parser.add_argument("--namespace", default="swarm", help="swarm namespace")
-    if mode:
-        parser.add_argument("--mode", choices=["peer", "client"], default="peer")
-    parser.add_argument(
-        "--connect",
-        action="append",
-        default=[],
-        metavar="LOCATOR",
-        help="e.g. tcp/127.0.0.1:7447",
-    )
-    parser.add_argument("--listen", action="append", default=[], metavar="LOCATOR")
-    parser.add_argument(
-        "--zenoh-config",
-        type=Path,
-        default=None,
-        help="a Zenoh JSON5 config file, loaded first",
-    )
+_ROUTER_LISTEN = "tcp/127.0.0.1:7447"
+"""Where ``groundstation router`` listens given neither --listen nor a file."""
+
+
+def _add_zenoh_args(
+    parser: argparse.ArgumentParser, fields: tuple[str, ...] | None = None
+) -> None:
+    from groundstation.protocol.settings import ZENOH_FLAGS, add_zenoh_arguments
+
+    add_zenoh_arguments(parser, ZENOH_FLAGS if fields is None else fields)
 
 
 def _wgs84(text: str) -> object:
@@ -54,18 +52,33 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--log-level", default="INFO")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    router = sub.add_parser("router", help="run a Zenoh router in this process")
-    router.add_argument("--listen", action="append", default=[], metavar="LOCATOR")
-    router.add_argument("--zenoh-config", type=Path, default=None)
+    router = sub.add_parser(
+        "router",
+        help="run a Zenoh router in this process",
+        description="A Zenoh router; without --listen it listens where the "
+        f"--zenoh-config file says, else on {_ROUTER_LISTEN}.",
+    )
+    _add_zenoh_args(router, ("listen", "zenoh_config"))
 
-    serve = sub.add_parser("serve", help="planner service and REST API")
+    serve = sub.add_parser(
+        "serve",
+        help="planner service and REST API",
+        description="Flags override the GS_* environment variables when given.",
+        argument_default=argparse.SUPPRESS,
+    )
     _add_zenoh_args(serve)
-    serve.add_argument("--host", default="127.0.0.1")
-    serve.add_argument("--planner-mode", choices=["exact", "swarm"], default="exact")
-    serve.add_argument("--port", type=int, default=8000)
+    serve.add_argument(
+        "--host", dest="api_host", metavar="HOST", help="API address (127.0.0.1)"
+    )
+    serve.add_argument(
+        "--planner-mode", choices=["exact", "swarm"], help="planner mode (exact)"
+    )
+    serve.add_argument(
+        "--port", dest="api_port", type=int, metavar="PORT", help="API port (8000)"
+    )
     serve.add_argument(
         "--api-token",
-        default=os.environ.get("GS_API_TOKEN"),
+        metavar="TOKEN",
         help="bearer token (default: $GS_API_TOKEN, else generated)",
     )
 
@@ -143,13 +156,12 @@ def _parser() -> argparse.ArgumentParser:
 
 def _run_router(args: argparse.Namespace) -> int:
     from groundstation.bus import open_router
-    from groundstation.protocol.transport import ZenohEndpoints
+    from groundstation.protocol.zenoh_config import zenoh_config
 
-    listen = tuple(args.listen) or ("tcp/127.0.0.1:7447",)
-    session = open_router(
-        ZenohEndpoints(mode="router", listen=listen, config_file=args.zenoh_config)
-    )
-    print(f"zenoh router listening on {', '.join(listen)}", flush=True)
+    endpoints = _router_endpoints(args)
+    session = open_router(endpoints)
+    listening = json.loads(zenoh_config(endpoints).get_json("listen/endpoints"))
+    print(f"zenoh router listening on {_endpoint_list(listening)}", flush=True)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     with contextlib.suppress(KeyboardInterrupt):
@@ -158,36 +170,73 @@ def _run_router(args: argparse.Namespace) -> int:
     return 0
 
 
+def _router_endpoints(args: argparse.Namespace) -> "ZenohEndpoints":
+    """Router mode; --listen if given, else the config file's, else the default."""
+    from groundstation.protocol.transport import ZenohEndpoints
+
+    config_file: Path | None = getattr(args, "zenoh_config", None)
+    listen = tuple(getattr(args, "listen", ()))
+    if not listen and config_file is None:
+        listen = (_ROUTER_LISTEN,)
+    return ZenohEndpoints(mode="router", listen=listen, config_file=config_file)
+
+
+def _endpoint_list(listening: object) -> str:
+    """``listen/endpoints`` of a Zenoh config: a list, or a list per role."""
+    if isinstance(listening, dict):
+        listening = listening.get("router", [])
+    if isinstance(listening, list) and listening:
+        return ", ".join(str(endpoint) for endpoint in listening)
+    return "Zenoh's default endpoint"
+
+
+def _serve_settings(args: argparse.Namespace) -> "GroundstationSettings":
+    """The flags given over the ``GS_*`` variables over the defaults.
+
+    Raises:
+        pydantic.ValidationError: a value is invalid.
+        pydantic_settings.SettingsError: a ``GS_*`` variable cannot be parsed.
+    """
+    from groundstation.protocol.settings import given_flags
+    from groundstation.settings import GroundstationSettings
+
+    return GroundstationSettings(**given_flags(args, GroundstationSettings))
+
+
 def _run_serve(args: argparse.Namespace) -> int:
+    from pydantic import ValidationError
+    from pydantic_settings import SettingsError
+
+    try:
+        settings = _serve_settings(args)
+    except (ValidationError, SettingsError) as exc:
+        print(f"groundstation serve: invalid settings:\n{exc}", file=sys.stderr)
+        return 2
+
+    # After the settings: a mistake is reported before numba and FastAPI load.
     import uvicorn
 
     from groundstation.api.app import create_app
     from groundstation.service import GroundstationService
-    from groundstation.settings import GroundstationSettings
 
-    token = args.api_token or secrets.token_urlsafe(16)
-    settings = GroundstationSettings(
-        namespace=args.namespace,
-        mode=args.mode,
-        connect=args.connect,
-        listen=args.listen,
-        zenoh_config=args.zenoh_config,
-        api_host=args.host,
-        api_port=args.port,
-        api_token=token,
-        planner_mode=args.planner_mode,
-    )
+    token = settings.api_token or secrets.token_urlsafe(16)
+    generated = not settings.api_token
+    settings = settings.model_copy(update={"api_token": token})
     service = GroundstationService(settings)
     service.start()
-    if not args.api_token:
+    if generated:
         print(f"API token (generated): {token}", flush=True)
-    print(f"REST API on http://{args.host}:{args.port} (OpenAPI at /docs)", flush=True)
+    print(
+        f"REST API on http://{settings.api_host}:{settings.api_port} "
+        "(OpenAPI at /docs)",
+        flush=True,
+    )
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt))
     try:
         uvicorn.run(
             create_app(service, token),
-            host=args.host,
-            port=args.port,
+            host=settings.api_host,
+            port=settings.api_port,
             log_level="warning",
         )
     except KeyboardInterrupt:

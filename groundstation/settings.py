@@ -1,24 +1,21 @@
-"""Process settings of the ground station (environment prefix ``GS_``)."""
+"""Process settings of the ground station (environment prefix ``GS_``).
 
-from pathlib import Path
+The Zenoh fields (``GS_NAMESPACE``, ``GS_MODE``, ``GS_CONNECT``, ``GS_LISTEN``,
+``GS_ZENOH_CONFIG``, ``GS_MULTICAST_SCOUTING``) and ``endpoints()``/``keys()``
+come from ``ZenohSettings``.
+"""
+
 from typing import Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from groundstation.protocol.keys import Keys
-from groundstation.protocol.transport import ZenohEndpoints
+from groundstation.protocol.settings import ZenohSettings
 
 
-class GroundstationSettings(BaseSettings):
+class GroundstationSettings(BaseSettings, ZenohSettings):
     model_config = SettingsConfigDict(env_prefix="GS_", frozen=True)
 
-    namespace: str = "swarm"
-    mode: Literal["peer", "client"] = "peer"
-    connect: list[str] = Field(default_factory=list)
-    listen: list[str] = Field(default_factory=list)
-    zenoh_config: Path | None = None
-    multicast_scouting: bool = False
     api_host: str = "127.0.0.1"
     api_port: int = Field(default=8000, ge=0, le=65535)
     api_token: str | None = None
@@ -30,21 +27,3 @@ class GroundstationSettings(BaseSettings):
     adaptive_samples: bool = True
     """Cut a replan's N below the configured one when ticks get too slow for the
     rate (groundstation/mission/budget.py); False: always the configured N."""
-
-    @field_validator("namespace")
-    @classmethod
-    def _valid_namespace(cls, value: str) -> str:
-        Keys(value)
-        return value
-
-    def endpoints(self) -> ZenohEndpoints:
-        return ZenohEndpoints(
-            mode=self.mode,
-            connect=tuple(self.connect),
-            listen=tuple(self.listen),
-            config_file=self.zenoh_config,
-            multicast_scouting=self.multicast_scouting,
-        )
-
-    def keys(self) -> Keys:
-        return Keys(self.namespace)

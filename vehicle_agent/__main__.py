@@ -36,8 +36,9 @@ from types import FrameType
 from typing import Any
 
 from pydantic import ValidationError
+from pydantic_settings import SettingsError
 
-from groundstation.protocol import Keys
+from groundstation.protocol.settings import add_zenoh_arguments, given_flags
 from vehicle_agent.agent import AgentConfig, VehicleAgent
 from vehicle_agent.backends.base import VehicleBackend
 from vehicle_agent.clock import MonotonicClock
@@ -80,26 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--id", dest="vehicle_id", help="vehicle id (default uav-01)")
     p.add_argument("--backend", choices=["sim", "mavlink"], help="default sim")
-    p.add_argument("--namespace", help="swarm namespace (default swarm)")
-    p.add_argument("--mode", choices=["peer", "client"], help="zenoh mode")
-    p.add_argument(
-        "--connect",
-        action="append",
-        metavar="LOCATOR",
-        help="zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)",
-    )
-    p.add_argument(
-        "--listen",
-        action="append",
-        metavar="LOCATOR",
-        help="zenoh endpoint to listen on (repeatable)",
-    )
-    p.add_argument(
-        "--zenoh-config",
-        dest="zenoh_config",
-        metavar="FILE",
-        help="zenoh JSON5 config file, loaded before the flags above",
-    )
+    add_zenoh_arguments(p)
     p.add_argument(
         "--start-enu",
         dest="start_enu",
@@ -271,10 +253,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``vehicle-agent`` console script."""
     parser = build_parser()
-    args = vars(parser.parse_args(argv))
+    args = parser.parse_args(argv)
     try:
-        settings = AgentSettings(**args)
-    except ValidationError as exc:
+        settings = AgentSettings(**given_flags(args, AgentSettings))
+    except (ValidationError, SettingsError) as exc:
         parser.exit(2, f"vehicle-agent: invalid settings:\n{exc}\n")
     logging.basicConfig(
         level=settings.log_level.upper(),
@@ -405,7 +387,7 @@ def run(settings: AgentSettings) -> int:
         state_rate_hz=min(settings.state_rate_hz, settings.rate_hz),
     )
     session: Any = open_session(settings.endpoints())
-    shared = SessionEndpoints(session, Keys(settings.namespace), clock)
+    shared = SessionEndpoints(session, settings.keys(), clock)
     buses: list[AgentBus] = []
     agents: list[VehicleAgent] = []
     try:

@@ -1,22 +1,23 @@
 """AgentSettings: the process settings of ``vehicle-agent`` (env prefix ``AGENT_``).
 
 Read once in ``__main__`` (command-line flags override the environment) and passed
-down; tests build them directly. Physics and control tunables are not here: they are
-the frozen ``PidGains`` and ``FailsafeLimits``.
+down; tests build them directly. The Zenoh fields (``AGENT_NAMESPACE``,
+``AGENT_MODE``, ``AGENT_CONNECT``, ``AGENT_LISTEN``, ``AGENT_ZENOH_CONFIG``,
+``AGENT_MULTICAST_SCOUTING``) come from ``ZenohSettings``. Physics and control
+tunables are not here: they are the frozen ``PidGains`` and ``FailsafeLimits``.
 """
 
 import math
-from pathlib import Path
 from typing import Literal
 
 from pydantic import Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from groundstation.protocol import DEFAULT_NAMESPACE, Keys, validate_vehicle_id
-from groundstation.protocol.transport import ZenohEndpoints
+from groundstation.protocol import validate_vehicle_id
+from groundstation.protocol.settings import ZenohSettings
 
 
-class AgentSettings(BaseSettings):
+class AgentSettings(BaseSettings, ZenohSettings):
     """Settings of one agent process (one vehicle, or a swarm of N)."""
 
     model_config = SettingsConfigDict(env_prefix="AGENT_", extra="forbid")
@@ -24,13 +25,6 @@ class AgentSettings(BaseSettings):
     vehicle_id: str = "uav-01"
     """The vehicle's id (single-vehicle mode)."""
     backend: Literal["sim", "mavlink"] = "sim"
-    namespace: str = DEFAULT_NAMESPACE
-    mode: Literal["peer", "client"] = "peer"
-    """Zenoh session mode."""
-    connect: list[str] = Field(default_factory=list)
-    listen: list[str] = Field(default_factory=list)
-    zenoh_config: Path | None = None
-    """A Zenoh JSON5 config loaded first; mode/connect/listen override it."""
     start_enu: list[tuple[float, float]] = Field(default_factory=list)
     """Start (east, north) [m]: one for --id, N (or none, for a grid) for --swarm."""
     yaw_deg: float = 0.0
@@ -101,12 +95,6 @@ class AgentSettings(BaseSettings):
     def _chunk(cls, value: str) -> str:
         return validate_vehicle_id(value)
 
-    @field_validator("namespace")
-    @classmethod
-    def _namespace(cls, value: str) -> str:
-        Keys(value)
-        return value
-
     @model_validator(mode="after")
     def _starts(self) -> "AgentSettings":
         if self.backend == "mavlink":
@@ -130,16 +118,7 @@ class AgentSettings(BaseSettings):
         for east, north in self.start_enu:
             if not (math.isfinite(east) and math.isfinite(north)):
                 raise ValueError("start positions must be finite")
-        self.endpoints()  # validates the locators
         return self
-
-    def endpoints(self) -> ZenohEndpoints:
-        return ZenohEndpoints(
-            mode=self.mode,
-            connect=tuple(self.connect),
-            listen=tuple(self.listen),
-            config_file=self.zenoh_config,
-        )
 
     def vehicle_ids(self) -> list[str]:
         if self.swarm is None:

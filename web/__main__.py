@@ -10,62 +10,49 @@ import logging
 import signal
 import threading
 from collections.abc import Sequence
-from pathlib import Path
 from types import FrameType
 
+from pydantic import ValidationError
+from pydantic_settings import SettingsError
+
+from groundstation.protocol.settings import add_zenoh_arguments, given_flags
 from web.settings import WebSettings
 
 _log = logging.getLogger("web")
 
 
 def parse_args(argv: Sequence[str] | None = None) -> WebSettings:
-    """Flags over ``WEB_*`` environment variables over defaults."""
-    defaults = WebSettings()
+    """Flags (those given) over ``WEB_*`` environment variables over defaults."""
     parser = argparse.ArgumentParser(
         prog="python -m web",
         description="Operator UI: the swarm live in 3D, mission start and stop.",
-    )
-    parser.add_argument("--host", default=defaults.host, help="address to bind")
-    parser.add_argument("--port", type=int, default=defaults.port, help="page port")
-    parser.add_argument(
-        "--api", default=defaults.api_url, help="ground station REST API root"
+        argument_default=argparse.SUPPRESS,
     )
     parser.add_argument(
-        "--api-token", default=defaults.api_token, help="bearer token for the API"
+        "--host", metavar="HOST", help="address to bind (default 127.0.0.1)"
     )
     parser.add_argument(
-        "--namespace", default=defaults.namespace, help="swarm namespace"
+        "--port", type=int, metavar="PORT", help="page port (default 8080)"
     )
     parser.add_argument(
-        "--connect",
-        action="append",
-        default=None,
-        metavar="LOCATOR",
-        help="Zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)",
+        "--api",
+        dest="api_url",
+        metavar="URL",
+        help="ground station REST API root (default http://127.0.0.1:8000)",
     )
     parser.add_argument(
-        "--listen",
-        action="append",
-        default=None,
-        metavar="LOCATOR",
-        help="Zenoh endpoint to listen on (repeatable)",
+        "--api-token",
+        dest="api_token",
+        metavar="TOKEN",
+        help="bearer token for the API",
     )
-    parser.add_argument(
-        "--mode", choices=["peer", "client"], default=defaults.mode, help="Zenoh mode"
-    )
-    parser.add_argument(
-        "--zenoh-config",
-        type=Path,
-        default=defaults.zenoh_config,
-        metavar="FILE",
-        help="JSON5 Zenoh config loaded before the flags above",
-    )
+    add_zenoh_arguments(parser)
     parser.add_argument(
         "--render-rate",
+        dest="render_rate_hz",
         type=float,
-        default=defaults.render_rate_hz,
         metavar="HZ",
-        help="scene refresh rate",
+        help="scene refresh rate (default 15)",
     )
     parser.add_argument("--log-level", default="INFO", help="logging level")
     args = parser.parse_args(argv)
@@ -73,20 +60,10 @@ def parse_args(argv: Sequence[str] | None = None) -> WebSettings:
         level=args.log_level.upper(),
         format="%(asctime)s %(levelname)s %(name)s: %(message)s",
     )
-    return defaults.model_copy(
-        update={
-            "host": args.host,
-            "port": args.port,
-            "api_url": args.api,
-            "api_token": args.api_token,
-            "namespace": args.namespace,
-            "connect": args.connect if args.connect is not None else defaults.connect,
-            "listen": args.listen if args.listen is not None else defaults.listen,
-            "mode": args.mode,
-            "zenoh_config": args.zenoh_config,
-            "render_rate_hz": args.render_rate,
-        }
-    )
+    try:
+        return WebSettings(**given_flags(args, WebSettings))
+    except (ValidationError, SettingsError) as exc:
+        parser.exit(2, f"python -m web: invalid settings:\n{exc}\n")
 
 
 def run(settings: WebSettings, stop: threading.Event) -> None:
@@ -95,13 +72,12 @@ def run(settings: WebSettings, stop: threading.Event) -> None:
     # before the second or so that Viser and Zenoh take to load.
     import viser
 
-    from groundstation.protocol import Keys
     from web.api_client import ApiClient
     from web.app import RenderLoop, ScenarioLoader, build_ui
     from web.bus import WebBus
     from web.fleet_view import FleetView
 
-    keys = Keys(settings.namespace)
+    keys = settings.keys()
     fleet_view = FleetView(
         trail_length=settings.trail_length, trail_period_s=settings.trail_period_s
     )

@@ -1,19 +1,17 @@
 """Process settings of the operator UI (``WEB_`` environment variables, or flags).
 
-Read once in ``__main__`` and passed down; tests build them directly.
+Read once in ``__main__`` and passed down; tests build them directly. The Zenoh
+fields (``WEB_NAMESPACE``, ``WEB_MODE``, ``WEB_CONNECT``, ``WEB_LISTEN``,
+``WEB_ZENOH_CONFIG``, ``WEB_MULTICAST_SCOUTING``) come from ``ZenohSettings``.
 """
-
-from pathlib import Path
-from typing import Literal
 
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from groundstation.protocol import DEFAULT_NAMESPACE
-from groundstation.protocol.transport import ZenohEndpoints
+from groundstation.protocol.settings import ZenohSettings
 
 
-class WebSettings(BaseSettings):
+class WebSettings(BaseSettings, ZenohSettings):
     """Where the page is served, which swarm it watches, which API it calls."""
 
     model_config = SettingsConfigDict(env_prefix="WEB_", extra="ignore")
@@ -26,16 +24,6 @@ class WebSettings(BaseSettings):
     """Root of the ground station's REST API."""
     api_token: str | None = None
     """Bearer token for the API's mutating endpoints."""
-    namespace: str = DEFAULT_NAMESPACE
-    """Swarm namespace: keys live under ``{namespace}/v1``."""
-    mode: Literal["peer", "client"] = "peer"
-    """Zenoh session mode."""
-    connect: list[str] = Field(default_factory=list)
-    """Zenoh locators to connect to, e.g. ``tcp/127.0.0.1:7447``."""
-    listen: list[str] = Field(default_factory=list)
-    """Zenoh locators to listen on (peer mode)."""
-    zenoh_config: Path | None = None
-    """A JSON5 Zenoh config file, loaded before the fields above are applied."""
     render_rate_hz: float = Field(default=15.0, gt=0.0, le=60.0)
     """How often the scene and panel are refreshed from the fleet view."""
     vehicle_timeout_s: float = Field(default=10.0, gt=0.0)
@@ -44,11 +32,3 @@ class WebSettings(BaseSettings):
     """Points per trail."""
     trail_period_s: float = Field(default=0.2, ge=0.0)
     """Seconds between trail points."""
-
-    def endpoints(self) -> ZenohEndpoints:
-        return ZenohEndpoints(
-            mode=self.mode,
-            connect=tuple(self.connect),
-            listen=tuple(self.listen),
-            config_file=self.zenoh_config,
-        )
