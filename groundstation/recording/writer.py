@@ -110,6 +110,7 @@ class MissionRecording:
             software_version=software_version(),
             started_at_s=time.time(),
         )
+        self._prefix = f"{self.metadata.root}/"
         self._flush_interval_s = flush_interval_s
         self._fsync = fsync
         self._file = self.path.open("xb")
@@ -175,6 +176,15 @@ class MissionRecording:
                 self.mission_id,
             )
         return False
+
+    def record_key(
+        self, key: str, message: Record, log_time_ns: int | None = None
+    ) -> bool:
+        """``record`` by full Zenoh key (``{namespace}/v1/...``); a key outside
+        this recording's namespace is refused as ``unknown_topic``."""
+        if not key.startswith(self._prefix):
+            return self._reject("unknown_topic", key)
+        return self.record(key[len(self._prefix) :], message, log_time_ns)
 
     def record_phase(
         self,
