@@ -99,6 +99,7 @@ class GroundstationBus:
             maxlen=_EVENT_HISTORY
         )
         self._event_listeners: list[Callable[[Event], None]] = []
+        self._state_listeners: list[Callable[[str, VehicleState], None]] = []
         self.states: LatestByKey[VehicleState] = LatestByKey(
             VehicleState, clock=clock, key_of=state_key_checker(self.keys)
         )
@@ -118,9 +119,12 @@ class GroundstationBus:
     # -- callbacks (Zenoh threads: decode, store, return) ------------------
 
     def _on_state(self, sample: Any) -> None:
-        state = self.states.offer(str(sample.key_expr), sample.payload.to_bytes())
+        key = str(sample.key_expr)
+        state = self.states.offer(key, sample.payload.to_bytes())
         if state is not None:
             self.registry.observe(state)
+            for listener in self._state_listeners:
+                listener(key, state)
 
     def _on_event(self, sample: Any) -> None:
         try:
@@ -177,6 +181,12 @@ class GroundstationBus:
         """Call ``listener(event)`` on Zenoh's thread for each event: keep it short."""
         with self._lock:
             self._event_listeners.append(listener)
+
+    def add_state_listener(self, listener: Callable[[str, VehicleState], None]) -> None:
+        """Call ``listener(key, state)`` on Zenoh's thread for each accepted state
+        (add listeners before states arrive; keep them short)."""
+        with self._lock:
+            self._state_listeners = [*self._state_listeners, listener]
 
     # -- outputs -----------------------------------------------------------
 

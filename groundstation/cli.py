@@ -1,4 +1,4 @@
-"""The ``groundstation`` command line: router, serve, demo, bench."""
+"""The ``groundstation`` command line: router, serve, demo, replay, bench."""
 
 import argparse
 import contextlib
@@ -105,6 +105,13 @@ def _parser() -> argparse.ArgumentParser:
     )
     demo.add_argument("--log-dir", type=Path, default=None)
     demo.add_argument(
+        "--recordings-dir",
+        type=Path,
+        default=None,
+        help="where the mission's MCAP recording goes (default $GS_RECORDINGS_DIR, "
+        "else ~/.local/state/pi-swarm/missions)",
+    )
+    demo.add_argument(
         "--mode",
         dest="planner_mode",
         choices=["exact", "swarm"],
@@ -147,6 +154,24 @@ def _parser() -> argparse.ArgumentParser:
         default=5760,
         help="TCP port of the SITL's vehicle 0; vehicle i on + 10 i (5760)",
     )
+
+    replay = sub.add_parser(
+        "replay",
+        help="put a mission recording (MCAP) on Zenoh again, at its pace",
+        description="Republish a mission's recorded wire messages so the web UI "
+        "shows the flight again. Refuses a namespace with live agents or a planner "
+        "(replayed setpoints would reach them) unless --allow-live.",
+    )
+    replay.add_argument("file", type=Path, help="the .mcap recording")
+    replay.add_argument(
+        "--speed", type=float, default=1.0, help="pace multiplier (default 1)"
+    )
+    replay.add_argument(
+        "--allow-live",
+        action="store_true",
+        help="replay even where agents or a planner are alive",
+    )
+    _add_zenoh_args(replay)
 
     bench = sub.add_parser("bench", help="benchmarks")
     bench.add_argument("what", choices=["planner", "flight", "scenarios"])
@@ -217,32 +242,25 @@ def _run_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
     from groundstation.api.app import create_app
-    from groundstation.service import GroundstationService
 
     token = settings.api_token or secrets.token_urlsafe(16)
     generated = not settings.api_token
     settings = settings.model_copy(update={"api_token": token})
-    service = GroundstationService(settings)
-    service.start()
     if generated:
         print(f"API token (generated): {token}", flush=True)
     print(
         f"REST API on http://{settings.api_host}:{settings.api_port} "
-        "(OpenAPI at /docs)",
+        "(OpenAPI at /docs); warming up the planner ...",
         flush=True,
     )
-    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt))
-    try:
-        uvicorn.run(
-            create_app(service, token),
-            host=settings.api_host,
-            port=settings.api_port,
-            log_level="warning",
-        )
-    except KeyboardInterrupt:
-        pass
-    finally:
-        service.close()
+    # uvicorn handles SIGINT and SIGTERM: the app's lifespan then lands any
+    # active mission and closes the service
+    uvicorn.run(
+        create_app(settings),
+        host=settings.api_host,
+        port=settings.api_port,
+        log_level="warning",
+    )
     return 0
 
 
@@ -272,6 +290,7 @@ def _run_demo(args: argparse.Namespace) -> int:
             seed=args.seed,
             swarm_process=args.swarm_process,
             log_dir=args.log_dir,
+            recordings_dir=args.recordings_dir,
             sim_world=args.sim_world,
             planner_mode=args.planner_mode,
             backend=args.backend,
@@ -283,6 +302,21 @@ def _run_demo(args: argparse.Namespace) -> int:
         print(f"groundstation demo: {exc.args[0]}", file=sys.stderr)
         return 2
     return run_demo(opts)
+
+
+def _run_replay(args: argparse.Namespace) -> int:
+    from groundstation.protocol.settings import ZenohSettings, given_flags
+    from groundstation.recording.replay import run_replay
+
+    zenoh = ZenohSettings(**given_flags(args, ZenohSettings))
+    namespace = getattr(args, "namespace", None)
+    return run_replay(
+        args.file,
+        zenoh.endpoints(),
+        namespace=namespace,
+        speed=args.speed,
+        allow_live=args.allow_live,
+    )
 
 
 def _run_bench(args: argparse.Namespace) -> int:
@@ -308,6 +342,7 @@ def main(argv: list[str] | None = None) -> int:
         "router": _run_router,
         "serve": _run_serve,
         "demo": _run_demo,
+        "replay": _run_replay,
         "bench": _run_bench,
     }
     return handlers[args.command](args)

@@ -12,6 +12,7 @@ report and stops every process by PID.
 
 import json
 import logging
+import os
 import secrets
 import sys
 import tempfile
@@ -35,11 +36,10 @@ from groundstation.demo_sitl import (
     wait_for_sitl,
 )
 from groundstation.mission.geofence import mission_geofence
-from groundstation.mission.report import build_report
-from groundstation.mission.scenarios import get_scenario
 from groundstation.processes import Child, spawn, stop_all
 from groundstation.protocol import FlightMode, MissionPhase
 from groundstation.protocol.transport import ZenohEndpoints
+from groundstation.scenarios import get_scenario
 from groundstation.service import GroundstationService
 from groundstation.settings import GroundstationSettings
 
@@ -63,6 +63,8 @@ class DemoOptions:
     swarm_process: bool = False
     """Run all simulated agents in one process (``vehicle-agent --swarm N``)."""
     log_dir: Path | None = None
+    recordings_dir: Path | None = None
+    """Where the mission's MCAP recording goes (None: the settings' default)."""
     planner_mode: Literal["exact", "swarm"] = "exact"
     """``exact`` (Algorithm 1) or ``swarm`` (neighbour cut-off, large M)."""
     sim_world: str = "realistic"
@@ -280,17 +282,24 @@ def run_demo(opts: DemoOptions) -> int:
                 children.append(spawn(name, argv, log_dir))
         settings = GroundstationSettings(
             namespace=opts.namespace,
+            mode="peer",
             connect=[router_locator],
             api_host=opts.host,
             api_port=opts.api_port,
             api_token=token,
             planner_mode=opts.planner_mode,
+            planner_seed=opts.seed,
         )
-        service = GroundstationService(settings)
+        if opts.recordings_dir is not None:
+            settings = settings.model_copy(
+                update={"recordings_dir": opts.recordings_dir}
+            )
+        app = create_app(settings)
         print("warming up the planner kernels ...", flush=True)
-        service.start()
-        api = _ApiServer(create_app(service, token), opts.host, opts.api_port)
-        api.start()
+        api = _ApiServer(app, opts.host, opts.api_port)
+        api.start(timeout_s=300.0)
+        service = app.state.service
+        assert service is not None
         api_url = f"http://{opts.host}:{opts.api_port}"
         if not opts.headless:
             children.append(
@@ -333,13 +342,11 @@ def run_demo(opts: DemoOptions) -> int:
         print(f"groundstation demo: {exc}", file=sys.stderr, flush=True)
         exit_code = 1
     finally:
-        if service is not None and opts.report is not None:
-            _write_report(opts, service)
+        if service is not None:
+            _finish(opts, service)
         stop_all(children)
         if api is not None:
-            api.stop()
-        if service is not None:
-            service.close()
+            api.stop()  # its lifespan closes the service
         router.close()
     return exit_code
 
@@ -408,22 +415,45 @@ def _land(service: GroundstationService, timeout_s: float = 30.0) -> None:
         time.sleep(0.2)
 
 
-def _write_report(opts: DemoOptions, service: GroundstationService) -> None:
-    assert opts.report is not None
-    last_states = {k: e.message for k, e in service.bus.latest_states().items()}
-    report = build_report(
-        service.control.recorder.snapshot(),
-        service.loop.stats(),
-        last_states,
-        service.bus.events(),
-        extra={
-            "scenario": opts.scenario,
+def _finish(opts: DemoOptions, service: GroundstationService) -> None:
+    """Print where the mission was recorded; write ``--report`` from its summary."""
+    mission = service.control.last()
+    if mission is None:
+        return
+    deadline = time.monotonic() + 10.0
+    summary = service.control.summaries.get(mission.mission_id)
+    while summary is None and time.monotonic() < deadline:
+        time.sleep(0.1)
+        summary = service.control.summaries.get(mission.mission_id)
+    path: Path | None = None
+    try:
+        path = service.recording_path(mission.mission_id)
+        _wait_finished(path.with_suffix(".json"), deadline)
+    except KeyError:
+        pass
+    if opts.report is not None:
+        report = {
+            **(summary or {"mission_id": mission.mission_id, "complete": False}),
             "backend": opts.backend,
-            "num_vehicles": opts.vehicles,
-            "seed": opts.seed,
             "duration_s": opts.duration_s,
-        },
-    )
-    opts.report.parent.mkdir(parents=True, exist_ok=True)
-    opts.report.write_text(json.dumps(report, indent=2))
-    print(f"report written to {opts.report}", flush=True)
+            "recording": str(path) if path is not None else None,
+        }
+        _write_json_atomically(opts.report, report)
+        print(f"report written to {opts.report}", flush=True)
+    if path is not None:
+        print(f"mission recording {path}", flush=True)
+
+
+def _wait_finished(sidecar: Path, deadline_s: float) -> None:
+    while not sidecar.exists() and time.monotonic() < deadline_s:
+        time.sleep(0.1)
+
+
+def _write_json_atomically(path: Path, value: Any) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(f".{path.name}.partial")
+    with partial.open("w") as f:
+        json.dump(value, f, indent=2)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(partial, path)

@@ -5,6 +5,7 @@ The Zenoh fields (``GS_NAMESPACE``, ``GS_MODE``, ``GS_CONNECT``, ``GS_LISTEN``,
 come from ``ZenohSettings``.
 """
 
+from pathlib import Path
 from typing import Literal
 
 from pydantic import Field
@@ -27,3 +28,10 @@ class GroundstationSettings(BaseSettings, ZenohSettings):
     adaptive_samples: bool = True
     """Cut a replan's N below the configured one when ticks get too slow for the
     rate (groundstation/mission/budget.py); False: always the configured N."""
+    recordings_dir: Path | None = None
+    """Where every mission's MCAP recording and summary are kept
+    (``GS_RECORDINGS_DIR``); None: ``$XDG_STATE_HOME/pi-swarm/missions``."""
+    record_missions: bool = True
+    """Record every mission to MCAP (``GS_RECORD_MISSIONS=false``: memory only)."""
+    planner_seed: int = Field(default=0, ge=0, lt=2**62)
+    """Noise seed of the first mission's planner; each next mission takes the next."""

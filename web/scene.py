@@ -340,7 +340,12 @@ class FleetScene:
             plans.pop(vehicle_id).remove()
 
     def _render_mission(self, mission: MissionState) -> None:
-        radius_m = mission.parameters.get("radius_m")
+        value = mission.parameters.get("radius_m")
+        radius_m = (
+            float(value)
+            if isinstance(value, (int, float)) and not isinstance(value, bool)
+            else None
+        )
         ring = self._versions.ring
         if radius_m is None or radius_m <= 0.0:
             if ring is not None:

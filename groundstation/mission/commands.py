@@ -3,12 +3,16 @@
 ``CommandDispatcher`` submits each command query to a thread pool (a slow or dead
 agent never stalls the 15 Hz loop) and, when the loop reaps the finished ones, logs
 every reply and records it in the vehicle registry, so that a refusal and its
-reason show in the API (``GET /api/v1/vehicles``, ``last_command``).
+reason show in the API (``GET /api/v1/vehicles``, ``last_command``). A command that
+got no valid reply (a lost query, a restarting agent) is sent again up to its
+retries; a refusal is an answer and is not retried.
 """
 
 import concurrent.futures
 import logging
+import threading
 from collections.abc import Callable
+from dataclasses import dataclass
 
 from groundstation.mission.registry import VehicleRegistry
 from groundstation.protocol import Command, CommandReply
@@ -17,6 +21,27 @@ _log = logging.getLogger(__name__)
 
 SendCommand = Callable[[Command, float], CommandReply]
 """``bus.send_command``: the reply, or an exception when none came."""
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How one command ended: the agent's reply, or why none came."""
+
+    command: Command
+    reply: CommandReply | None
+    error: str = ""
+    attempts: int = 1
+
+
+OnOutcome = Callable[[Outcome], None]
+
+
+@dataclass
+class _InFlight:
+    command: Command
+    future: concurrent.futures.Future[CommandReply]
+    retries_left: int
+    attempts: int
 
 
 class CommandDispatcher:
@@ -28,43 +53,71 @@ class CommandDispatcher:
         registry: VehicleRegistry,
         pool: concurrent.futures.Executor,
         timeout_s: float,
+        on_outcome: OnOutcome | None = None,
     ) -> None:
         self._send = send
         self._registry = registry
         self._pool = pool
         self._timeout_s = timeout_s
-        self._pending: list[tuple[Command, concurrent.futures.Future[CommandReply]]]
-        self._pending = []
+        self._on_outcome = on_outcome
+        self._lock = threading.Lock()
+        self._pending: list[_InFlight] = []
 
-    def submit(self, command: Command) -> None:
-        """Send ``command`` on the pool; its reply is handled by ``reap``."""
-        self._pending.append(
-            (command, self._pool.submit(self._send, command, self._timeout_s))
-        )
+    def submit(self, command: Command, retries: int = 0) -> None:
+        """Send ``command`` on the pool (any thread); ``reap`` handles the reply.
+
+        retries: how many more times to send it when no valid reply comes.
+        """
+        future = self._pool.submit(self._send, command, self._timeout_s)
+        with self._lock:
+            self._pending.append(_InFlight(command, future, retries, 1))
+
+    @property
+    def in_flight(self) -> int:
+        with self._lock:
+            return len(self._pending)
 
     def reap(self) -> None:
-        """Log and record the replies of the finished commands."""
-        still = []
-        for command, future in self._pending:
-            if not future.done():
-                still.append((command, future))
-            elif future.cancelled():
+        """Log and record the replies of the finished commands; resend the lost."""
+        with self._lock:
+            done = [f for f in self._pending if f.future.done()]
+            self._pending = [f for f in self._pending if not f.future.done()]
+        for flight in done:
+            if flight.future.cancelled():
                 continue
-            else:
-                self._handle(command, future)
-        self._pending = still
+            exc = flight.future.exception()
+            if exc is not None and flight.retries_left > 0:
+                _log.warning(
+                    "%s %s: no valid reply (%s): sending it again",
+                    flight.command.vehicle_id,
+                    flight.command.kind,
+                    exc,
+                )
+                future = self._pool.submit(self._send, flight.command, self._timeout_s)
+                with self._lock:
+                    self._pending.append(
+                        _InFlight(
+                            flight.command,
+                            future,
+                            flight.retries_left - 1,
+                            flight.attempts + 1,
+                        )
+                    )
+                continue
+            self._handle(flight)
 
-    def _handle(
-        self, command: Command, future: concurrent.futures.Future[CommandReply]
-    ) -> None:
+    def _handle(self, flight: _InFlight) -> None:
+        command, future = flight.command, flight.future
         vehicle_id, kind = command.vehicle_id, command.kind
         exc = future.exception()
         if exc is not None:
             _log.warning("%s %s: no valid reply: %s", vehicle_id, kind, exc)
             self._registry.record_failure(vehicle_id, kind, str(exc))
+            self._notify(Outcome(command, None, str(exc), flight.attempts))
             return
         reply = future.result()
         self._registry.record_reply(vehicle_id, kind, reply)
+        self._notify(Outcome(command, reply, "", flight.attempts))
         if reply.accepted:
             _log.info("%s accepted %s (mode %s)", vehicle_id, kind, reply.mode)
         else:
@@ -75,3 +128,11 @@ class CommandDispatcher:
                 reply.mode,
                 reply.reason or "no reason given",
             )
+
+    def _notify(self, outcome: Outcome) -> None:
+        if self._on_outcome is None:
+            return
+        try:
+            self._on_outcome(outcome)
+        except Exception:
+            _log.exception("command outcome listener failed")

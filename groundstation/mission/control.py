@@ -1,64 +1,79 @@
-"""Mission lifecycle (DESIGN §7): idle → preflight → takeoff → running → landing → idle.
+"""Mission control: one mission at a time over one namespace (DESIGN §7).
 
-``MissionControl`` is driven by the planner loop's ``tick``: every phase change is
-decided there, on the loop's clock, so lifecycle logic is testable with a manual
-clock and a fake bus. Commands to agents go out on a small thread pool so a slow or
-dead agent never stalls the 15 Hz loop. While running, each tick takes the freshest
-state of every mission vehicle, compensates for its age, plans and publishes the
-setpoints, the planner stats and the plan.
+The parts, each in its own module: the mission's life (``lifecycle``: phases and
+the commands each transition sends), the running tick (``tick``: snapshot → plan →
+setpoints, with its planner rebuilt off the tick by ``planning``), command dispatch
+(``commands``: acks, timeouts, retries) and the outbox (``outbox``: every message
+built for the wire and recorded). ``MissionControl`` holds them together: requests
+arrive on any thread (the REST API's), ``tick`` on the planner loop's. A short lock
+guards the mission record; no lock is held while planning, so ``current()``,
+``stop()`` and ``/health`` never wait for a replan.
 """
 
 import concurrent.futures
-import dataclasses
 import logging
 import math
 import threading
 import time
-import uuid
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
-from typing import Any, Literal, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
+from groundstation.mission.archive import MissionArchive, MissionTrack
 from groundstation.mission.budget import SampleBudget
-from groundstation.mission.commands import CommandDispatcher
-from groundstation.mission.geofence import mission_geofence, widened
+from groundstation.mission.commands import CommandDispatcher, Outcome
+from groundstation.mission.journal import Journal
+from groundstation.mission.lifecycle import (
+    Lifecycle,
+    Mission,
+    MissionError,
+    MissionTimeouts,
+    PhaseChange,
+    Step,
+    apply,
+    new_mission_id,
+)
+from groundstation.mission.outbox import Outbox
+from groundstation.mission.planning import (
+    PlannerFactory,
+    PlannerSlot,
+    default_planner_factory,
+    planner_factory_for,
+)
 from groundstation.mission.recorder import MissionRecorder
 from groundstation.mission.registry import VehicleRegistry
-from groundstation.mission.scenarios import (
-    MissionScenario,
-    get_scenario,
-    scenario_names,
-)
+from groundstation.mission.report import LoopCounters, build_report
+from groundstation.mission.tick import Observed, PlanTick, TickOutput, TickReport
 from groundstation.planner.mppi import PathIntegralPlanner
-from groundstation.planner.scenarios import mouse_flee_velocity_mps
 from groundstation.protocol import (
-    COMMAND_REPLY_TIMEOUT_S,
-    Box,
     Command,
     CommandKind,
     CommandReply,
     Event,
-    FlightMode,
-    Geofence,
     Keys,
     Message,
     MissionPhase,
-    MissionState,
-    Plan,
-    PlannedPath,
-    PlannerStats,
-    Setpoint,
     VehicleState,
-    World,
 )
 from groundstation.protocol.inbox import Received
+from groundstation.scenarios import get_scenario, scenario_names
+
+__all__ = [
+    "Mission",
+    "MissionControl",
+    "MissionError",
+    "MissionTimeouts",
+    "PlannerFactory",
+    "TickReport",
+    "default_planner_factory",
+    "planner_factory_for",
+]
 
 _log = logging.getLogger(__name__)
 
-_FLYING = frozenset({FlightMode.HOVER, FlightMode.TRACKING, FlightMode.HOLD})
-_ON_GROUND = frozenset({FlightMode.LANDED, FlightMode.DISARMED})
+BROADCAST_PERIOD_S = 1.0
+"""MissionState and World are sent on change and at least this often [s]."""
 
 
 class MissionBus(Protocol):
@@ -80,86 +95,11 @@ class MissionBus(Protocol):
 
     def events(self) -> list[Event]: ...
 
-
-class MissionError(RuntimeError):
-    """A mission request that cannot be carried out now (maps to HTTP 409)."""
+    def add_event_listener(self, listener: Callable[[Event], None]) -> None: ...
 
 
-@dataclass(frozen=True)
-class MissionTimeouts:
-    state_fresh_s: float = 1.0
-    """A vehicle state older than this is not used for planning [s]."""
-    preflight_s: float = 20.0
-    """Vehicles must be alive, fresh, on the ground (or flying) and report a valid
-    position within this [s] (a GPS fix and an EKF take seconds after boot)."""
-    takeoff_s: float = 40.0
-    """All vehicles must hover at their heights within this [s]."""
-    landing_s: float = 40.0
-    """After this, the mission is idle even if some vehicle did not report landed."""
-    height_tolerance_m: float = 0.35
-    command_s: float = COMMAND_REPLY_TIMEOUT_S
-    """Timeout of one command query to an agent [s]."""
-
-
-@dataclass
-class Mission:
-    mission_id: str
-    scenario: MissionScenario
-    params: Any
-    vehicles: list[str]
-    heights_m: dict[str, float]
-    phase: MissionPhase = MissionPhase.PREFLIGHT
-    phase_since_s: float = 0.0
-    started_wall_s: float = field(default_factory=time.time)
-    reason: str = ""
-    """Why the mission ended early (empty for a normal stop)."""
-    mouse_id: str | None = None
-    """Cat and mouse: the vehicle flown by the flee law, not by the planner."""
-    geofence: Geofence | None = None
-    """The fence published with the World; it only widens during the mission."""
-    start_extent_m: float = 0.0
-    """The farthest a mission vehicle stood from the origin at the start [m]."""
-    left_out: tuple[str, ...] = ()
-    """Mission vehicles not flown now: another agent process claims their id."""
-
-    @property
-    def planned(self) -> list[str]:
-        """The vehicles the planner controls (all but the mouse)."""
-        return [v for v in self.vehicles if v != self.mouse_id]
-
-
-@dataclass(frozen=True)
-class TickReport:
-    """What one running tick did (for stats and the loop's accounting)."""
-
-    replan_ms: float
-    ess: float
-    state_cost: float
-    num_samples: int
-    horizon_steps: int
-    vehicles: int
-
-
-PlannerFactory = Callable[[MissionScenario, Any, int], PathIntegralPlanner]
-
-
-def planner_factory_for(mode: Literal["exact", "swarm"] = "exact") -> PlannerFactory:
-    """Planners tuned for each scenario, in ``exact`` or ``swarm`` mode."""
-    if mode not in ("exact", "swarm"):
-        raise ValueError(f"unknown planner mode {mode!r}: exact or swarm")
-
-    def factory(
-        scenario: MissionScenario, params: Any, num_vehicles: int
-    ) -> PathIntegralPlanner:
-        config = dataclasses.replace(scenario.planner_config(num_vehicles), mode=mode)
-        planner = PathIntegralPlanner(config, num_vehicles=num_vehicles, cost=params)
-        planner.warm_up()
-        return planner
-
-    return factory
-
-
-default_planner_factory = planner_factory_for("exact")
+LAND_RETRIES = 2
+"""A LAND that got no valid reply is sent this many more times."""
 
 
 class MissionControl:
@@ -172,29 +112,36 @@ class MissionControl:
         timeouts: MissionTimeouts | None = None,
         planner_factory: PlannerFactory = default_planner_factory,
         setpoint_ttl_s: float = 0.5,
-        latency_s: float = 0.0,
         max_command_speed_mps: float = 4.5,
         command_executor: concurrent.futures.Executor | None = None,
+        planner_executor: concurrent.futures.Executor | None = None,
         sample_budget: SampleBudget | None = None,
+        archive: MissionArchive | None = None,
+        seed: int = 0,
     ) -> None:
+        """
+        Args:
+            command_executor, planner_executor: where command queries and
+                planner rebuilds run (default: threads); a caller on virtual
+                time passes executors that run them at once.
+            archive: where each mission is recorded (None: memory only).
+            seed: the first mission's planner noise seed; each mission after it
+                takes the next.
+        """
         self._bus = bus
         self._keys = bus.keys
         self._period_s = period_s
         self._timeouts = timeouts or MissionTimeouts()
+        self._lifecycle = Lifecycle(self._timeouts)
         self._planner_factory = planner_factory
-        self._ttl_s = setpoint_ttl_s
-        self._latency_s = latency_s
-        self._max_speed_mps = max_command_speed_mps
-        self._budget = sample_budget
-        self.commands_clamped = 0
-        """Setpoints whose speed was cut to ``max_command_speed_mps``."""
+        self._archive = archive
+        self._seed = seed
+        self._missions_started = 0
         self._lock = threading.Lock()
         self._mission: Mission | None = None
         self._last: Mission | None = None
-        self._planner: PathIntegralPlanner | None = None
-        self._planner_members: tuple[str, ...] = ()
-        # Commands go out on a pool so a slow agent never stalls the loop; a
-        # caller on virtual time passes an executor that runs them at once.
+        self._params_version = 0
+        self._track: MissionTrack | None = None
         self._pool: concurrent.futures.Executor = (
             command_executor
             if command_executor is not None
@@ -202,15 +149,40 @@ class MissionControl:
                 max_workers=8, thread_name_prefix="mission-cmd"
             )
         )
+        self.journal = Journal()
+        """Agents' events, phases, command results and API actions, in order."""
         self._commands = CommandDispatcher(
-            bus.send_command, bus.registry, self._pool, self._timeouts.command_s
+            bus.send_command,
+            bus.registry,
+            self._pool,
+            self._timeouts.command_s,
+            on_outcome=self._on_command_outcome,
         )
-        self._seq = 0
+        self._outbox = Outbox(bus.put, self._keys, setpoint_ttl_s)
+        self._slot = PlannerSlot(planner_executor)
+        self._tick_planner = PlanTick(
+            self._slot,
+            build=self._build_planner,
+            cost_of=lambda m, n, p: m.scenario.cost(m.params, n, p),
+            max_command_speed_mps=max_command_speed_mps,
+            budget=sample_budget,
+        )
         self._tick = 0
-        self._last_broadcast_s = -1.0e9
+        self._last_broadcast_s = -math.inf
+        self.commands_clamped = 0
+        """Setpoints whose speed was cut to ``max_command_speed_mps`` (all time)."""
         self.recorder = MissionRecorder()
+        """The current (or last) mission's positions and replan times, for its
+        summary."""
         self.last_report: TickReport | None = None
         """The latest running tick's report (read by status displays)."""
+        self.loop_counters: Callable[[], LoopCounters] | None = None
+        """The planner loop's tick and deadline-miss counts (set by the service),
+        so each mission's summary counts its own."""
+        self._loop_at_start: LoopCounters | None = None
+        self.summaries: dict[str, dict[str, Any]] = {}
+        """Summary of every mission this process flew, by mission id."""
+        bus.add_event_listener(self._on_event)
 
     # -- requests (any thread) --------------------------------------------
 
@@ -239,39 +211,52 @@ class MissionControl:
             chosen = sorted(set(vehicles))
         if not chosen:
             raise MissionError("no vehicle is alive in this namespace")
-        self._refuse_conflicts(chosen, now_s)
+        self._refuse_conflicts(chosen)
         scenario.check_vehicle_count(len(chosen))
         params = scenario.parse_parameters(parameters, len(chosen))
+        states = self._bus.latest_states()
         with self._lock:
             if self._mission is not None:
                 raise MissionError(
                     f"mission {self._mission.mission_id} is {self._mission.phase}; "
                     "stop it first"
                 )
-            heights = scenario.heights_m(len(chosen))
-            states = self._bus.latest_states()
-            start_extent_m = max(
-                (
-                    math.hypot(*states[v].message.position_m[:2])
-                    for v in chosen
-                    if v in states
-                ),
-                default=0.0,
-            )
             mission = Mission(
-                mission_id=f"m-{uuid.uuid4().hex[:10]}",
+                mission_id=new_mission_id(),
                 scenario=scenario,
                 params=params,
                 vehicles=chosen,
-                heights_m=dict(zip(chosen, heights, strict=True)),
+                heights_m=dict(
+                    zip(chosen, scenario.heights_m(len(chosen)), strict=True)
+                ),
+                roles=scenario.roles(chosen),
+                seed=self._seed + self._missions_started,
                 phase_since_s=now_s,
-                mouse_id=chosen[-1] if scenario.has_mouse else None,
-                start_extent_m=start_extent_m,
+                start_extent_m=max(
+                    (
+                        math.hypot(*states[v].message.position_m[:2])
+                        for v in chosen
+                        if v in states
+                    ),
+                    default=0.0,
+                ),
             )
+            self._missions_started += 1
             self._mission = mission
-            self._broadcast(mission)
-            self._last_broadcast_s = now_s
-        self.recorder.begin(mission.mission_id, chosen)
+            self._params_version += 1
+            self._slot.reset()
+            self._tick_planner.reset()
+            self._open_track(mission)
+            self._loop_at_start = self.loop_counters() if self.loop_counters else None
+            self.recorder.begin(
+                mission.mission_id, [*mission.planned, *mission.scripted]
+            )
+            start = PhaseChange(
+                mission.mission_id, MissionPhase.PREFLIGHT, MissionPhase.IDLE, "", now_s
+            )
+            mission.history.append(start)
+            self._note_phase(start)
+            self._broadcast(mission, now_s)
         _log.info(
             "mission %s start scenario=%s vehicles=%d",
             mission.mission_id,
@@ -280,7 +265,7 @@ class MissionControl:
         )
         return mission
 
-    def _refuse_conflicts(self, vehicles: list[str], now_s: float) -> None:
+    def _refuse_conflicts(self, vehicles: list[str]) -> None:
         """Raise MissionError naming every vehicle claimed by several agents."""
         conflicts = self._bus.registry.conflicts()
         claimed = [conflicts[v] for v in vehicles if v in conflicts]
@@ -306,9 +291,7 @@ class MissionControl:
             mission = self._mission
             if mission is None:
                 raise MissionError("no mission is active")
-            if mission.phase != MissionPhase.LANDING:
-                self._enter(mission, MissionPhase.LANDING, now_s, reason)
-                self._command_all(mission, CommandKind.LAND)
+            self._take(mission, self._lifecycle.stop(mission, now_s, reason), now_s)
         return mission
 
     def update_parameters(self, parameters: Mapping[str, Any]) -> Mission:
@@ -322,17 +305,11 @@ class MissionControl:
             mission = self._mission
             if mission is None:
                 raise MissionError("no mission is active")
-            merged = {
-                **mission.scenario.parameter_values(mission.params),
-                **parameters,
-            }
             mission.params = mission.scenario.parse_parameters(
-                merged, len(mission.vehicles)
+                parameters, len(mission.vehicles), base=mission.params
             )
-            if self._planner is not None:
-                # Takes effect at the next tick; the kernels need no recompilation.
-                self._planner.set_cost(mission.params)
-            self._last_broadcast_s = -1.0e9
+            self._params_version += 1
+            self._last_broadcast_s = -math.inf
             return mission
 
     def current(self) -> Mission | None:
@@ -344,46 +321,77 @@ class MissionControl:
         with self._lock:
             return self._mission or self._last
 
+    def note_action(
+        self, who: str, what: str, detail: Mapping[str, Any], outcome: str
+    ) -> None:
+        """An API action (who did what, and how it went): journal and recording."""
+        data = {"who": who, "what": what, "detail": dict(detail), "outcome": outcome}
+        self.journal.append("action", data)
+        track = self._track
+        if track is not None:
+            track.action(who, what, dict(detail), outcome)
+
+    def record_state(self, key: str, state: VehicleState) -> None:
+        """A vehicle state as received (Zenoh's thread): into the recording."""
+        track = self._track
+        if track is not None:
+            track.message(key, state)
+
     def warm_up(self) -> None:
-        """Compile the planner kernels before the loop starts."""
+        """Compile the planner kernels before the loop starts (every scenario)."""
         for name in scenario_names():
             scenario = get_scenario(name)
-            count = 1 if name == "drunken" else 3
-            self._planner_factory(
-                scenario,
-                scenario.default_params(count + 1),
-                scenario.planned_count(count + 1) if scenario.has_mouse else count,
+            count = scenario.min_vehicles
+            count = max(count, min(3, scenario.max_vehicles or 3))
+            params = scenario.default_params(count)
+            planned = scenario.planned_count(count)
+            planner = self._planner_factory(
+                scenario.planner_config(0), planned, scenario.cost(params, planned)
             )
+            planner.warm_up()
 
     def close(self) -> None:
         self._pool.shutdown(wait=False, cancel_futures=True)
+        self._slot.close()
+        with self._lock:
+            track, self._track = self._track, None
+        if track is not None:
+            track.close({"complete": False, "reason": "ground station closed"})
 
     # -- the loop (planner thread) ----------------------------------------
 
     def tick(self, now_s: float) -> TickReport | None:
         """Advance the lifecycle; plan and publish when running."""
+        states = self._bus.latest_states()
         with self._lock:
             mission = self._mission
             if mission is None:
+                self._commands.reap()
                 return None
-            states = self._bus.latest_states()
-            self._update_left_out(mission, now_s)
-            report: TickReport | None = None
-            phase = mission.phase
-            if phase == MissionPhase.PREFLIGHT:
-                self._preflight(mission, states, now_s)
-            elif phase == MissionPhase.TAKEOFF:
-                self._takeoff(mission, states, now_s)
-            elif phase == MissionPhase.RUNNING:
-                report = self._run(mission, states, now_s)
-            elif phase == MissionPhase.LANDING:
-                self._landing(mission, states, now_s)
-            if report is not None:
-                self.last_report = report
-            self._commands.reap()
-            if now_s - self._last_broadcast_s >= 1.0:
-                self._broadcast(mission)
-                self._last_broadcast_s = now_s
+            self._update_left_out(mission)
+            fresh = self._fresh(mission, states, now_s)
+            self._take(
+                mission,
+                self._lifecycle.advance(
+                    mission, {v: o.state for v, o in fresh.items()}, now_s
+                ),
+                now_s,
+            )
+            running = mission.phase == MissionPhase.RUNNING
+            version = self._params_version
+        report: TickReport | None = None
+        if running:
+            out = self._tick_planner.run(mission, version, fresh)
+            if out is not None:
+                report = self._publish(mission, out, now_s)
+        self._commands.reap()
+        with self._lock:
+            if self._mission is mission and (
+                now_s - self._last_broadcast_s >= BROADCAST_PERIOD_S
+            ):
+                self._broadcast(mission, now_s)
+        if report is not None:
+            self.last_report = report
         return report
 
     def publish_stats(
@@ -396,29 +404,30 @@ class MissionControl:
         mission = self.current()
         if mission is None:
             return
-        self._bus.put(
-            self._keys.planner_stats,
-            PlannerStats(
-                seq=self._next_seq(),
-                stamp_s=time.time(),
-                tick=self._tick,
-                mission_id=mission.mission_id,
-                scenario=mission.scenario.name,
-                vehicles=report.vehicles,
-                replan_ms=report.replan_ms,
-                tick_interval_ms=tick_interval_ms,
-                ess=report.ess,
-                state_cost=float(np.clip(report.state_cost, -1e9, 1e9)),
-                num_samples=report.num_samples,
-                horizon_steps=report.horizon_steps,
-                deadline_misses=deadline_misses,
-                jitter_ms=jitter_ms,
-            ),
+        self._outbox.stats(
+            mission, report, self._tick, tick_interval_ms, deadline_misses, jitter_ms
         )
 
-    # -- phases -----------------------------------------------------------
+    # -- internals ----------------------------------------------------------
 
-    def _update_left_out(self, mission: Mission, now_s: float) -> None:
+    def _fresh(
+        self,
+        mission: Mission,
+        states: dict[str, Received[VehicleState]],
+        now_s: float,
+    ) -> dict[str, Observed]:
+        """Mission vehicles with a fresh state, not left out of the mission."""
+        out = {}
+        for v in mission.vehicles:
+            entry = states.get(v)
+            if entry is None or v in mission.left_out:
+                continue
+            age_s = now_s - entry.received_monotonic_s
+            if age_s <= self._timeouts.state_fresh_s:
+                out[v] = Observed(entry.message, age_s)
+        return out
+
+    def _update_left_out(self, mission: Mission) -> None:
         conflicts = self._bus.registry.conflicts()
         left_out = tuple(v for v in mission.vehicles if v in conflicts)
         if left_out != mission.left_out:
@@ -437,332 +446,201 @@ class MissionControl:
                 )
             mission.left_out = left_out
 
-    def _fresh(
-        self,
-        mission: Mission,
-        states: dict[str, Received[VehicleState]],
-        vehicle_id: str,
-        now_s: float,
-    ) -> VehicleState | None:
-        """The vehicle's state if it is fresh and not left out of the mission."""
-        if vehicle_id in mission.left_out:
-            return None
-        entry = states.get(vehicle_id)
-        if (
-            entry is None
-            or now_s - entry.received_monotonic_s > self._timeouts.state_fresh_s
-        ):
-            return None
-        return entry.message
-
-    def _preflight(
-        self, mission: Mission, states: dict[str, Received[VehicleState]], now_s: float
-    ) -> None:
-        waiting = []
-        for vehicle_id in mission.vehicles:
-            state = self._fresh(mission, states, vehicle_id, now_s)
-            if (
-                state is None
-                or state.mode not in _ON_GROUND | _FLYING
-                or not state.position_valid  # the agent refuses take-off without
-            ):
-                waiting.append(vehicle_id)
-        if not waiting:
-            self._enter(mission, MissionPhase.TAKEOFF, now_s)
-            for vehicle_id in mission.vehicles:
-                self._command(
-                    vehicle_id,
-                    CommandKind.TAKEOFF,
-                    mission,
-                    mission.heights_m[vehicle_id],
-                )
-        elif now_s - mission.phase_since_s > self._timeouts.preflight_s:
-            self._abort(
-                mission,
-                now_s,
-                f"preflight failed: not ready {waiting}{_conflict_note(mission)}",
-            )
-
-    def _takeoff(
-        self, mission: Mission, states: dict[str, Received[VehicleState]], now_s: float
-    ) -> None:
-        climbing = []
-        for vehicle_id in mission.vehicles:
-            state = self._fresh(mission, states, vehicle_id, now_s)
-            target = mission.heights_m[vehicle_id]
-            if (
-                state is None
-                or state.mode not in _FLYING
-                or abs(state.position_m[2] - target) > self._timeouts.height_tolerance_m
-            ):
-                climbing.append(vehicle_id)
-        if not climbing:
-            self._enter(mission, MissionPhase.RUNNING, now_s)
-            self.recorder.running(now_s)
-        elif now_s - mission.phase_since_s > self._timeouts.takeoff_s:
-            self._abort(
-                mission,
-                now_s,
-                f"take-off timed out: {climbing}{_conflict_note(mission)}",
-            )
-
-    def _landing(
-        self, mission: Mission, states: dict[str, Received[VehicleState]], now_s: float
-    ) -> None:
-        airborne = [
-            v
-            for v in mission.vehicles
-            if (s := self._fresh(mission, states, v, now_s)) is not None
-            and s.mode not in _ON_GROUND | {FlightMode.CRASHED}
-        ]
-        timed_out = now_s - mission.phase_since_s > self._timeouts.landing_s
-        if not airborne or timed_out:
-            if airborne:
-                _log.warning(
-                    "mission %s: still airborne at idle: %s",
-                    mission.mission_id,
-                    airborne,
-                )
-            self._enter(mission, MissionPhase.IDLE, now_s)
-            self._broadcast(mission)
-            self._last = mission
-            self._mission = None
-            self._planner = None
-            self._planner_members = ()
-
-    def _run(
-        self, mission: Mission, states: dict[str, Received[VehicleState]], now_s: float
-    ) -> TickReport | None:
-        tick_started = time.perf_counter()
-        members: list[str] = []
-        vehicle_states: list[VehicleState] = []
-        ages_s: list[float] = []
-        mouse_m: np.ndarray | None = None
-        if mission.mouse_id is not None:
-            mouse = self._fresh(mission, states, mission.mouse_id, now_s)
-            if mouse is None or mouse.mode not in _FLYING:
-                return None  # no mouse to chase: the cats hold after their ttl
-            age_s = now_s - states[mission.mouse_id].received_monotonic_s
-            mouse_m = np.array(mouse.position_m[:2]) + np.array(
-                mouse.velocity_mps[:2]
-            ) * (min(max(age_s, 0.0), 0.3) + self._latency_s)
-        for vehicle_id in mission.planned:
-            state = self._fresh(mission, states, vehicle_id, now_s)
-            if state is not None and state.mode in _FLYING:
-                members.append(vehicle_id)
-                vehicle_states.append(state)
-                # Age on this process's own clock (arrival time), so that clock
-                # offsets between machines never enter the compensation.
-                age_s = now_s - states[vehicle_id].received_monotonic_s
-                ages_s.append(min(max(age_s, 0.0), 0.3))
-        if not members:
-            return None
-        if tuple(members) != self._planner_members or self._planner is None:
-            self._planner = self._planner_factory(
-                mission.scenario, mission.params, len(members)
-            )
-            self._planner_members = tuple(members)
-            if self._budget is not None:
-                self._budget.reset()
-        positions = np.array([s.position_m[:2] for s in vehicle_states], dtype=float)
-        velocities = np.array([s.velocity_mps[:2] for s in vehicle_states], dtype=float)
-        # Latency compensation, part one: each state is propagated over its own
-        # age (plus ``latency_s``); the planner config predicts the rest, up to
-        # the time the setpoint applies.
-        lead_s = np.asarray(ages_s)[:, None] + self._latency_s
-        positions = positions + velocities * lead_s
-        started = time.perf_counter()
-        if mouse_m is not None:
-            self._planner.set_world_state(mouse_m)
-        samples = (
-            self._budget.next_samples(self._planner.config.num_samples)
-            if self._budget is not None
-            else None
-        )
-        out = self._planner.plan(positions, velocities, num_samples=samples)
-        replan_ms = (time.perf_counter() - started) * 1e3
-        self._tick += 1
-        commands = np.array(out.velocity_command_mps, dtype=float)
-        # Agents reject setpoints beyond their speed limit (5 m/s by default) and
-        # would hold; a planner excursion past it is cut here instead, keeping
-        # the direction.
-        speeds = np.hypot(commands[:, 0], commands[:, 1])
-        too_fast = speeds > self._max_speed_mps
-        if np.any(too_fast):
-            commands[too_fast] *= (self._max_speed_mps / speeds[too_fast])[:, None]
-            self.commands_clamped += int(np.count_nonzero(too_fast))
-        stamp = time.time()
-        for i, vehicle_id in enumerate(members):
-            command = commands[i]
-            if not np.all(np.isfinite(command)):
-                _log.error("planner produced a non-finite command for %s", vehicle_id)
-                continue
-            self._bus.put(
-                self._keys.setpoint(vehicle_id),
-                Setpoint(
-                    seq=self._next_seq(),
-                    stamp_s=stamp,
-                    vehicle_id=vehicle_id,
-                    mission_id=mission.mission_id,
-                    velocity_mps=(float(command[0]), float(command[1])),
-                    height_m=mission.heights_m[vehicle_id],
-                    ttl_s=self._ttl_s,
-                ),
-            )
-        if mouse_m is not None and mission.mouse_id is not None:
-            self._publish_mouse(mission, positions, mouse_m, stamp)
-        paths = np.asarray(out.mean_path_m)
-        self._bus.put(
-            self._keys.planner_plan,
-            Plan(
-                seq=self._next_seq(),
-                stamp_s=stamp,
-                tick=self._tick,
-                mission_id=mission.mission_id,
-                dt_s=self._period_s,
-                paths=[
-                    PlannedPath(
-                        vehicle_id=vehicle_id,
-                        positions_m=[(float(p[0]), float(p[1])) for p in paths[i]],
-                        height_m=mission.heights_m[vehicle_id],
-                    )
-                    for i, vehicle_id in enumerate(members)
-                ],
-            ),
-        )
-        if mouse_m is not None and mission.mouse_id is not None:
-            self.recorder.sample(
-                now_s,
-                [*members, mission.mouse_id],
-                np.vstack([positions, mouse_m]),
-                replan_ms,
-                out.num_samples,
-            )
-        else:
-            self.recorder.sample(now_s, members, positions, replan_ms, out.num_samples)
-        if self._budget is not None:
-            self._budget.observe(
-                out.num_samples, replan_ms * 1e-3, time.perf_counter() - tick_started
-            )
-        return TickReport(
-            replan_ms=replan_ms,
-            ess=float(out.ess),
-            state_cost=float(out.state_cost),
-            num_samples=int(out.num_samples),
-            horizon_steps=int(out.horizon_steps),
-            vehicles=len(members),
-        )
-
-    def _publish_mouse(
-        self, mission: Mission, cats_m: np.ndarray, mouse_m: np.ndarray, stamp: float
-    ) -> None:
-        """The mouse flies the paper's flee law from the live cat positions."""
-        assert mission.mouse_id is not None
-        vmax = float(getattr(mission.params, "vmax_mouse_mps", 3.0))
-        velocity = mouse_flee_velocity_mps(cats_m, mouse_m, vmax)
-        self._bus.put(
-            self._keys.setpoint(mission.mouse_id),
-            Setpoint(
-                seq=self._next_seq(),
-                stamp_s=stamp,
-                vehicle_id=mission.mouse_id,
-                mission_id=mission.mission_id,
-                velocity_mps=(float(velocity[0]), float(velocity[1])),
-                height_m=mission.heights_m[mission.mouse_id],
-                ttl_s=self._ttl_s,
-            ),
-        )
-
-    # -- helpers ------------------------------------------------------------
-
-    def _enter(
-        self, mission: Mission, phase: MissionPhase, now_s: float, reason: str = ""
-    ) -> None:
-        _log.info(
+    def _take(self, mission: Mission, step: Step, now_s: float) -> None:
+        """Apply a lifecycle step (under the lock): phase, commands, the end."""
+        if step.change is None:
+            return
+        change = step.change
+        _log.log(
+            logging.ERROR if step.aborted else logging.INFO,
             "mission %s phase %s -> %s%s",
             mission.mission_id,
-            mission.phase,
-            phase,
-            f" ({reason})" if reason else "",
+            change.previous,
+            change.phase,
+            f" ({change.reason})" if change.reason else "",
         )
-        mission.phase = phase
-        mission.phase_since_s = now_s
-        if reason:
-            mission.reason = reason
-        self._last_broadcast_s = -1.0e9
+        apply(mission, step)
+        self._note_phase(change)
+        for vehicle_id, kind, height_m in step.commands:
+            self._command(mission, vehicle_id, kind, height_m)
+        if change.phase == MissionPhase.RUNNING:
+            self.recorder.running(now_s)
+        if change.phase == MissionPhase.TAKEOFF:
+            self._prebuild(mission)
+        self._broadcast(mission, now_s)
+        if mission.ended:
+            self._end(mission)
 
-    def _abort(self, mission: Mission, now_s: float, reason: str) -> None:
-        _log.error("mission %s aborted: %s", mission.mission_id, reason)
-        self._enter(mission, MissionPhase.LANDING, now_s, reason)
-        self._command_all(mission, CommandKind.LAND)
+    def _prebuild(self, mission: Mission) -> None:
+        """Start building the first planner while the vehicles climb."""
+        members = mission.planned
+        layout = mission.scenario.layout_m(len(mission.vehicles))
+        positions = np.asarray(layout[: len(members)], dtype=np.float64)
+        version = self._params_version
+        self._slot.acquire(
+            members, version, lambda: self._build_planner(mission, members, positions)
+        )
 
-    def _command_all(self, mission: Mission, kind: CommandKind) -> None:
-        for vehicle_id in mission.vehicles:
-            self._command(vehicle_id, kind, mission)
+    def _build_planner(
+        self, mission: Mission, members: tuple[str, ...], positions_m: np.ndarray
+    ) -> PathIntegralPlanner:
+        scenario = mission.scenario
+        return self._planner_factory(
+            scenario.planner_config(mission.seed),
+            len(members),
+            scenario.cost(mission.params, len(members), positions_m),
+        )
+
+    def _publish(self, mission: Mission, out: TickOutput, now_s: float) -> TickReport:
+        for vehicle_id in out.dropped:
+            _log.error("planner produced a non-finite command for %s", vehicle_id)
+        self.commands_clamped += out.clamped
+        with self._lock:
+            # a stop that came in while planning wins: no setpoint after LAND
+            if self._mission is not mission or mission.phase != MissionPhase.RUNNING:
+                return out.report
+            self._tick += 1
+            self._outbox.setpoints(mission, out)
+        self._outbox.plan(mission, out, self._tick, self._period_s)
+        self.recorder.sample(
+            now_s,
+            [*out.members, *out.scripted],
+            np.vstack([out.positions_m, out.scripted_positions_m]),
+            out.report.replan_ms,
+            out.report.num_samples,
+        )
+        return out.report
 
     def _command(
         self,
+        mission: Mission,
         vehicle_id: str,
         kind: CommandKind,
-        mission: Mission,
         height_m: float | None = None,
     ) -> None:
         command = Command(
-            seq=self._next_seq(),
+            seq=self._outbox.next_seq(),
             stamp_s=time.time(),
             vehicle_id=vehicle_id,
             kind=kind,
             height_m=height_m,
             mission_id=mission.mission_id,
         )
-        self._commands.submit(command)
+        retries = LAND_RETRIES if kind == CommandKind.LAND else 0
+        self._commands.submit(command, retries=retries)
 
-    def _broadcast(self, mission: Mission) -> None:
-        stamp = time.time()
-        scenario = mission.scenario
-        mission.geofence = widened(
-            mission.geofence,
-            mission_geofence(
-                scenario,
-                mission.params,
-                list(mission.heights_m.values()),
-                mission.start_extent_m,
-            ),
+    def _broadcast(self, mission: Mission, now_s: float) -> None:
+        self._outbox.broadcast(mission)
+        self._last_broadcast_s = now_s
+
+    def _open_track(self, mission: Mission) -> None:
+        if self._archive is None:
+            return
+        try:
+            track = self._archive.open(mission, self._keys)
+        except Exception:
+            _log.exception("mission %s: recording not opened", mission.mission_id)
+            return
+        self._track = track
+        self._outbox.sink = track.message
+
+    def _end(self, mission: Mission) -> None:
+        """The mission is done or aborted: its summary, its recording closed."""
+        self._last = mission
+        self._mission = None
+        self._slot.reset()
+        summary = self._summary(mission)
+        self.summaries[mission.mission_id] = summary
+        track, self._track = self._track, None
+        self._outbox.sink = None
+        if track is not None:
+            # finishing the file waits for its writer: not on the planner's thread
+            self._pool.submit(track.close, summary)
+
+    def _summary(self, mission: Mission) -> dict[str, Any]:
+        run = self.recorder.snapshot()
+        counters = self.loop_counters() if self.loop_counters else None
+        loop = (
+            counters.since(self._loop_at_start)
+            if counters is not None and self._loop_at_start is not None
+            else None
         )
-        self._bus.put(
-            self._keys.mission,
-            MissionState(
-                seq=self._next_seq(),
-                stamp_s=stamp,
-                mission_id=mission.mission_id,
-                scenario=scenario.name,
-                phase=mission.phase,
-                parameters=scenario.parameter_values(mission.params),
-                vehicles=mission.vehicles,
-            ),
-        )
-        self._bus.put(
-            self._keys.world,
-            World(
-                seq=self._next_seq(),
-                stamp_s=stamp,
-                mission_id=mission.mission_id,
-                obstacles=[
-                    Box(name=f"obstacle-{i}", min_m=lo, max_m=hi)
-                    for i, (lo, hi) in enumerate(scenario.obstacle_boxes_m())
+        states = {v: e.message for v, e in self._bus.latest_states().items()}
+        events = [e for e in self._bus.events() if e.vehicle_id in mission.vehicles]
+        positions = run.positions_m
+        return build_report(
+            run,
+            loop,
+            states,
+            [e for e in events if e.stamp_s >= mission.started_wall_s],
+            extra={
+                "scenario": mission.scenario.name,
+                "parameters": mission.scenario.parameter_values(mission.params),
+                "phase": mission.phase.value,
+                "reason": mission.reason,
+                "started_s": mission.started_wall_s,
+                "ended_s": time.time(),
+                "seed": mission.seed,
+                "num_vehicles": len(mission.vehicles),
+                "phases": [
+                    {
+                        "phase": c.phase.value,
+                        "reason": c.reason,
+                        "stamp_s": c.stamp_s,
+                    }
+                    for c in mission.history
                 ],
-                target_m=scenario.target_m,
-                geofence=mission.geofence,
-                mouse_id=mission.mouse_id,
+                "complete": True,
+            },
+            scenario_metrics=(
+                mission.scenario.metrics(mission.params, run.vehicles, positions)
+                if positions.shape[0]
+                else {}
             ),
         )
 
-    def _next_seq(self) -> int:
-        self._seq += 1
-        return self._seq
+    # -- listeners ------------------------------------------------------------
 
+    def _note_phase(self, change: PhaseChange) -> None:
+        self.journal.append(
+            "phase",
+            {
+                "mission_id": change.mission_id,
+                "phase": change.phase.value,
+                "previous": change.previous.value,
+                "reason": change.reason,
+            },
+        )
+        track = self._track
+        if track is not None:
+            track.phase(change)
 
-def _conflict_note(mission: Mission) -> str:
-    if not mission.left_out:
-        return ""
-    return f" (ids claimed by several agent processes: {list(mission.left_out)})"
+    def _on_event(self, event: Event) -> None:
+        """An agent's event (Zenoh's thread): journal and recording."""
+        self.journal.append(
+            "vehicle_event",
+            {
+                "vehicle_id": event.vehicle_id,
+                "kind": event.kind.value,
+                "failsafe": event.failsafe.value if event.failsafe else None,
+                "mode": event.mode.value if event.mode else None,
+                "detail": event.detail,
+            },
+        )
+        track = self._track
+        if track is not None:
+            track.message(self._keys.event(event.vehicle_id), event)
+
+    def _on_command_outcome(self, outcome: Outcome) -> None:
+        reply = outcome.reply
+        self.journal.append(
+            "command",
+            {
+                "vehicle_id": outcome.command.vehicle_id,
+                "kind": outcome.command.kind.value,
+                "accepted": bool(reply is not None and reply.accepted),
+                "reason": reply.reason if reply is not None else outcome.error,
+                "mode": reply.mode.value if reply is not None and reply.mode else None,
+                "attempts": outcome.attempts,
+            },
+        )

@@ -1,13 +1,35 @@
-"""The JSON report of a mission run (``groundstation demo --report FILE``)."""
+"""The summary of a mission: computed for every mission when it ends, kept with its
+recording (``GET /api/v1/missions``) and written by ``groundstation demo --report``.
+"""
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from groundstation import metrics
 from groundstation.mission.recorder import RecordedRun
-from groundstation.mission.runner import LoopStats
 from groundstation.protocol import Event, EventKind, VehicleState
+
+
+@dataclass(frozen=True)
+class LoopCounters:
+    """The planner loop's counters at one moment (``PlannerLoop.counters``)."""
+
+    ticks: int
+    deadline_misses: int
+    jitter_ms_p50: float = 0.0
+    jitter_ms_p99: float = 0.0
+
+    def since(self, start: "LoopCounters") -> "LoopCounters":
+        """The counts between ``start`` and now; the jitter is this one's."""
+        return LoopCounters(
+            ticks=self.ticks - start.ticks,
+            deadline_misses=self.deadline_misses - start.deadline_misses,
+            jitter_ms_p50=self.jitter_ms_p50,
+            jitter_ms_p99=self.jitter_ms_p99,
+        )
+
 
 REPORT_WINDOW_S = 20.0
 """The ring metrics are taken over the last this-many seconds of the run."""
@@ -15,12 +37,14 @@ REPORT_WINDOW_S = 20.0
 
 def build_report(
     run: RecordedRun,
-    loop: LoopStats,
+    loop: LoopCounters | None,
     last_states: dict[str, VehicleState],
     events: list[Event],
     extra: dict[str, Any] | None = None,
+    scenario_metrics: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Ring metrics, timing and per-vehicle counters of one run.
+    """Ring metrics, timing, per-vehicle counters and the scenario's own metrics
+    (``Scenario.metrics``) of one run; ``loop`` None: no loop counters.
 
     ``radius_*`` and ``angular_gap_cv`` use the last ``REPORT_WINDOW_S`` seconds of
     samples in which every mission vehicle was flying; ``min_separation_m`` uses
@@ -54,11 +78,14 @@ def build_report(
     samples = run.replan_samples if run.replan_samples.size else np.zeros(1)
     report["replan_samples_p50"] = int(np.percentile(samples, 50))
     report["replan_samples_min"] = int(samples.min())
-    report["ticks"] = loop.ticks
-    report["deadline_misses"] = loop.deadline_misses
-    report["deadline_miss_ratio"] = loop.deadline_miss_ratio
-    report["jitter_ms_p50"] = loop.jitter_ms_p50
-    report["jitter_ms_p99"] = loop.jitter_ms_p99
+    if loop is not None:
+        report["ticks"] = loop.ticks
+        report["deadline_misses"] = loop.deadline_misses
+        report["deadline_miss_ratio"] = (
+            loop.deadline_misses / loop.ticks if loop.ticks else 0.0
+        )
+        report["jitter_ms_p50"] = loop.jitter_ms_p50
+        report["jitter_ms_p99"] = loop.jitter_ms_p99
     report["setpoints_received"] = {
         v: (last_states[v].setpoints_received if v in last_states else 0)
         for v in run.vehicles
@@ -67,7 +94,7 @@ def build_report(
         v: (last_states[v].setpoints_rejected if v in last_states else 0)
         for v in run.vehicles
     }
-    report.update(scenario_metrics(str(report.get("scenario", "")), run))
+    report.update(scenario_metrics or {})
     report["failsafe_events"] = [
         {
             "vehicle_id": e.vehicle_id,
@@ -81,42 +108,3 @@ def build_report(
         in (EventKind.FAILSAFE_ENTERED, EventKind.FAILSAFE_LEFT, EventKind.CRASHED)
     ]
     return report
-
-
-def scenario_metrics(scenario: str, run: RecordedRun) -> dict[str, Any]:
-    """What the scenario itself is judged by (DESIGN §1), from the recorded run.
-
-    cat_mouse: ``mouse_inside_fraction`` (share of samples in which the mouse is
-    inside the cats' polygon: no angular gap of pi or more between the cats seen
-    from the mouse) and ``mean_cat_mouse_distance_m``. drunken: ``route`` (``gap``
-    when the vehicle crosses x = 10 m between the wall and the building, ``around``
-    otherwise, ``none`` if it never crosses) and ``final_distance_to_target_m``.
-    """
-    p = run.positions_m
-    if p.shape[0] == 0:
-        return {}
-    if scenario == "cat_mouse" and p.shape[1] >= 2:
-        cats, mouse = p[:, :-1, :], p[:, -1, :]
-        rel = cats - mouse[:, None, :]
-        angles = np.sort(np.arctan2(rel[..., 1], rel[..., 0]), axis=1)
-        gaps = np.diff(np.concatenate([angles, angles[:, :1] + 2 * np.pi], axis=1))
-        inside = np.max(gaps, axis=1) < np.pi
-        return {
-            "mouse_inside_fraction": float(np.mean(inside)),
-            "mean_cat_mouse_distance_m": float(
-                np.mean(np.hypot(rel[..., 0], rel[..., 1]))
-            ),
-        }
-    if scenario == "drunken" and p.shape[1] == 1:
-        x, y = p[:, 0, 0], p[:, 0, 1]
-        crossing = np.nonzero((x[:-1] < 10.0) & (x[1:] >= 10.0))[0]
-        if crossing.size == 0:
-            route = "none"
-        else:
-            y_cross = float(y[crossing[0]])
-            route = "gap" if -5.5 <= y_cross <= -4.0 else "around"
-        return {
-            "route": route,
-            "final_distance_to_target_m": float(np.hypot(x[-1] - 20.0, y[-1])),
-        }
-    return {}

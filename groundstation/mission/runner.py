@@ -15,6 +15,7 @@ import numpy as np
 
 from groundstation.mission.clock import Clock, MonotonicClock
 from groundstation.mission.control import MissionControl
+from groundstation.mission.report import LoopCounters
 
 _log = logging.getLogger(__name__)
 
@@ -107,6 +108,16 @@ class PlannerLoop:
                 _log.warning("tick overran: %.1f ms", (end_s - start_s) * 1e3)
             if report is not None:
                 self._control.publish_stats(report, interval_ms, misses, jitter_ms)
+
+    def counters(self) -> LoopCounters:
+        """Ticks and misses so far (cheap: no percentiles but the jitter's)."""
+        s = self.stats()
+        return LoopCounters(
+            ticks=s.ticks,
+            deadline_misses=s.deadline_misses,
+            jitter_ms_p50=s.jitter_ms_p50,
+            jitter_ms_p99=s.jitter_ms_p99,
+        )
 
     def stats(self) -> LoopStats:
         with self._lock:

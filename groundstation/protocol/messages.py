@@ -106,11 +106,18 @@ class CommandKind(enum.StrEnum):
 
 
 class MissionPhase(enum.StrEnum):
+    """A mission's life: preflight, take-off, running, landing, then done or
+    aborted; ``idle`` when no mission is active."""
+
     IDLE = "idle"
     PREFLIGHT = "preflight"
     TAKEOFF = "takeoff"
     RUNNING = "running"
     LANDING = "landing"
+    DONE = "done"
+    """Landed after a stop (an operator's, the demo's end, a shutdown)."""
+    ABORTED = "aborted"
+    """Landed after a failure (preflight or take-off timed out); ``reason`` says."""
 
 
 class _Message(msgspec.Struct, frozen=True, kw_only=True, tag_field="type"):
@@ -255,8 +262,13 @@ class MissionState(_Message, frozen=True, kw_only=True, tag="mission_state"):
     mission_id: Name
     scenario: Name
     phase: MissionPhase
-    parameters: Annotated[dict[Name, Real], msgspec.Meta(max_length=64)]
+    parameters: Annotated[
+        dict[Name, bool | Real | Name], msgspec.Meta(max_length=64)
+    ]
+    """The scenario's parameters: numbers, and choices such as a formation."""
     vehicles: Annotated[list[VehicleId], msgspec.Meta(max_length=1024)]
+    reason: Text = ""
+    """Why the mission is landing or ended early (empty for a normal run)."""
     origin_lat_deg: Annotated[float, msgspec.Meta(ge=-90.0, le=90.0)] | None = None
     origin_lon_deg: Annotated[float, msgspec.Meta(ge=-180.0, le=180.0)] | None = None
     origin_alt_m: Height_m | None = None

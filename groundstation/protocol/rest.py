@@ -1,13 +1,23 @@
-"""REST request and response models (pydantic), apart from the wire protocol.
+"""The REST API's request and response models (pydantic), apart from the wire
+messages: they change for operators' reasons, the wire messages for vehicles'.
 
-They change for operators' reasons, the wire messages for vehicles' reasons.
+One definition for the server (``groundstation.api``) and its clients (the web UI's
+``api_client``), so that neither guesses the other's shapes.
 """
 
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from groundstation.protocol import CommandKind, Failsafe, FlightMode, MissionPhase
+from groundstation.protocol.messages import (
+    CommandKind,
+    Failsafe,
+    FlightMode,
+    MissionPhase,
+)
+
+ParameterValue = bool | float | str
+"""A scenario parameter: a number, a choice (a formation) or a switch."""
 
 
 class Problem(BaseModel):
@@ -75,34 +85,94 @@ class VehicleOut(BaseModel):
 class ScenarioOut(BaseModel):
     name: str
     description: str
-    parameters: dict[str, dict[str, Any]]
+    min_vehicles: int
+    max_vehicles: int | None
+    parameters: dict[str, Any] = Field(
+        description="The JSON schema of the scenario's parameters (bounds, "
+        "defaults, descriptions, choices)."
+    )
 
 
 class MissionRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     scenario: str = Field(min_length=1, max_length=64)
-    parameters: dict[str, float] = Field(default_factory=dict)
+    parameters: dict[str, ParameterValue] = Field(default_factory=dict, max_length=64)
     vehicles: list[str] | None = Field(
-        default=None, description="Vehicle ids; all live vehicles when omitted."
+        default=None,
+        max_length=1024,
+        description="Vehicle ids; all live vehicles when omitted.",
     )
 
 
 class MissionUpdate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    parameters: dict[str, float]
+    parameters: dict[str, ParameterValue] = Field(max_length=64)
 
 
 class MissionOut(BaseModel):
     mission_id: str
     scenario: str
     phase: MissionPhase
-    parameters: dict[str, float]
+    parameters: dict[str, ParameterValue]
     vehicles: list[str]
     heights_m: dict[str, float]
     reason: str
     mouse_id: str | None = None
+    scripted: list[str] = Field(
+        default_factory=list,
+        description="Vehicles flown by a law of the scenario (the mouse).",
+    )
+
+
+class MissionRecordOut(BaseModel):
+    """A past (or the current) mission and its summary."""
+
+    mission_id: str
+    scenario: str | None = None
+    phase: str | None = Field(
+        default=None, description="done, aborted, or the current mission's phase."
+    )
+    reason: str = ""
+    started_s: float | None = None
+    ended_s: float | None = None
+    complete: bool = Field(
+        default=False,
+        description="False: the ground station stopped before the mission ended.",
+    )
+    summary: dict[str, Any] = Field(
+        default_factory=dict,
+        description="The mission's report: ring metrics, timing, the scenario's "
+        "own metrics, failsafe events.",
+    )
+    recording_url: str | None = None
+
+
+class JournalEntryOut(BaseModel):
+    """One entry of the live stream (``GET /api/v1/events``)."""
+
+    seq: int
+    kind: Literal["vehicle_event", "phase", "command", "action"]
+    stamp_s: float
+    data: dict[str, Any]
+
+
+class TelemetryVehicle(BaseModel):
+    vehicle_id: str
+    mode: FlightMode
+    failsafe: Failsafe | None
+    position_m: tuple[float, float, float]
+    velocity_mps: tuple[float, float, float]
+    battery_fraction: float | None
+    state_age_s: float
+
+
+class TelemetryOut(BaseModel):
+    """The vehicles' latest states (the stream's ``telemetry`` event)."""
+
+    stamp_s: float
+    vehicles: list[TelemetryVehicle]
 
 
 class VehicleCommandRequest(BaseModel):

@@ -1,0 +1,58 @@
+"""Health, the planner's timing and the scenarios: read-only, no token."""
+
+import time
+
+from fastapi import APIRouter
+
+from groundstation.api.deps import Service
+from groundstation.api.views import conflict_out
+from groundstation.protocol import MissionPhase
+from groundstation.protocol.rest import Health, PlannerStatsOut, ScenarioOut
+from groundstation.scenarios import get_scenario, scenario_names
+
+router = APIRouter(prefix="/api/v1")
+
+
+@router.get("/health", response_model=Health)
+def health(service: Service) -> Health:
+    mission = service.control.current()
+    registry = service.bus.registry
+    now = registry.now_s()
+    conflicts = registry.conflicts(now)
+    return Health(
+        status="ok" if service.running else "starting",
+        planner_running=service.running,
+        vehicles_alive=len(service.bus.alive_vehicles()),
+        mission_phase=mission.phase if mission else MissionPhase.IDLE,
+        uptime_s=time.time() - service.started_wall_s,
+        conflicts=[conflict_out(c, now) for _, c in sorted(conflicts.items())],
+    )
+
+
+@router.get("/scenarios", response_model=list[ScenarioOut])
+def scenarios() -> list[ScenarioOut]:
+    return [
+        ScenarioOut(
+            name=s.name,
+            description=s.description,
+            min_vehicles=s.min_vehicles,
+            max_vehicles=s.max_vehicles,
+            parameters=s.parameters_schema(),
+        )
+        for s in map(get_scenario, scenario_names())
+    ]
+
+
+@router.get("/planner/stats", response_model=PlannerStatsOut)
+def planner_stats(service: Service) -> PlannerStatsOut:
+    s = service.loop.stats()
+    return PlannerStatsOut(
+        ticks=s.ticks,
+        running_ticks=s.running_ticks,
+        deadline_misses=s.deadline_misses,
+        deadline_miss_ratio=s.deadline_miss_ratio,
+        jitter_ms_p50=s.jitter_ms_p50,
+        jitter_ms_p99=s.jitter_ms_p99,
+        replan_ms_p50=s.replan_ms_p50,
+        replan_ms_p99=s.replan_ms_p99,
+    )

@@ -1,0 +1,166 @@
+"""The mission's planner, rebuilt off the tick when its set of vehicles changes.
+
+A vehicle that leaves the flying set (it landed, went to a failsafe, lost its link)
+or joins it needs a planner of another size. ``PlannerSlot`` builds that planner on
+its own thread and swaps it in at the start of a tick, copying the importance
+control (the warm start) of every vehicle that stays; until then the tick keeps
+planning with the planner it has (``PlanTick`` stands a departed vehicle in at its
+last state). Only the planner loop's thread calls ``acquire``, so the planner is
+never touched by two threads.
+"""
+
+import concurrent.futures
+import dataclasses
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from groundstation.planner.costs import CostParams
+from groundstation.planner.mppi import PathIntegralPlanner, PlannerConfig
+
+_log = logging.getLogger(__name__)
+
+PlannerFactory = Callable[[PlannerConfig, int, CostParams], PathIntegralPlanner]
+"""(the scenario's tuned config, number of vehicles, cost) → an unwarmed planner."""
+
+
+def planner_factory_for(mode: Literal["exact", "swarm"] = "exact") -> PlannerFactory:
+    """Planners with the scenario's own settings in ``exact`` or ``swarm`` mode."""
+    if mode not in ("exact", "swarm"):
+        raise ValueError(f"unknown planner mode {mode!r}: exact or swarm")
+
+    def factory(
+        config: PlannerConfig, num_vehicles: int, cost: CostParams
+    ) -> PathIntegralPlanner:
+        return PathIntegralPlanner(
+            dataclasses.replace(config, mode=mode), num_vehicles, cost=cost
+        )
+
+    return factory
+
+
+default_planner_factory = planner_factory_for("exact")
+
+
+@dataclass(frozen=True)
+class ActivePlanner:
+    planner: PathIntegralPlanner
+    members: tuple[str, ...]
+    """The vehicles of its rows, in order."""
+    cost_version: int
+    """The mission parameters' version its cost was made from."""
+
+
+Build = Callable[[], PathIntegralPlanner]
+
+
+class PlannerSlot:
+    """One mission's current planner and, at most, one being built."""
+
+    def __init__(self, executor: concurrent.futures.Executor | None = None) -> None:
+        self._executor: concurrent.futures.Executor = (
+            executor
+            if executor is not None
+            else concurrent.futures.ThreadPoolExecutor(
+                max_workers=1, thread_name_prefix="planner-build"
+            )
+        )
+        self._active: ActivePlanner | None = None
+        self._pending: (
+            tuple[tuple[str, ...], int, concurrent.futures.Future[PathIntegralPlanner]]
+            | None
+        ) = None
+        self.swaps = 0
+        """Planners swapped in since the last reset."""
+
+    def reset(self) -> None:
+        """Forget the planner (a new mission); a build in flight is dropped."""
+        self._active = None
+        self._pending = None
+        self.swaps = 0
+
+    @property
+    def active(self) -> ActivePlanner | None:
+        return self._active
+
+    def acquire(
+        self, members: tuple[str, ...], cost_version: int, build: Build
+    ) -> ActivePlanner | None:
+        """The planner to plan with at this tick boundary.
+
+        Swaps in a finished build; asks for a build when ``members`` differ from
+        the active planner's and none is under way for them. Returns the active
+        planner (perhaps for other members: the caller stands in or leaves out
+        the difference), or None before the mission's first planner is ready.
+        """
+        pending = self._pending
+        if pending is not None and pending[2].done():
+            self._pending = None
+            self._swap_in(*pending)
+        active = self._active
+        if (active is None or active.members != members) and (
+            self._pending is None or self._pending[0] != members
+        ):
+            self._pending = (members, cost_version, self._executor.submit(build))
+            pending = self._pending
+            if pending[2].done():  # an executor that runs at once (virtual time)
+                self._pending = None
+                self._swap_in(*pending)
+        return self._active
+
+    def set_cost(self, cost: CostParams, cost_version: int) -> None:
+        """Swap the active planner's cost (takes effect at its next plan)."""
+        active = self._active
+        if active is None:
+            return
+        active.planner.set_cost(cost)
+        self._active = dataclasses.replace(active, cost_version=cost_version)
+
+    def close(self) -> None:
+        self._executor.shutdown(wait=False, cancel_futures=True)
+
+    def _swap_in(
+        self,
+        members: tuple[str, ...],
+        cost_version: int,
+        future: concurrent.futures.Future[PathIntegralPlanner],
+    ) -> None:
+        try:
+            planner = future.result()
+        except Exception:
+            _log.exception("planner build for %d vehicles failed", len(members))
+            return
+        old = self._active
+        if old is not None:
+            carry_warm_start(old.planner, old.members, planner, members)
+        self._active = ActivePlanner(planner, members, cost_version)
+        self.swaps += 1
+
+
+def carry_warm_start(
+    old: PathIntegralPlanner,
+    old_members: tuple[str, ...],
+    new: PathIntegralPlanner,
+    new_members: tuple[str, ...],
+) -> int:
+    """Copy the importance control of the vehicles in both; returns how many.
+
+    Nothing is copied when the horizons differ or no vehicle stays (the new
+    planner then starts from its configured prior).
+    """
+    u_old = old.importance_control
+    u_new = new.importance_control
+    if u_old.shape[0] != u_new.shape[0]:
+        return 0
+    index = {v: i for i, v in enumerate(old_members)}
+    kept = [(j, index[v]) for j, v in enumerate(new_members) if v in index]
+    if not kept:
+        return 0
+    rows_new = np.array([j for j, _ in kept])
+    rows_old = np.array([i for _, i in kept])
+    u_new[:, rows_new] = u_old[:, rows_old]
+    new.set_importance_control(u_new)
+    return len(kept)
