@@ -44,8 +44,12 @@ from groundstation.recording.reader import read_recording, recording_info
 _log = logging.getLogger(__name__)
 
 PROGRESS_INTERVAL_S = 1.0
+LIVENESS_WINDOW_S = 1.0
+"""How long ``run_replay`` looks for live agents and planners before it starts [s]."""
 LIVENESS_TIMEOUT_S = 1.0
-"""How long ``run_replay`` asks for live agents and planners before it starts [s]."""
+"""Timeout of one liveliness query [s]."""
+CONNECT_TIMEOUT_S = 10.0
+"""How long ``run_replay`` waits to reach its ``connect`` endpoints [s]."""
 
 
 class ReplayError(ValueError):
@@ -141,9 +145,12 @@ def run_replay(
     out: IO[str] | None = None,
 ) -> int:
     """Replay ``path`` on a Zenoh session opened with ``endpoints``, printing
-    progress to ``out`` (stdout); returns the exit status: 0 done, 1 the session
-    failed, 2 a bad file, namespace or speed, or a live swarm in the namespace
-    (unless ``allow_live``), 130 interrupted."""
+    progress to ``out`` (stdout).
+
+    Returns the exit status: 0 done; 1 the session failed or reached none of
+    ``endpoints.connect``; 2 a bad file, namespace or speed, or a live swarm in
+    the namespace (unless ``allow_live``); 130 interrupted.
+    """
     out = out or sys.stdout
     path = Path(path)
     try:
@@ -170,16 +177,24 @@ def run_replay(
         return 1
     publishers: dict[str, Any] = {}
     try:
-        if not allow_live:
-            live = _live_tokens(session, keys)
-            if live:
-                print(
-                    f"replay: refusing to replay into namespace {namespace!r}, "
-                    f"where {', '.join(live)} are alive; replayed setpoints would "
-                    "reach them (use another --namespace, or --allow-live)",
-                    file=out,
-                )
-                return 2
+        if endpoints.connect and not _wait_connected(session, CONNECT_TIMEOUT_S):
+            print(
+                f"replay: not connected to {', '.join(endpoints.connect)} after "
+                f"{CONNECT_TIMEOUT_S:.0f} s",
+                file=out,
+            )
+            return 1
+        live = _live_tokens(session, keys, LIVENESS_WINDOW_S)
+        if live and not allow_live:
+            print(
+                f"replay: refusing to replay into namespace {namespace!r}, "
+                f"where {', '.join(live)} are alive; replayed setpoints would "
+                "reach them (use another --namespace, or --allow-live)",
+                file=out,
+            )
+            return 2
+        if live:
+            print(f"replay: warning: {', '.join(live)} are alive", file=out)
 
         def put(key: str, payload: bytes) -> None:
             publisher = publishers.get(key)
@@ -223,11 +238,32 @@ def run_replay(
         session.close()
 
 
-def _live_tokens(session: Any, keys: Keys) -> list[str]:
-    """Keys of the liveliness tokens (agents, planner) alive in the namespace."""
-    found: list[str] = []
-    for key in (keys.all_alive, keys.planner_alive):
-        for reply in session.liveliness().get(key, timeout=LIVENESS_TIMEOUT_S):
-            if reply.ok is not None:
-                found.append(str(reply.ok.key_expr))
-    return sorted(found)
+def _wait_connected(session: Any, timeout_s: float) -> bool:
+    """Wait until the session reaches a router or a peer (a query sent before
+    that hears nobody, and the first puts would go nowhere)."""
+    deadline_s = time.monotonic() + timeout_s
+    while True:
+        if list(session.info.routers_zid()) or list(session.info.peers_zid()):
+            return True
+        if time.monotonic() >= deadline_s:
+            return False
+        time.sleep(0.05)
+
+
+def _live_tokens(session: Any, keys: Keys, window_s: float) -> list[str]:
+    """Keys of the liveliness tokens (agents, planner) alive in the namespace.
+
+    Asked again for ``window_s``: a session that has just reached its router
+    hears nobody for a moment, until Zenoh has connected it to the peers too.
+    The window also lets the replay's first puts find their subscribers.
+    """
+    deadline_s = time.monotonic() + window_s
+    while True:
+        found: list[str] = []
+        for key in (keys.all_alive, keys.planner_alive):
+            for reply in session.liveliness().get(key, timeout=LIVENESS_TIMEOUT_S):
+                if reply.ok is not None:
+                    found.append(str(reply.ok.key_expr))
+        if found or time.monotonic() >= deadline_s:
+            return sorted(found)
+        time.sleep(0.1)
