@@ -6,14 +6,26 @@ returns an ``ApiResult`` and never raises: Viser runs button callbacks on its ow
 threads, and an exception there would only vanish into a log, while the operator
 needs to read what went wrong in the page's status line.
 
+Responses are read with the API's own models (``groundstation.protocol.rest``):
+a body of another shape is an error the status line shows, never a guess.
+
 The transport is injectable (``httpx.MockTransport`` in the unit tests).
 """
 
 import logging
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import httpx
+from pydantic import TypeAdapter, ValidationError
+
+from groundstation.protocol.rest import (
+    MissionOut,
+    ParameterValue,
+    ScenarioOut,
+    VehicleCommandOut,
+)
 
 _log = logging.getLogger(__name__)
 
@@ -69,38 +81,43 @@ class ApiClient:
     def __exit__(self, *_: object) -> None:
         self.close()
 
-    def scenarios(self) -> list[str] | None:
-        """Scenario names from ``GET /api/v1/scenarios``; None if it does not answer.
+    def scenario_list(self) -> list[ScenarioOut] | None:
+        """``GET /api/v1/scenarios`` (names, descriptions, parameter schemas);
+        None if it does not answer or answers in another shape."""
+        result = self._request("GET", "/api/v1/scenarios", model=_SCENARIOS)
+        return result.body if result.ok else None
 
-        Accepts a list of names, a list of objects with a ``name``, or either of
-        those under a ``scenarios`` key, since the endpoint is still being built.
-        """
-        result = self._request("GET", "/api/v1/scenarios")
-        if not result.ok:
-            return None
-        names = _scenario_names(result.body)
-        return names or None
+    def scenarios(self) -> list[str] | None:
+        """Scenario names from ``GET /api/v1/scenarios``; None if it does not answer."""
+        listed = self.scenario_list()
+        return [s.name for s in listed] if listed else None
 
     def start_mission(
-        self, scenario: str, parameters: dict[str, float] | None = None
+        self, scenario: str, parameters: Mapping[str, ParameterValue] | None = None
     ) -> ApiResult:
-        """``POST /api/v1/missions`` with ``{"scenario": ..., "parameters": ...}``."""
+        """``POST /api/v1/missions``; the body of an ok result is a ``MissionOut``."""
         return self._request(
             "POST",
             "/api/v1/missions",
             json={"scenario": scenario, "parameters": dict(parameters or {})},
+            model=_MISSION,
         )
 
     def stop_mission(self) -> ApiResult:
-        """``POST /api/v1/missions/current/stop``."""
-        return self._request("POST", "/api/v1/missions/current/stop")
+        """``POST /api/v1/missions/current/stop``; body: ``MissionOut``."""
+        return self._request("POST", "/api/v1/missions/current/stop", model=_MISSION)
 
     def land_all(self) -> ApiResult:
-        """``POST /api/v1/emergency/land-all``: stop the mission, land every vehicle."""
-        return self._request("POST", "/api/v1/emergency/land-all")
+        """``POST /api/v1/emergency/land-all``: stop the mission, land every vehicle;
+        body: a ``VehicleCommandOut`` per vehicle."""
+        return self._request("POST", "/api/v1/emergency/land-all", model=_COMMANDS)
 
     def _request(
-        self, method: str, path: str, json: dict[str, Any] | None = None
+        self,
+        method: str,
+        path: str,
+        json: dict[str, Any] | None = None,
+        model: TypeAdapter[Any] | None = None,
     ) -> ApiResult:
         try:
             response = self._client.request(method, path, json=json)
@@ -115,6 +132,17 @@ class ApiClient:
             return ApiResult(False, f"{method} {path}: {type(exc).__name__}: {exc}")
         body = _json_or_none(response)
         if response.is_success:
+            if model is not None:
+                try:
+                    body = model.validate_python(body)
+                except ValidationError as exc:
+                    return ApiResult(
+                        False,
+                        f"{method} {path}: {response.status_code} but an unexpected "
+                        f"answer ({exc.error_count()} field errors)",
+                        response.status_code,
+                        body,
+                    )
             return ApiResult(
                 True,
                 f"{method} {path}: {response.status_code} {_summary(body)}".rstrip(),
@@ -148,25 +176,13 @@ def _problem(body: Any) -> str:
 
 
 def _summary(body: Any) -> str:
+    if isinstance(body, MissionOut):
+        return f"(mission {body.mission_id} {body.phase})"
     if isinstance(body, list):
         return f"({len(body)} vehicles)"
-    if not isinstance(body, dict):
-        return ""
-    for key in ("mission_id", "id", "phase", "status"):
-        if key in body:
-            return f"({key} {body[key]})"
     return ""
 
 
-def _scenario_names(body: Any) -> list[str]:
-    if isinstance(body, dict):
-        body = body.get("scenarios")
-    if not isinstance(body, list):
-        return []
-    names: list[str] = []
-    for item in body:
-        if isinstance(item, str):
-            names.append(item)
-        elif isinstance(item, dict) and isinstance(item.get("name"), str):
-            names.append(item["name"])
-    return names
+_SCENARIOS: TypeAdapter[list[ScenarioOut]] = TypeAdapter(list[ScenarioOut])
+_MISSION: TypeAdapter[MissionOut] = TypeAdapter(MissionOut)
+_COMMANDS: TypeAdapter[list[VehicleCommandOut]] = TypeAdapter(list[VehicleCommandOut])

@@ -14,7 +14,7 @@ import dataclasses
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -55,6 +55,21 @@ class ActivePlanner:
 
 
 Build = Callable[[], PathIntegralPlanner]
+
+
+class InlineExecutor(concurrent.futures.Executor):
+    """Runs each job at once on the caller's thread: for virtual time, where there
+    is no wall time to wait (planner rebuilds, command queries)."""
+
+    def submit(
+        self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any
+    ) -> "concurrent.futures.Future[Any]":
+        future: concurrent.futures.Future[Any] = concurrent.futures.Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except Exception as exc:
+            future.set_exception(exc)
+        return future
 
 
 class PlannerSlot:

@@ -1,38 +1,30 @@
-"""REST API through FastAPI's TestClient over real mission control and a fake bus."""
+"""REST API through FastAPI's TestClient: the app's lifespan runs real mission
+control over a fake bus (``tests.unit.api.fake_service``)."""
 
-import time
 from types import SimpleNamespace
 
 import pytest
 from fastapi.testclient import TestClient
 
 from groundstation.api.app import create_app
-from groundstation.mission.clock import ManualClock
-from groundstation.mission.control import MissionControl
-from groundstation.mission.runner import PlannerLoop
-from tests.unit.mission.fakes import FakeBus
-from tests.unit.mission.test_control import small_planner
+from groundstation.api.deps import get_service
+from groundstation.mission.runner import LoopStats
+from tests.unit.api.fake_service import AUTH, TOKEN, factory, settings_for
 
-TOKEN = "test-token-123"
-AUTH = {"Authorization": f"Bearer {TOKEN}"}
+__all__ = ["AUTH", "TOKEN", "assert_problem", "client"]
 
 
 @pytest.fixture
-def client():
-    clock = ManualClock()
-    bus = FakeBus(["uav-01", "uav-02"], clock)
-    control = MissionControl(bus, 1 / 15, planner_factory=small_planner)
-    service = SimpleNamespace(
-        bus=bus,
-        control=control,
-        loop=PlannerLoop(control),
-        running=True,
-        started_wall_s=time.time(),
+def client(tmp_path):
+    services: list = []
+    app = create_app(
+        settings_for(tmp_path / "missions"),
+        service_factory=factory(["uav-01", "uav-02"], services),
     )
-    with TestClient(create_app(service, TOKEN)) as c:
-        c.service = service
+    with TestClient(app) as c:
+        c.service = services[0]
         yield c
-    control.close()
+    assert services[0].closed, "the lifespan closes the service"
 
 
 def assert_problem(response, status: int, text: str = "") -> None:
@@ -53,7 +45,15 @@ def test_health_vehicles_scenarios(client):
     assert vehicles[0]["mode"] == "landed"
     scenarios = client.get("/api/v1/scenarios").json()
     holding = next(s for s in scenarios if s["name"] == "holding")
-    assert holding["parameters"]["radius_m"]["default"] == 7.0
+    radius = holding["parameters"]["properties"]["radius_m"]
+    assert radius["type"] == "number"
+    assert radius["exclusiveMinimum"] == 0 or radius.get("minimum", -1) >= 0
+    assert {s["name"] for s in scenarios} >= {
+        "holding",
+        "cat_mouse",
+        "drunken",
+        "formation",
+    }
 
 
 def test_mission_start_get_update_stop(client):
@@ -105,6 +105,7 @@ def test_mutations_need_the_token(client):
     [
         ({"scenario": "nope"}, 404, "unknown scenario"),
         ({"scenario": "holding", "parameters": {"bogus": 1}}, 422, "unknown"),
+        ({"scenario": "holding", "parameters": {"radius_m": 1e9}}, 422, "radius_m"),
         ({"scenario": "holding", "parameters": {"radius_m": "x"}}, 422, "radius_m"),
         ({"scenario": "holding", "parameters": {"radius_m": -1}}, 422, "radius_m"),
         ({"scenario": "holding", "extra": 1}, 422, "extra"),
@@ -150,6 +151,45 @@ def test_vehicle_commands_and_land_all(client):
     )
     r = client.post("/api/v1/emergency/land-all", headers=AUTH)
     assert {v["vehicle_id"] for v in r.json()} == {"uav-01", "uav-02"}
+
+
+def test_the_service_can_be_overridden_as_a_dependency(client):
+    stats = LoopStats(
+        ticks=10,
+        running_ticks=9,
+        deadline_misses=1,
+        jitter_ms_p50=0.1,
+        jitter_ms_p99=0.2,
+        replan_ms_p50=5.0,
+        replan_ms_p99=7.0,
+    )
+    stub = SimpleNamespace(loop=SimpleNamespace(stats=lambda: stats))
+    client.app.dependency_overrides[get_service] = lambda: stub
+    try:
+        body = client.get("/api/v1/planner/stats").json()
+        assert body["deadline_miss_ratio"] == 0.1
+        assert body["replan_ms_p99"] == 7.0
+    finally:
+        client.app.dependency_overrides.clear()
+
+
+def test_an_unexpected_error_is_a_problem_500(client):
+    broken = SimpleNamespace(loop=None)
+    client.app.dependency_overrides[get_service] = lambda: broken
+    try:
+        with TestClient(client.app, raise_server_exceptions=False) as c:
+            r = c.get("/api/v1/planner/stats")
+        assert r.status_code == 500
+        assert r.headers["content-type"].startswith("application/problem+json")
+        assert r.json()["title"] == "Internal Server Error"
+    finally:
+        client.app.dependency_overrides.clear()
+
+
+def test_a_missing_token_is_answered_with_www_authenticate(client):
+    r = client.post("/api/v1/missions", json={"scenario": "holding"})
+    assert r.status_code == 401
+    assert r.headers["www-authenticate"].startswith("Bearer")
 
 
 def test_openapi_is_served(client):

@@ -31,6 +31,8 @@ class FakeBus:
         self.position_invalid: set[str] = set()
         self.registry = VehicleRegistry(clock=clock.now_s)
         self._lock = threading.Lock()
+        self.event_log: list[Event] = []
+        self.event_listeners: list = []
 
     def alive_vehicles(self) -> list[str]:
         return sorted(self.alive)
@@ -83,7 +85,16 @@ class FakeBus:
         )
 
     def events(self) -> list[Event]:
-        return []
+        return list(self.event_log)
+
+    def add_event_listener(self, listener) -> None:
+        self.event_listeners.append(listener)
+
+    def emit(self, event: Event) -> None:
+        """An agent's event, as the bus would deliver it."""
+        self.event_log.append(event)
+        for listener in self.event_listeners:
+            listener(event)
 
     def keys_published(self, prefix: str) -> list[Message]:
         with self._lock:

@@ -10,10 +10,7 @@ from groundstation.mission.clock import ManualClock
 from groundstation.mission.control import (
     MissionControl,
     MissionError,
-    MissionTimeouts,
 )
-from groundstation.mission.scenarios import MissionScenario
-from groundstation.planner.mppi import PathIntegralPlanner, PlannerConfig
 from groundstation.protocol import (
     CommandKind,
     MissionPhase,
@@ -21,15 +18,11 @@ from groundstation.protocol import (
     Plan,
     Setpoint,
 )
+from tests.unit.mission.conftest import make_control, tiny_planner
 from tests.unit.mission.fakes import FakeBus
 
 PERIOD_S = 1.0 / 15.0
-
-
-def small_planner(scenario: MissionScenario, params, num_vehicles: int):
-    return PathIntegralPlanner(
-        PlannerConfig(num_samples=64, horizon_steps=5), num_vehicles, cost=params
-    )
+small_planner = tiny_planner
 
 
 def wait_commands(
@@ -46,12 +39,7 @@ def wait_commands(
 def setup():
     clock = ManualClock(100.0)
     bus = FakeBus(["uav-01", "uav-02", "uav-03"], clock)
-    control = MissionControl(
-        bus,
-        PERIOD_S,
-        planner_factory=small_planner,
-        timeouts=MissionTimeouts(takeoff_s=5.0),
-    )
+    control = make_control(bus)
     yield clock, bus, control
     control.close()
 
@@ -83,7 +71,14 @@ def test_full_lifecycle_takes_off_runs_and_lands(setup):
     control.stop(clock.now_s())
     wait_commands(control, clock, bus)
     assert control.current() is None
-    assert control.last().phase == MissionPhase.IDLE
+    assert control.last().phase == MissionPhase.DONE
+    assert [c.phase for c in control.last().history] == [
+        MissionPhase.PREFLIGHT,
+        MissionPhase.TAKEOFF,
+        MissionPhase.RUNNING,
+        MissionPhase.LANDING,
+        MissionPhase.DONE,
+    ]
     assert all(c.kind != CommandKind.TAKEOFF for c in bus.commands[3:])
     phases = [
         m.phase
@@ -91,14 +86,17 @@ def test_full_lifecycle_takes_off_runs_and_lands(setup):
         if isinstance(m, MissionState)
     ]
     assert phases[0] == MissionPhase.PREFLIGHT
-    assert phases[-1] == MissionPhase.IDLE
+    assert phases[-1] == MissionPhase.DONE
+    summary = control.summaries[mission.mission_id]
+    assert summary["phase"] == "done"
+    assert summary["samples"] >= 1
 
 
 def test_second_start_conflicts_and_bad_input_is_rejected(setup):
     clock, _bus, control = setup
     with pytest.raises(KeyError, match="unknown scenario"):
         control.start("nope", {}, None, clock.now_s())
-    with pytest.raises(ValueError, match="unknown parameter"):
+    with pytest.raises(ValueError, match="unknown parameter 'bogus'"):
         control.start("holding", {"bogus": 1.0}, None, clock.now_s())
     with pytest.raises(ValueError, match="finite"):
         control.start("holding", {"radius_m": float("nan")}, None, clock.now_s())
@@ -129,6 +127,9 @@ def test_takeoff_timeout_aborts_and_lands_everyone(setup):
     wait_commands(control, clock, bus)
     lands = {c.vehicle_id for c in bus.commands if c.kind == CommandKind.LAND}
     assert lands == {"uav-01", "uav-02", "uav-03"}
+    assert control.current() is None
+    assert control.last().phase == MissionPhase.ABORTED
+    assert "uav-02" in control.last().reason
 
 
 def test_vehicle_dropping_out_is_replanned_without_it(setup):
@@ -147,6 +148,7 @@ def test_parameter_update_applies_to_the_running_mission(setup):
     control.update_parameters({"radius_m": 9.0})
     assert control.current().params.radius_m == 9.0
     assert control.tick(clock.now_s()) is not None
+    assert control._slot.active.planner.cost.radius_m == 9.0
     with pytest.raises(ValueError, match="unknown parameter"):
         control.update_parameters({"nope": 1.0})
 
@@ -156,6 +158,10 @@ class RunawayPlanner:
 
     def __init__(self, num_vehicles: int) -> None:
         self.m = num_vehicles
+        self.config = SimpleNamespace(num_samples=1)
+
+    def set_cost(self, cost) -> None:
+        pass
 
     def plan(self, positions, velocities, num_samples=None):
         return SimpleNamespace(
@@ -171,10 +177,9 @@ class RunawayPlanner:
 def test_commands_beyond_the_agents_limit_are_cut_keeping_direction():
     clock = ManualClock(0.0)
     bus = FakeBus(["uav-01", "uav-02"], clock)
-    control = MissionControl(
+    control = make_control(
         bus,
-        PERIOD_S,
-        planner_factory=lambda s, p, m: RunawayPlanner(m),
+        planner_factory=lambda config, m, cost: RunawayPlanner(m),
         max_command_speed_mps=4.0,
     )
     try:
@@ -197,8 +202,8 @@ def test_commands_beyond_the_agents_limit_are_cut_keeping_direction():
 def test_cat_and_mouse_flies_the_mouse_by_the_flee_law(setup):
     clock, bus, control = setup
     mission = control.start("cat_mouse", {"vmax_mouse_mps": 2.0}, None, clock.now_s())
-    assert mission.mouse_id == "uav-03"
-    assert mission.planned == ["uav-01", "uav-02"]
+    assert mission.scripted == ("uav-03",)
+    assert mission.planned == ("uav-01", "uav-02")
     wait_commands(control, clock, bus)
     report = control.tick(clock.now_s())
     assert report is not None
@@ -217,7 +222,7 @@ def test_cat_and_mouse_flies_the_mouse_by_the_flee_law(setup):
 
 def test_drunken_quadrotor_world_and_vehicle_count(setup):
     clock, bus, control = setup
-    with pytest.raises(ValueError, match="exactly one vehicle"):
+    with pytest.raises(ValueError, match="exactly 1 vehicle"):
         control.start("drunken", {}, None, clock.now_s())
     control.start("drunken", {"target_weight": 2.0}, ["uav-01"], clock.now_s())
     world = [m for m in bus.keys_published("swarm/v1/world")][-1]
@@ -228,10 +233,12 @@ def test_drunken_quadrotor_world_and_vehicle_count(setup):
 
 def test_planner_factory_modes():
     from groundstation.mission.control import planner_factory_for
-    from groundstation.mission.scenarios import get_scenario
+    from groundstation.scenarios import get_scenario
 
     scenario = get_scenario("holding")
-    planner = planner_factory_for("swarm")(scenario, scenario.default_params(3), 3)
+    planner = planner_factory_for("swarm")(
+        scenario.planner_config(0), 3, scenario.cost(scenario.default_params(3), 3)
+    )
     assert planner.config.mode == "swarm"
     with pytest.raises(ValueError, match="planner mode"):
         planner_factory_for("fast")  # type: ignore[arg-type]

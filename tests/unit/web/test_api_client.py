@@ -5,6 +5,7 @@ import json
 import httpx
 import pytest
 
+from groundstation.protocol.rest import MissionOut
 from web.api_client import ApiClient
 
 
@@ -26,10 +27,20 @@ def client_with(handler, token: str | None = None) -> tuple[ApiClient, Recorder]
     return client, recorder
 
 
+MISSION = {
+    "mission_id": "m-7",
+    "scenario": "holding",
+    "phase": "preflight",
+    "parameters": {"radius_m": 7.0},
+    "vehicles": ["uav-01"],
+    "heights_m": {"uav-01": 5.0},
+    "reason": "",
+}
+
+
 def test_start_mission_posts_scenario_and_parameters_with_the_token() -> None:
     client, recorder = client_with(
-        lambda _: httpx.Response(201, json={"mission_id": "m-7", "phase": "preflight"}),
-        token="s3cret",
+        lambda _: httpx.Response(201, json=MISSION), token="s3cret"
     )
 
     result = client.start_mission("holding", {"radius_m": 7.0})
@@ -37,6 +48,8 @@ def test_start_mission_posts_scenario_and_parameters_with_the_token() -> None:
     assert result.ok
     assert result.status_code == 201
     assert "m-7" in result.message
+    assert isinstance(result.body, MissionOut)
+    assert result.body.heights_m == {"uav-01": 5.0}
     (request,) = recorder.requests
     assert request.method == "POST"
     assert str(request.url) == "http://gs.test:8000/api/v1/missions"
@@ -48,7 +61,7 @@ def test_start_mission_posts_scenario_and_parameters_with_the_token() -> None:
 
 
 def test_start_mission_defaults_to_empty_parameters_and_no_token() -> None:
-    client, recorder = client_with(lambda _: httpx.Response(201, json={}))
+    client, recorder = client_with(lambda _: httpx.Response(201, json=MISSION))
 
     client.start_mission("holding")
 
@@ -58,7 +71,9 @@ def test_start_mission_defaults_to_empty_parameters_and_no_token() -> None:
 
 
 def test_stop_mission_posts_to_current_stop() -> None:
-    client, recorder = client_with(lambda _: httpx.Response(202, json={}))
+    client, recorder = client_with(
+        lambda _: httpx.Response(202, json={**MISSION, "phase": "landing"})
+    )
 
     assert client.stop_mission().ok
 
@@ -69,7 +84,13 @@ def test_stop_mission_posts_to_current_stop() -> None:
 
 def test_land_all_posts_to_the_emergency_endpoint() -> None:
     client, recorder = client_with(
-        lambda _: httpx.Response(200, json=[{"vehicle_id": "uav-01"}] * 3)
+        lambda _: httpx.Response(
+            200,
+            json=[
+                {"vehicle_id": "uav-01", "accepted": True, "reason": "", "mode": None}
+            ]
+            * 3,
+        )
     )
 
     result = client.land_all()
@@ -129,24 +150,42 @@ def test_an_unexpected_error_is_a_result_not_an_exception() -> None:
     assert "boom" in result.message
 
 
-@pytest.mark.parametrize(
-    "body",
-    [
-        ["holding", "cat_and_mouse"],
-        [{"name": "holding"}, {"name": "cat_and_mouse", "parameters": {}}],
-        {"scenarios": [{"name": "holding"}, "cat_and_mouse"]},
-    ],
-)
-def test_scenarios_accepts_the_shapes_the_api_may_take(body: object) -> None:
+def scenario(name: str) -> dict:
+    return {
+        "name": name,
+        "description": "",
+        "min_vehicles": 1,
+        "max_vehicles": None,
+        "parameters": {"type": "object", "properties": {}},
+    }
+
+
+def test_scenarios_are_read_with_the_apis_model() -> None:
+    body = [scenario("holding"), scenario("cat_mouse")]
     client, recorder = client_with(lambda _: httpx.Response(200, json=body))
 
-    assert client.scenarios() == ["holding", "cat_and_mouse"]
+    assert client.scenarios() == ["holding", "cat_mouse"]
     assert recorder.requests[0].url.path == "/api/v1/scenarios"
+    [first, _] = client.scenario_list()
+    assert first.parameters["type"] == "object"
+
+
+def test_an_answer_of_another_shape_is_an_error_not_a_guess() -> None:
+    client, _ = client_with(lambda _: httpx.Response(201, json={"id": "m-7"}))
+
+    result = client.start_mission("holding")
+
+    assert not result.ok
+    assert "unexpected answer" in result.message
 
 
 @pytest.mark.parametrize(
     "response",
-    [httpx.Response(404, json={"detail": "Not Found"}), httpx.Response(200, json={})],
+    [
+        httpx.Response(404, json={"detail": "Not Found"}),
+        httpx.Response(200, json={}),
+        httpx.Response(200, json=["holding"]),
+    ],
 )
 def test_scenarios_is_none_when_the_api_does_not_list_them(
     response: httpx.Response,
