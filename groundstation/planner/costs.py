@@ -23,6 +23,8 @@ COST_CAT_MOUSE = 2
 """Must equal kernels.COST_CAT_MOUSE (checked by the tests)."""
 COST_DRUNKEN = 3
 """Must equal kernels.COST_DRUNKEN (checked by the tests)."""
+COST_FORMATION = 4
+"""Must equal kernels.COST_FORMATION (checked by the tests)."""
 
 Box = tuple[float, float, float, float]
 """An axis-aligned box (x_min, x_max, y_min, y_max), ENU metres."""
@@ -162,6 +164,74 @@ class CatMouseParams:
                 self.vmax_mouse_mps,
                 self.mouse_weight,
                 self.mouse_c_hit,
+            ],
+            dtype=np.float64,
+        )
+
+
+@dataclass(frozen=True)
+class FormationTransitParams:
+    """Fly to a goal keeping a formation; the paper's pair term against collisions.
+
+    r_FT = sum_i [ w_g huber(|p_i - (g + s_i)|) + w_f |(p_i - c) - s_i|^2
+                   + exp(|v_i| - vmax) ]
+           + sum_{i<j} c_hit / max(|p_i - p_j|, min_distance_m)
+
+    with g the goal, s_i vehicle i's slot offset (already rotated to the heading,
+    centred so that the slots' mean is zero), c the vehicles' centroid and
+    huber(x) = sqrt(x^2 + delta^2) - delta (delta = goal_soft_m): linear far from
+    the goal, so the pull does not grow with the distance, quadratic near it, so
+    the vehicles settle instead of dithering round a kink.
+    """
+
+    goal_m: tuple[float, float] = (40.0, 0.0)
+    """g, the formation's centre at the goal (east, north) [m]."""
+    slot_offsets_m: tuple[tuple[float, float], ...] = ((0.0, 0.0),)
+    """s_i per planned vehicle (east, north) [m], in the planner's vehicle order."""
+    goal_weight: float = 20.0
+    """w_g, weight of each vehicle's distance to its slot at the goal [cost/(m s)]."""
+    formation_weight: float = 2.0
+    """w_f, weight of the squared formation error [cost/(m^2 s)]."""
+    vmax_mps: float = 3.0
+    """Speed above which exp(|v| - vmax) grows [m/s]."""
+    c_hit: float = 20.0
+    """C_hit: weight of the pairwise 1/distance term [cost x m]."""
+    min_distance_m: float = 0.01
+    """Floor on pair distance in the 1/distance term [m]."""
+    goal_soft_m: float = 1.0
+    """delta of the goal term's huber [m]."""
+
+    def __post_init__(self) -> None:
+        if not self.slot_offsets_m:
+            raise ValueError("need at least one slot")
+        values = [*self.goal_m, *(v for s in self.slot_offsets_m for v in s)]
+        if not all(math.isfinite(v) for v in values):
+            raise ValueError("goal and slots must be finite")
+        if self.goal_weight < 0.0 or self.formation_weight < 0.0:
+            raise ValueError("need goal_weight >= 0 and formation_weight >= 0")
+        if self.vmax_mps <= 0.0 or self.c_hit < 0.0 or self.min_distance_m <= 0.0:
+            raise ValueError("need vmax_mps > 0, c_hit >= 0, min_distance_m > 0")
+        if self.goal_soft_m <= 0.0:
+            raise ValueError("need goal_soft_m > 0")
+
+    def pack(self) -> tuple[int, np.ndarray]:
+        """(kind, params) for the kernels.
+
+        Layout: gx, gy, w_g, w_f, vmax, c_hit, min_distance, delta, n_slots, then
+        (s_x, s_y) per slot. A vehicle past the last slot gets the offset zero.
+        """
+        flat = [v for s in self.slot_offsets_m for v in s]
+        return COST_FORMATION, np.array(
+            [
+                *self.goal_m,
+                self.goal_weight,
+                self.formation_weight,
+                self.vmax_mps,
+                self.c_hit,
+                self.min_distance_m,
+                self.goal_soft_m,
+                float(len(self.slot_offsets_m)),
+                *flat,
             ],
             dtype=np.float64,
         )
@@ -417,5 +487,9 @@ def _geodesic_grid(
 
 
 CostParams = (
-    HoldingPatternParams | QuadraticCostParams | CatMouseParams | DrunkenQuadrotorParams
+    HoldingPatternParams
+    | QuadraticCostParams
+    | CatMouseParams
+    | DrunkenQuadrotorParams
+    | FormationTransitParams
 )

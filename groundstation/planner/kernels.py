@@ -407,13 +407,17 @@ COST_DRUNKEN = 3
 """w dist(p, target) + kill inside boxes; params: tx, ty, w, n_boxes, then per box
 (x_min, x_max, y_min, y_max), then the distance flag (0 straight line, 1 geodesic
 grid: x_0, y_0, 1 / step, n_x, n_y and the n_x * n_y values, x-major)."""
+COST_FORMATION = 4
+"""r_FT: goal, formation-keeping, speed and pair terms; params: gx, gy, w_g, w_f,
+vmax, c_hit, min_distance, delta, n_slots, then (s_x, s_y) per slot
+(costs.FormationTransitParams)."""
 
 WORLD_ROWS = 6
 """Rows of the per-lane world block: the scenario's moving world (the mouse needs
 four, rows 0-3) and, from SCRATCH_ROW, two scratch rows for the state costs."""
 SCRATCH_ROW = 4
 """First of the world block's two state-cost scratch rows (holding_block's speeds
-and distances of one vehicle)."""
+and distances of one vehicle, formation_block's centroid)."""
 KILL = np.float32(1e30)
 KILLED = 1e29
 
@@ -468,6 +472,24 @@ def holding_block(
             else:
                 ring = exp32(dists[ln] - radius)
             out[i, ln] += e_up * e_neg_vmax + e_down * e_vmin + ring
+    pair_block(c_hit, dmin2, px, py, pairs, n_pairs, both, out)
+
+
+@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
+def pair_block(
+    c_hit: np.float32,
+    dmin2: np.float32,
+    px: np.ndarray,
+    py: np.ndarray,
+    pairs: np.ndarray,
+    n_pairs: int,
+    both: np.float32,
+    out: np.ndarray,
+) -> None:
+    """Add c_hit / max(|p_i - p_k|, d_min) of the first n_pairs pairs (i, k).
+
+    both = 0: to row 0 (exact mode, only the sum is used); both = 1: to i and k.
+    """
     if both == 0.0:
         # exact mode: only the sum over vehicles is used, so every pair term goes to
         # row 0; one accumulator keeps the lane loop a clean SIMD loop (10 % faster),
@@ -627,6 +649,69 @@ def drunken_block(
 
 
 @njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
+def formation_block(
+    params: np.ndarray,
+    px: np.ndarray,
+    py: np.ndarray,
+    vx: np.ndarray,
+    vy: np.ndarray,
+    pairs: np.ndarray,
+    n_pairs: int,
+    both: np.float32,
+    out: np.ndarray,
+    scratch: np.ndarray,
+) -> None:
+    """Add r_FT's terms (costs.FormationTransitParams) to each vehicle's lane costs.
+
+    Vehicle i's own terms: w_g huber(|p_i - (g + s_i)|) + w_f |p_i - c - s_i|^2 +
+    exp(|v_i| - vmax), with c the lane's centroid of all M vehicles; then the pair
+    terms as in holding_block. scratch: (2, LANES) f32, overwritten with c.
+    """
+    gx = np.float32(params[0])
+    gy = np.float32(params[1])
+    w_g = np.float32(params[2])
+    w_f = np.float32(params[3])
+    e_neg_vmax = np.float32(math.exp(-params[4]))
+    c_hit = np.float32(params[5])
+    dmin2 = np.float32(params[6] * params[6])
+    soft = np.float32(params[7])
+    soft2 = soft * soft
+    n_slots = int(params[8])
+    n_veh = px.shape[0]
+    cx = scratch[0]
+    cy = scratch[1]
+    for ln in range(LANES):
+        cx[ln] = 0.0
+        cy[ln] = 0.0
+    for i in range(n_veh):
+        for ln in range(LANES):
+            cx[ln] += px[i, ln]
+            cy[ln] += py[i, ln]
+    inv_m = np.float32(1.0 / n_veh)
+    for ln in range(LANES):
+        cx[ln] *= inv_m
+        cy[ln] *= inv_m
+    for i in range(n_veh):
+        sx = np.float32(params[9 + 2 * i]) if i < n_slots else np.float32(0.0)
+        sy = np.float32(params[10 + 2 * i]) if i < n_slots else np.float32(0.0)
+        tx = gx + sx
+        ty = gy + sy
+        for ln in range(LANES):
+            dx = px[i, ln] - tx
+            dy = py[i, ln] - ty
+            h2 = dx * dx + dy * dy + soft2
+            ex = px[i, ln] - cx[ln] - sx
+            ey = py[i, ln] - cy[ln] - sy
+            v2 = max(vx[i, ln] * vx[i, ln] + vy[i, ln] * vy[i, ln], _F_TINY)
+            out[i, ln] += (
+                w_g * (h2 * rsqrt32(h2) - soft)
+                + w_f * (ex * ex + ey * ey)
+                + exp32(v2 * rsqrt32(v2)) * e_neg_vmax
+            )
+    pair_block(c_hit, dmin2, px, py, pairs, n_pairs, both, out)
+
+
+@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
 def block_state_cost(
     kind: int,
     params: np.ndarray,
@@ -657,6 +742,9 @@ def block_state_cost(
         mouse_distance_block(params, px, py, world, out)
     elif kind == COST_DRUNKEN:
         drunken_block(params, px, py, out)
+    elif kind == COST_FORMATION:
+        scratch = world[SCRATCH_ROW:]
+        formation_block(params, px, py, vx, vy, pairs, n_pairs, both, out, scratch)
     else:
         quadratic_block(params, px, py, vx, vy, out)
 

@@ -31,7 +31,12 @@ import numpy as np
 import numpy.typing as npt
 
 from groundstation.planner import kernels
-from groundstation.planner.costs import CatMouseParams, CostParams, HoldingPatternParams
+from groundstation.planner.costs import (
+    CatMouseParams,
+    CostParams,
+    FormationTransitParams,
+    HoldingPatternParams,
+)
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -459,6 +464,8 @@ class PathIntegralPlanner:
     def _pair_terms(self) -> tuple[float, float] | None:
         """(c_hit, min distance) of the cost's pair terms, None if it has none."""
         cost = self._cost
-        if isinstance(cost, HoldingPatternParams | CatMouseParams):
+        if isinstance(
+            cost, HoldingPatternParams | CatMouseParams | FormationTransitParams
+        ):
             return cost.c_hit, cost.min_distance_m
         return None

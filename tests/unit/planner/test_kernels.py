@@ -12,6 +12,9 @@ from groundstation.planner.costs import HoldingPatternParams, QuadraticCostParam
 def test_cost_codes_agree():
     assert costs.COST_HOLDING == kernels.COST_HOLDING
     assert costs.COST_QUADRATIC == kernels.COST_QUADRATIC
+    assert costs.COST_CAT_MOUSE == kernels.COST_CAT_MOUSE
+    assert costs.COST_DRUNKEN == kernels.COST_DRUNKEN
+    assert costs.COST_FORMATION == kernels.COST_FORMATION
 
 
 def _cost32(kind, params, p, v):
