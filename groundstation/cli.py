@@ -323,7 +323,7 @@ def _run_bench(args: argparse.Namespace) -> int:
     import importlib
 
     module = {
-        "planner": "groundstation.planner.bench",
+        "planner": "groundstation.benchmarks.bench",
         "flight": "groundstation.benchmarks.flight_bench",
         "scenarios": "groundstation.benchmarks.scenarios_bench",
     }[args.what]

@@ -32,11 +32,11 @@ from typing import Any, Literal
 import numpy as np
 import numpy.typing as npt
 
+from groundstation.benchmarks.baseline import NumpyPathIntegral
 from groundstation.planner import kernels
-from groundstation.planner.baseline import NumpyPathIntegral
 from groundstation.planner.costs import HoldingPatternParams
 from groundstation.planner.mppi import PathIntegralPlanner, PlannerConfig
-from groundstation.planner.scenarios import (
+from groundstation.scenarios.holding import (
     holding_pattern_config,
     holding_pattern_params,
 )

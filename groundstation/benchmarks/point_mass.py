@@ -8,7 +8,7 @@ reach at the next replan, plus a Wiener process noise of variance rate
 vehicle is the stochastic system the planner assumes). With the paper's command
 ``v + u*_0 (t' - t)`` (``command_lead_s=None``) the acceleration is u*_0. In cat
 and mouse the mouse is flown by the same flee law as the live one
-(``planner.scenarios.mouse_flee_velocity_mps``) from the cats' positions at every
+(``scenarios.cat_mouse.mouse_flee_velocity_mps``) from the cats' positions at every
 sub-step.
 
 Deterministic: the planner's noise is fixed by its config's seed, the process
@@ -29,7 +29,7 @@ from groundstation.planner.costs import (
     DrunkenQuadrotorParams,
 )
 from groundstation.planner.mppi import PathIntegralPlanner, PlannerConfig
-from groundstation.planner.scenarios import mouse_flee_velocity_mps
+from groundstation.scenarios.cat_mouse import mouse_flee_velocity_mps
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -41,16 +41,15 @@ from groundstation.benchmarks.scenario_verdicts import (
     is_ring,
 )
 from groundstation.mission.report import REPORT_WINDOW_S
-from groundstation.mission.scenarios import MissionScenario
 from groundstation.planner.costs import (
     CatMouseParams,
+    CostParams,
     DrunkenQuadrotorParams,
 )
 from groundstation.planner.mppi import PathIntegralPlanner, PlannerConfig, PlanOutput
-from groundstation.planner.scenarios import (
-    cat_mouse_config,
-    cat_mouse_layout_m,
-    drunken_config,
+from groundstation.scenarios.cat_mouse import cat_mouse_config, cat_mouse_layout_m
+from groundstation.scenarios.drunken import drunken_config
+from groundstation.scenarios.holding import (
     holding_pattern_config,
     holding_pattern_params,
     takeoff_layout_m,
@@ -488,9 +487,9 @@ def _sim_planner_factory(
     config: Callable[[], PlannerConfig],
     control_noise_variance: float = 0.0,
     seed: int = 0,
-) -> Callable[[MissionScenario, Any, int], PathIntegralPlanner]:
+) -> Callable[[PlannerConfig, int, CostParams], PathIntegralPlanner]:
     def factory(
-        scenario: MissionScenario, params: Any, num_vehicles: int
+        _config: PlannerConfig, num_vehicles: int, params: CostParams
     ) -> PathIntegralPlanner:
         planner: PathIntegralPlanner
         if control_noise_variance > 0.0:

@@ -1,7 +1,7 @@
 """Verdicts on flown paths: the drunken route, the cat-and-mouse outcome, the ring.
 
 Pure numpy on recorded positions, reusing the mission report's metrics
-(``metrics.ring_metrics``, ``report.scenario_metrics``), so that a bench run and a
+(``metrics.ring_metrics``, the scenarios' ``metrics``), so that a bench run and a
 live mission are judged alike. Used by ``scenario_checks``; tested on hand-made
 paths.
 """
@@ -15,9 +15,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from groundstation.mission.recorder import RecordedRun
-from groundstation.mission.report import scenario_metrics
 from groundstation.planner.costs import DrunkenQuadrotorParams
+from groundstation.scenarios.cat_mouse import surround_metrics
+from groundstation.scenarios.drunken import route_metrics
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -26,19 +26,6 @@ ESCAPE_DISTANCE_M = 15.0
 (held, the cats keep it at about 7.7 m)."""
 ARRIVED_WITHIN_M = 1.5
 """A drunken-quadrotor run has arrived within this of the target [m]."""
-
-
-def _recorded(positions_m: FloatArray, period_s: float) -> RecordedRun:
-    p = np.asarray(positions_m, dtype=np.float64)
-    return RecordedRun(
-        mission_id="bench",
-        vehicles=[f"v{i}" for i in range(p.shape[1])],
-        times_s=np.arange(p.shape[0]) * period_s,
-        positions_m=p,
-        replan_ms=np.zeros(0),
-        replan_samples=np.zeros(0),
-        running_since_s=0.0,
-    )
 
 
 def _densify(path_m: FloatArray, step_m: float = 0.05) -> FloatArray:
@@ -63,7 +50,7 @@ def classify_route(
     """The drunken quadrotor's route from its flown path.
 
     ``crashed`` if the path enters an obstacle (the segments between samples are
-    checked every 5 cm); else the report's route (``scenario_metrics``): ``gap``
+    checked every 5 cm); else the scenario's route (``drunken.route_metrics``): ``gap``
     if it first crosses the wall's line x = 10 m between the wall and the
     building, ``around`` if elsewhere, and ``stalled`` if it never crosses.
 
@@ -89,8 +76,7 @@ def classify_route(
         dy = np.maximum(np.maximum(y0 - dense[:, 1], dense[:, 1] - y1), 0.0)
         clearance = min(clearance, float(np.min(np.hypot(dx, dy))))
     crashed = clearance <= 0.0
-    report = scenario_metrics("drunken", _recorded(p[:, None, :], period_s))
-    route = str(report.get("route", "none"))
+    route = str(route_metrics(p)["route"])
     crossing = np.nonzero((p[:-1, 0] < 10.0) & (p[1:, 0] >= 10.0))[0]
     side = None
     if crossing.size:
@@ -109,11 +95,12 @@ def classify_surround(
 ) -> dict[str, Any]:
     """Whether the cats held the mouse, from their paths.
 
-    ``mouse_inside_fraction`` and ``mean_cat_mouse_distance_m`` are the mission
-    report's (``scenario_metrics``: inside = no angular gap of pi or more between
-    the cats seen from the mouse). ``escaped``: the mean cat-to-mouse distance
-    exceeded ESCAPE_DISTANCE_M at some time; ``surrounded``: not escaped and
-    inside most of the time (fraction >= 0.5); else ``chased``.
+    ``mouse_inside_fraction`` and ``mean_cat_mouse_distance_m`` are the
+    scenario's (``cat_mouse.surround_metrics``: inside = no angular gap of pi or
+    more between the cats seen from the mouse). ``escaped``: the mean
+    cat-to-mouse distance exceeded ESCAPE_DISTANCE_M at some time;
+    ``surrounded``: not escaped and inside most of the time (fraction >= 0.5);
+    else ``chased``.
 
     Args:
         cats_m: (T, M, 2) cat positions [m]; mouse_m: (T, 2) mouse positions [m].
@@ -121,8 +108,7 @@ def classify_surround(
     """
     cats = np.asarray(cats_m, dtype=np.float64)
     mouse = np.asarray(mouse_m, dtype=np.float64).reshape(-1, 1, 2)
-    run = _recorded(np.concatenate([cats, mouse], axis=1), period_s)
-    report = scenario_metrics("cat_mouse", run)
+    report = surround_metrics(cats, mouse[:, 0, :])
     distance = np.mean(np.hypot(*np.moveaxis(cats - mouse, -1, 0)), axis=1)
     over = np.nonzero(distance > ESCAPE_DISTANCE_M)[0]
     escaped = bool(over.size)

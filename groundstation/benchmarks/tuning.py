@@ -8,7 +8,7 @@ Runs the planner at its replan rate against a simulated vehicle that is either
   state measurements, a stand-in for a quadrotor under a velocity PID,
 
 and scores the run with the ring metrics of ``groundstation.metrics`` over the last
-window. ``python -m groundstation.planner.tuning --help`` sweeps temperature, rollout
+window. ``python -m groundstation.benchmarks.tuning --help`` sweeps temperature, rollout
 step, gamma and take-off layout over several seeds and writes a table and JSON.
 No simulator import: this is the planner's own test bed.
 """
@@ -31,7 +31,7 @@ import numpy.typing as npt
 from groundstation.metrics import ring_metrics
 from groundstation.planner.costs import HoldingPatternParams
 from groundstation.planner.mppi import PathIntegralPlanner, PlannerConfig
-from groundstation.planner.scenarios import (
+from groundstation.scenarios.holding import (
     grid_layout_m,
     holding_pattern_config,
     holding_pattern_params,
@@ -227,7 +227,7 @@ def eval_fraction(text: str) -> float:
 def main(argv: Sequence[str] | None = None) -> int:
     """Sweep the holding pattern in closed loop; print a table, maybe write JSON."""
     parser = argparse.ArgumentParser(
-        prog="python -m groundstation.planner.tuning",
+        prog="python -m groundstation.benchmarks.tuning",
         description=__doc__.split("\n")[0],
     )
     parser.add_argument("--vehicles", type=int, default=10)

@@ -23,7 +23,6 @@ from groundstation import metrics
 from groundstation.mission.control import MissionControl, PlannerFactory
 from groundstation.mission.control import default_planner_factory as _default
 from groundstation.mission.registry import VehicleRegistry
-from groundstation.mission.scenarios import get_scenario
 from groundstation.protocol import (
     Command,
     CommandReply,
@@ -38,6 +37,7 @@ from groundstation.protocol import (
     World,
 )
 from groundstation.protocol.inbox import Received
+from groundstation.scenarios import get_scenario
 from vehicle_agent.agent import VehicleAgent
 from vehicle_agent.backends.sim import SimWorld
 from vehicle_agent.control import PidGains
@@ -89,6 +89,8 @@ class _Link:
 
     def publish_event(self, event: Event) -> None:
         self.bus.event_log.append(event)
+        for listener in self.bus.listeners:
+            listener(event)
 
 
 class _Bus:
@@ -102,6 +104,7 @@ class _Bus:
         self.links: dict[str, _Link] = {}
         self.states: dict[str, Received[VehicleState]] = {}
         self.event_log: list[Event] = []
+        self.listeners: list[Callable[[Event], None]] = []
         self.geofence: Geofence | None = None
         """The fence of the latest World mission control put."""
 
@@ -124,6 +127,9 @@ class _Bus:
 
     def events(self) -> list[Event]:
         return list(self.event_log)
+
+    def add_event_listener(self, listener: Callable[[Event], None]) -> None:
+        self.listeners.append(listener)
 
 
 class _ImmediateExecutor(concurrent.futures.Executor):

@@ -18,7 +18,7 @@ from groundstation.benchmarks.scenario_verdicts import (
 from groundstation.benchmarks.scenarios_bench import budget_from, main, parser
 from groundstation.cli import _parser as cli_parser
 from groundstation.planner.costs import DrunkenQuadrotorParams
-from groundstation.planner.scenarios import (
+from groundstation.scenarios.holding import (
     holding_pattern_config,
     holding_pattern_params,
     takeoff_layout_m,

@@ -11,8 +11,9 @@ import math
 import numpy as np
 import pytest
 
-from groundstation.planner import bench, kernels
-from groundstation.planner.scenarios import (
+from groundstation.benchmarks import bench
+from groundstation.planner import kernels
+from groundstation.scenarios.holding import (
     holding_pattern_config,
     holding_pattern_params,
 )

@@ -5,12 +5,18 @@ import dataclasses
 import numpy as np
 import pytest
 
-from groundstation.planner.scenarios import (
+from groundstation.benchmarks.tuning import (
+    IDEAL,
+    LAGGED,
+    is_ring,
+    run_closed_loop,
+    score,
+)
+from groundstation.scenarios.holding import (
     holding_pattern_config,
     holding_pattern_params,
     takeoff_layout_m,
 )
-from groundstation.planner.tuning import IDEAL, LAGGED, is_ring, run_closed_loop, score
 
 
 def test_state_cost_falls_over_a_closed_loop_run():

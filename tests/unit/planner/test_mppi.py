@@ -15,7 +15,7 @@ from groundstation.planner.mppi import (
     PlannerConfig,
     aligned_zeros,
 )
-from groundstation.planner.scenarios import takeoff_layout_m
+from groundstation.scenarios.holding import takeoff_layout_m
 
 SMALL = PlannerConfig(num_samples=2000, temperature=0.1)
 

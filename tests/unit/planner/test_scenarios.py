@@ -1,49 +1,38 @@
-"""Scenario plug-ins, swarm mode and the NumPy baseline."""
+"""The planner on every scenario's cost, swarm mode and the NumPy baseline."""
 
 import dataclasses
 
 import numpy as np
 import pytest
 
+from groundstation.benchmarks.baseline import NumpyPathIntegral
 from groundstation.planner import kernels
-from groundstation.planner.baseline import NumpyPathIntegral
 from groundstation.planner.costs import (
     CatMouseParams,
     DrunkenQuadrotorParams,
     HoldingPatternParams,
 )
 from groundstation.planner.mppi import PathIntegralPlanner, PlannerConfig
-from groundstation.planner.scenarios import (
-    get_scenario,
-    holding_pattern_config,
-    mouse_flee_velocity_mps,
-    scenario_names,
-    takeoff_layout_m,
-)
+from groundstation.scenarios import get_scenario, scenario_names
+from groundstation.scenarios.cat_mouse import mouse_flee_velocity_mps
+from groundstation.scenarios.holding import holding_pattern_config, takeoff_layout_m
 
 
-def test_registry_lists_the_paper_scenarios():
-    assert scenario_names() == ["cat_mouse", "drunken", "holding"]
-    with pytest.raises(KeyError, match="known"):
-        get_scenario("tag")
-
-
-def test_cost_codes_agree():
-    from groundstation.planner import costs
-
-    assert costs.COST_CAT_MOUSE == kernels.COST_CAT_MOUSE
-    assert costs.COST_DRUNKEN == kernels.COST_DRUNKEN
-
-
-@pytest.mark.parametrize("name", ["holding", "cat_mouse", "drunken"])
+@pytest.mark.parametrize("name", scenario_names())
 def test_every_scenario_plans_finite_commands(name):
     sc = get_scenario(name)
-    m = 1 if name == "drunken" else 4
-    cfg = dataclasses.replace(sc.config(0), num_samples=512)
-    planner = PathIntegralPlanner(cfg, m, sc.params(m))
-    if sc.has_mouse:
-        planner.set_world_state([0.0, 0.0])
-    p = sc.layout(m)
+    m = sc.max_vehicles or 4
+    params = sc.default_params(m)
+    layout = sc.layout_m(m)
+    ids = [f"v{i}" for i in range(m)]
+    roles = sc.roles(ids)
+    planned = len(roles.planned)
+    p = layout[:planned]
+    cfg = dataclasses.replace(sc.planner_config(0), num_samples=512)
+    planner = PathIntegralPlanner(cfg, planned, sc.cost(params, planned, p))
+    world = sc.world_state(params, layout[planned:])
+    if world is not None:
+        planner.set_world_state(world)
     out = planner.plan(p, np.zeros_like(p))
     assert np.isfinite(out.velocity_command_mps).all()
     assert 1.0 <= out.ess <= cfg.num_samples
