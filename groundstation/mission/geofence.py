@@ -2,7 +2,7 @@
 
 Agents fly inside the stricter of this fence and their own local limit (by default
 100 m around the origin, 0.3 to 35 m high). The fence of a mission leaves room
-around what the scenario flies by design (``MissionScenario.extent_m``) and
+around what the scenario flies by design (``Scenario.world(...).extent_m``) and
 where its vehicles stood when it started (real vehicles start where they were put):
 
 - radius: ``FENCE_SCALE`` times the extent plus ``FENCE_MARGIN_M``. The holding
@@ -19,8 +19,10 @@ Within one mission the fence never shrinks: a parameter change that makes the
 scenario smaller would otherwise put flying vehicles outside it at once.
 """
 
-from groundstation.mission.scenarios import MissionScenario
+from typing import Any
+
 from groundstation.protocol import Geofence
+from groundstation.scenarios import Scenario
 
 FENCE_SCALE = 1.5
 """Radius of the fence per metre of the scenario's extent."""
@@ -35,8 +37,8 @@ MAX_RADIUS_M = 1.0e5
 
 
 def mission_geofence(
-    scenario: MissionScenario,
-    params: object,
+    scenario: Scenario[Any],
+    params: Any,
     heights_m: list[float],
     start_extent_m: float = 0.0,
 ) -> Geofence:
@@ -48,7 +50,8 @@ def mission_geofence(
     """
     if not heights_m:
         raise ValueError("a mission's geofence needs at least one vehicle height")
-    extent_m = max(scenario.extent_m(params, len(heights_m)), start_extent_m)
+    design_m = scenario.world(params, len(heights_m)).extent_m
+    extent_m = max(design_m, start_extent_m)
     return Geofence(
         radius_m=min(FENCE_SCALE * extent_m + FENCE_MARGIN_M, MAX_RADIUS_M),
         floor_m=FLOOR_M,

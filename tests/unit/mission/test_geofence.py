@@ -3,8 +3,8 @@
 import pytest
 
 from groundstation.mission.geofence import MAX_RADIUS_M, mission_geofence, widened
-from groundstation.mission.scenarios import get_scenario
 from groundstation.protocol import Geofence, World
+from groundstation.scenarios import get_scenario
 
 
 def fence(name: str, vehicles: int, **params: float) -> Geofence:
@@ -22,6 +22,8 @@ def test_the_fence_leaves_room_around_each_scenario() -> None:
     assert fence("cat_mouse", 4).radius_m == pytest.approx(55.0)  # arena d = 30
     assert fence("drunken", 1).radius_m == pytest.approx(40.0)  # target 20 m east
     assert fence("drunken", 1).ceiling_m == pytest.approx(15.0)
+    # formation: goal 40 m east plus the line's half-width (6 slots 4 m apart)
+    assert fence("formation", 6).radius_m == pytest.approx(1.5 * 50.0 + 10.0)
 
 
 def test_the_fence_follows_the_parameters_and_the_start_positions() -> None:
@@ -30,8 +32,8 @@ def test_the_fence_follows_the_parameters_and_the_start_positions() -> None:
     params = scenario.default_params(3)
     far = mission_geofence(scenario, params, [5.0], start_extent_m=30.0)
     assert far.radius_m == pytest.approx(55.0)
-    huge = scenario.parse_parameters({"radius_m": 1e9}, 3)
-    assert mission_geofence(scenario, huge, [5.0]).radius_m == MAX_RADIUS_M
+    huge = mission_geofence(scenario, params, [5.0], start_extent_m=1e9)
+    assert huge.radius_m == MAX_RADIUS_M
     with pytest.raises(ValueError, match="at least one"):
         mission_geofence(scenario, params, [])
 
