@@ -267,7 +267,7 @@ def _run_serve(args: argparse.Namespace) -> int:
 def _run_demo(args: argparse.Namespace) -> int:
     from groundstation.demo import DemoOptions, run_demo
     from groundstation.demo_sitl import DEFAULT_ORIGIN
-    from groundstation.mission.scenarios import get_scenario
+    from groundstation.scenarios import get_scenario
 
     if args.vehicles < 1:
         print("--vehicles must be at least 1", file=sys.stderr)

@@ -262,9 +262,7 @@ class MissionState(_Message, frozen=True, kw_only=True, tag="mission_state"):
     mission_id: Name
     scenario: Name
     phase: MissionPhase
-    parameters: Annotated[
-        dict[Name, bool | Real | Name], msgspec.Meta(max_length=64)
-    ]
+    parameters: Annotated[dict[Name, bool | Real | Name], msgspec.Meta(max_length=64)]
     """The scenario's parameters: numbers, and choices such as a formation."""
     vehicles: Annotated[list[VehicleId], msgspec.Meta(max_length=1024)]
     reason: Text = ""

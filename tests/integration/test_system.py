@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 import zenoh
 
-from groundstation.planner.scenarios import takeoff_layout_m
 from groundstation.protocol import (
     Event,
     EventKind,
@@ -24,6 +23,7 @@ from groundstation.protocol import (
     VehicleState,
     decode,
 )
+from groundstation.scenarios.holding import takeoff_layout_m
 from tests.conftest import free_port, wait_for
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(300)]

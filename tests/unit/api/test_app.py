@@ -47,7 +47,9 @@ def test_health_vehicles_scenarios(client):
     holding = next(s for s in scenarios if s["name"] == "holding")
     radius = holding["parameters"]["properties"]["radius_m"]
     assert radius["type"] == "number"
-    assert radius["exclusiveMinimum"] == 0 or radius.get("minimum", -1) >= 0
+    assert "minimum" in radius or "exclusiveMinimum" in radius
+    assert "maximum" in radius
+    assert radius["description"]
     assert {s["name"] for s in scenarios} >= {
         "holding",
         "cat_mouse",

@@ -106,7 +106,7 @@ def test_preflight_waits_for_a_conflict_and_names_it_when_it_gives_up(
         330,  # past MissionTimeouts.preflight_s (20 s)
         each=lambda: claim(bus, "uav-01", ["a", "b"], clock.now_s()),
     )
-    assert mission.phase in (MissionPhase.LANDING, MissionPhase.IDLE)
+    assert mission.phase in (MissionPhase.LANDING, MissionPhase.ABORTED)
     assert "claimed by several agent processes" in mission.reason
 
 

@@ -117,6 +117,7 @@ def test_a_new_vehicle_set_is_planned_by_a_planner_built_off_the_tick():
         assert report.vehicles == 3
         u_before = control._slot.active.planner.importance_control
         bus.alive.remove("uav-03")
+        before = len(bus.published)
         started = time.perf_counter()
         report = control.tick(clock.now_s())
         assert time.perf_counter() - started < 1.0, "the tick did not wait"
@@ -125,7 +126,7 @@ def test_a_new_vehicle_set_is_planned_by_a_planner_built_off_the_tick():
         assert report.vehicles == 3
         setpoints = {
             m.vehicle_id
-            for m in bus.keys_published("swarm/v1/vehicle/")[-10:]
+            for _, m in bus.published[before:]
             if isinstance(m, Setpoint)
         }
         assert "uav-03" not in setpoints
