@@ -127,12 +127,23 @@ class GroundstationBus:
                 listener(key, state)
 
     def _on_event(self, sample: Any) -> None:
+        key = str(sample.key_expr)
         try:
             event = decode(sample.payload.to_bytes(), Event)
         except DecodeError as exc:
             with self._lock:
                 self.events_rejected += 1
-            _log.warning("rejected event on %s: %s", sample.key_expr, exc)
+            _log.warning("rejected event on %s: %s", key, exc)
+            return
+        if self.keys.vehicle_id_of(key) != event.vehicle_id:
+            # an agent may speak only for its own vehicle
+            with self._lock:
+                self.events_rejected += 1
+            _log.warning(
+                "rejected event of %s on %s: not its vehicle's key",
+                event.vehicle_id,
+                key,
+            )
             return
         with self._lock:
             self._events.append(event)

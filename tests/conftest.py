@@ -24,6 +24,15 @@ import groundstation.planner  # noqa: F401
 REPO = Path(__file__).resolve().parents[1]
 
 
+@pytest.fixture(autouse=True)
+def _recordings_in_tmp(
+    tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Missions flown by tests (and their child processes) are recorded under the
+    test's temporary directory, never in the user's state directory."""
+    monkeypatch.setenv("GS_RECORDINGS_DIR", str(tmp_path_factory.mktemp("missions")))
+
+
 def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))

@@ -23,7 +23,12 @@ import numpy as np
 from groundstation.mission.archive import MissionArchive, MissionTrack
 from groundstation.mission.budget import SampleBudget
 from groundstation.mission.commands import CommandDispatcher, Outcome
-from groundstation.mission.journal import Journal
+from groundstation.mission.journal import (
+    Journal,
+    command_data,
+    event_data,
+    phase_data,
+)
 from groundstation.mission.lifecycle import (
     Lifecycle,
     Mission,
@@ -42,8 +47,8 @@ from groundstation.mission.planning import (
     planner_factory_for,
 )
 from groundstation.mission.recorder import MissionRecorder
-from groundstation.mission.registry import VehicleRegistry
-from groundstation.mission.report import LoopCounters, build_report
+from groundstation.mission.registry import VehicleRegistry, conflict_refusal
+from groundstation.mission.report import LoopCounters, mission_summary
 from groundstation.mission.tick import Observed, PlanTick, TickOutput, TickReport
 from groundstation.planner.mppi import PathIntegralPlanner
 from groundstation.protocol import (
@@ -180,6 +185,7 @@ class MissionControl:
         """The planner loop's tick and deadline-miss counts (set by the service),
         so each mission's summary counts its own."""
         self._loop_at_start: LoopCounters | None = None
+        self._clamped_at_start = 0
         self.summaries: dict[str, dict[str, Any]] = {}
         """Summary of every mission this process flew, by mission id."""
         bus.add_event_listener(self._on_event)
@@ -248,6 +254,7 @@ class MissionControl:
             self._tick_planner.reset()
             self._open_track(mission)
             self._loop_at_start = self.loop_counters() if self.loop_counters else None
+            self._clamped_at_start = self.commands_clamped
             self.recorder.begin(
                 mission.mission_id, [*mission.planned, *mission.scripted]
             )
@@ -267,19 +274,9 @@ class MissionControl:
 
     def _refuse_conflicts(self, vehicles: list[str]) -> None:
         """Raise MissionError naming every vehicle claimed by several agents."""
-        conflicts = self._bus.registry.conflicts()
-        claimed = [conflicts[v] for v in vehicles if v in conflicts]
-        if claimed:
-            raise MissionError(
-                "duplicate vehicle id: "
-                + "; ".join(
-                    f"{c.vehicle_id} is claimed by {len(c.instance_ids)} agent "
-                    f"processes (instances {', '.join(c.instance_ids)})"
-                    for c in claimed
-                )
-                + ". Stop the extra agent process; the vehicle can fly once only "
-                "one instance has reported for a few seconds"
-            )
+        refusal = conflict_refusal(self._bus.registry.conflicts(), vehicles)
+        if refusal:
+            raise MissionError(refusal)
 
     def stop(self, now_s: float, reason: str = "") -> Mission:
         """Land every vehicle of the current mission.
@@ -558,89 +555,34 @@ class MissionControl:
             self._pool.submit(track.close, summary)
 
     def _summary(self, mission: Mission) -> dict[str, Any]:
-        run = self.recorder.snapshot()
         counters = self.loop_counters() if self.loop_counters else None
-        loop = (
-            counters.since(self._loop_at_start)
-            if counters is not None and self._loop_at_start is not None
-            else None
-        )
-        states = {v: e.message for v, e in self._bus.latest_states().items()}
-        events = [e for e in self._bus.events() if e.vehicle_id in mission.vehicles]
-        positions = run.positions_m
-        return build_report(
-            run,
-            loop,
-            states,
-            [e for e in events if e.stamp_s >= mission.started_wall_s],
-            extra={
-                "scenario": mission.scenario.name,
-                "parameters": mission.scenario.parameter_values(mission.params),
-                "phase": mission.phase.value,
-                "reason": mission.reason,
-                "started_s": mission.started_wall_s,
-                "ended_s": time.time(),
-                "seed": mission.seed,
-                "num_vehicles": len(mission.vehicles),
-                "phases": [
-                    {
-                        "phase": c.phase.value,
-                        "reason": c.reason,
-                        "stamp_s": c.stamp_s,
-                    }
-                    for c in mission.history
-                ],
-                "complete": True,
-            },
-            scenario_metrics=(
-                mission.scenario.metrics(mission.params, run.vehicles, positions)
-                if positions.shape[0]
-                else {}
+        return mission_summary(
+            mission,
+            self.recorder.snapshot(),
+            (
+                counters.since(self._loop_at_start)
+                if counters is not None and self._loop_at_start is not None
+                else None
             ),
+            {v: e.message for v, e in self._bus.latest_states().items()},
+            self._bus.events(),
+            commands_clamped=self.commands_clamped - self._clamped_at_start,
         )
 
     # -- listeners ------------------------------------------------------------
 
     def _note_phase(self, change: PhaseChange) -> None:
-        self.journal.append(
-            "phase",
-            {
-                "mission_id": change.mission_id,
-                "phase": change.phase.value,
-                "previous": change.previous.value,
-                "reason": change.reason,
-            },
-        )
+        self.journal.append("phase", phase_data(change))
         track = self._track
         if track is not None:
             track.phase(change)
 
     def _on_event(self, event: Event) -> None:
         """An agent's event (Zenoh's thread): journal and recording."""
-        self.journal.append(
-            "vehicle_event",
-            {
-                "vehicle_id": event.vehicle_id,
-                "kind": event.kind.value,
-                "failsafe": event.failsafe.value if event.failsafe else None,
-                "mode": event.mode.value if event.mode else None,
-                "detail": event.detail,
-            },
-        )
+        self.journal.append("vehicle_event", event_data(event))
         track = self._track
         if track is not None:
             track.message(self._keys.event(event.vehicle_id), event)
 
     def _on_command_outcome(self, outcome: Outcome) -> None:
-        reply = outcome.reply
-        self.journal.append(
-            "command",
-            {
-                "vehicle_id": outcome.command.vehicle_id,
-                "kind": outcome.command.kind.value,
-                "accepted": bool(reply is not None and reply.accepted),
-                "reason": reply.reason if reply is not None else outcome.error,
-                "mode": reply.mode.value if reply is not None and reply.mode else None,
-                "attempts": outcome.attempts,
-            },
-        )
+        self.journal.append("command", command_data(outcome))

@@ -13,6 +13,10 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from groundstation.mission.commands import Outcome
+from groundstation.mission.lifecycle import PhaseChange
+from groundstation.protocol import Event
+
 MAX_ENTRIES = 10_000
 
 EntryKind = Literal["vehicle_event", "phase", "command", "action"]
@@ -59,3 +63,34 @@ class Journal:
     def entries(self, kind: EntryKind | None = None) -> list[Entry]:
         with self._lock:
             return [e for e in self._entries if kind is None or e.kind == kind]
+
+
+def phase_data(change: PhaseChange) -> dict[str, Any]:
+    return {
+        "mission_id": change.mission_id,
+        "phase": change.phase.value,
+        "previous": change.previous.value,
+        "reason": change.reason,
+    }
+
+
+def event_data(event: Event) -> dict[str, Any]:
+    return {
+        "vehicle_id": event.vehicle_id,
+        "kind": event.kind.value,
+        "failsafe": event.failsafe.value if event.failsafe else None,
+        "mode": event.mode.value if event.mode else None,
+        "detail": event.detail,
+    }
+
+
+def command_data(outcome: Outcome) -> dict[str, Any]:
+    reply = outcome.reply
+    return {
+        "vehicle_id": outcome.command.vehicle_id,
+        "kind": outcome.command.kind.value,
+        "accepted": bool(reply is not None and reply.accepted),
+        "reason": reply.reason if reply is not None else outcome.error,
+        "mode": reply.mode.value if reply is not None and reply.mode else None,
+        "attempts": outcome.attempts,
+    }

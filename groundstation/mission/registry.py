@@ -206,3 +206,22 @@ class VehicleRegistry:
     def last_command(self, vehicle_id: str) -> CommandResult | None:
         with self._lock:
             return self._commands.get(vehicle_id)
+
+
+def conflict_refusal(
+    conflicts: dict[str, IdentityConflict], vehicles: list[str]
+) -> str | None:
+    """Why a mission cannot fly ``vehicles`` (ids claimed by several agents)."""
+    claimed = [conflicts[v] for v in vehicles if v in conflicts]
+    if not claimed:
+        return None
+    return (
+        "duplicate vehicle id: "
+        + "; ".join(
+            f"{c.vehicle_id} is claimed by {len(c.instance_ids)} agent "
+            f"processes (instances {', '.join(c.instance_ids)})"
+            for c in claimed
+        )
+        + ". Stop the extra agent process; the vehicle can fly once only "
+        "one instance has reported for a few seconds"
+    )

@@ -2,12 +2,14 @@
 recording (``GET /api/v1/missions``) and written by ``groundstation demo --report``.
 """
 
+import time
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from groundstation import metrics
+from groundstation.mission.lifecycle import Mission
 from groundstation.mission.recorder import RecordedRun
 from groundstation.protocol import Event, EventKind, VehicleState
 
@@ -108,3 +110,47 @@ def build_report(
         in (EventKind.FAILSAFE_ENTERED, EventKind.FAILSAFE_LEFT, EventKind.CRASHED)
     ]
     return report
+
+
+def mission_summary(
+    mission: Mission,
+    run: RecordedRun,
+    loop: LoopCounters | None,
+    last_states: dict[str, VehicleState],
+    events: list[Event],
+    commands_clamped: int = 0,
+) -> dict[str, Any]:
+    """The summary kept with a mission's recording: its report, its scenario's
+    metrics, its phases, the agents' events of its vehicles while it flew."""
+    positions = run.positions_m
+    return build_report(
+        run,
+        loop,
+        last_states,
+        [
+            e
+            for e in events
+            if e.vehicle_id in mission.vehicles and e.stamp_s >= mission.started_wall_s
+        ],
+        extra={
+            "scenario": mission.scenario.name,
+            "parameters": mission.scenario.parameter_values(mission.params),
+            "phase": mission.phase.value,
+            "reason": mission.reason,
+            "started_s": mission.started_wall_s,
+            "ended_s": time.time(),
+            "seed": mission.seed,
+            "num_vehicles": len(mission.vehicles),
+            "commands_clamped": commands_clamped,
+            "phases": [
+                {"phase": c.phase.value, "reason": c.reason, "stamp_s": c.stamp_s}
+                for c in mission.history
+            ],
+            "complete": True,
+        },
+        scenario_metrics=(
+            mission.scenario.metrics(mission.params, run.vehicles, positions)
+            if positions.shape[0]
+            else {}
+        ),
+    )

@@ -64,6 +64,11 @@ class Health(BaseModel):
 class VehicleOut(BaseModel):
     vehicle_id: str
     alive: bool
+    lost_age_s: float | None = Field(
+        default=None,
+        description="Seconds since its agent's liveliness token went away "
+        "(None while alive, or never seen leaving).",
+    )
     state_age_s: float | None
     mode: FlightMode | None
     failsafe: Failsafe | None
@@ -198,3 +203,7 @@ class PlannerStatsOut(BaseModel):
     jitter_ms_p99: float
     replan_ms_p50: float
     replan_ms_p99: float
+    commands_clamped: int = Field(
+        default=0,
+        description="Setpoints whose speed was cut to the agents' limit.",
+    )

@@ -94,9 +94,23 @@ def test_states_registry_events_and_bad_payloads(bus, router_locator):
             ),
         )
         agent.put(keys.event("uav-01"), b"[]")
-        wait_for(
-            lambda: len(bus.events()) == 1 and bus.events_rejected == 1, 5, "the event"
+        # an agent speaking for another vehicle on its own key is refused
+        agent.put(
+            keys.event("uav-01"),
+            encode(
+                Event(
+                    seq=2,
+                    stamp_s=time.time(),
+                    vehicle_id="uav-02",
+                    kind=EventKind.MODE_CHANGED,
+                    mode=FlightMode.HOLD,
+                )
+            ),
         )
+        wait_for(
+            lambda: len(bus.events()) == 1 and bus.events_rejected == 2, 5, "the event"
+        )
+        assert bus.events()[0].vehicle_id == "uav-01"
 
         token.undeclare()
         wait_for(lambda: bus.alive_vehicles() == [], 5, "the token to go")

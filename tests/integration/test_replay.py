@@ -115,3 +115,38 @@ def test_replay_of_a_missing_file_is_an_error(tmp_path):
     status = run_replay(tmp_path / "none.mcap", ZenohEndpoints(), out=out)
     assert status == 2
     assert "none.mcap" in out.getvalue()
+
+
+def test_the_replay_command_puts_the_recording_on_zenoh(
+    router_locator, recorded, processes
+):
+    watcher = session(router_locator)
+    seqs: list[int] = []
+    subscriber = watcher.declare_subscriber(
+        "replay/v1/vehicle/*/state",
+        lambda s: seqs.append(decode(s.payload.to_bytes(), VehicleState).seq),
+    )
+    try:
+        replay = processes.start(
+            "replay",
+            "-m",
+            "groundstation",
+            "replay",
+            str(recorded),
+            "--speed",
+            "4",
+            "--namespace",
+            "replay",
+            "--mode",
+            "peer",
+            "--connect",
+            router_locator,
+        )
+        assert replay.wait(timeout=60) == 0, processes.log("replay")
+        deadline = time.monotonic() + 5
+        while len(seqs) < STATES and time.monotonic() < deadline:
+            time.sleep(0.05)
+    finally:
+        subscriber.undeclare()
+        watcher.close()
+    assert seqs == list(range(STATES))

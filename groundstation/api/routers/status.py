@@ -55,4 +55,5 @@ def planner_stats(service: Service) -> PlannerStatsOut:
         jitter_ms_p99=s.jitter_ms_p99,
         replan_ms_p50=s.replan_ms_p50,
         replan_ms_p99=s.replan_ms_p99,
+        commands_clamped=service.control.commands_clamped,
     )

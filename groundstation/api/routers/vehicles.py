@@ -23,13 +23,14 @@ router = APIRouter(prefix="/api/v1")
 @router.get("/vehicles", response_model=list[VehicleOut])
 def vehicles(service: Service) -> list[VehicleOut]:
     alive = set(service.bus.alive_vehicles())
+    lost = service.bus.lost_vehicles()
     states = service.bus.latest_states()
     now = time.monotonic()
     registry = service.bus.registry
     registry_now = registry.now_s()
     conflicts = registry.conflicts(registry_now)
     out = []
-    for vehicle_id in sorted(alive | set(states)):
+    for vehicle_id in sorted(alive | set(states) | set(lost)):
         entry = states.get(vehicle_id)
         s = entry.message if entry else None
         conflict = conflicts.get(vehicle_id)
@@ -37,6 +38,11 @@ def vehicles(service: Service) -> list[VehicleOut]:
             VehicleOut(
                 vehicle_id=vehicle_id,
                 alive=vehicle_id in alive,
+                lost_age_s=(
+                    max(0.0, now - lost[vehicle_id])
+                    if vehicle_id in lost and vehicle_id not in alive
+                    else None
+                ),
                 state_age_s=now - entry.received_monotonic_s if entry else None,
                 mode=s.mode if s else None,
                 failsafe=s.failsafe if s else None,

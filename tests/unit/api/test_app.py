@@ -165,12 +165,16 @@ def test_the_service_can_be_overridden_as_a_dependency(client):
         replan_ms_p50=5.0,
         replan_ms_p99=7.0,
     )
-    stub = SimpleNamespace(loop=SimpleNamespace(stats=lambda: stats))
+    stub = SimpleNamespace(
+        loop=SimpleNamespace(stats=lambda: stats),
+        control=SimpleNamespace(commands_clamped=4),
+    )
     client.app.dependency_overrides[get_service] = lambda: stub
     try:
         body = client.get("/api/v1/planner/stats").json()
         assert body["deadline_miss_ratio"] == 0.1
         assert body["replan_ms_p99"] == 7.0
+        assert body["commands_clamped"] == 4
     finally:
         client.app.dependency_overrides.clear()
 

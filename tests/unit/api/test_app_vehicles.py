@@ -66,3 +66,13 @@ def test_a_refused_command_shows_its_reason(client) -> None:  # noqa: F811
     assert last["reason"] == "refused"
     assert last["mode"] == "landed"
     assert vehicles["uav-02"]["last_command"] is None
+
+
+def test_a_vehicle_whose_agent_left_is_listed_with_its_age(client) -> None:  # noqa: F811
+    bus = client.service.bus
+    bus.alive.remove("uav-02")
+    bus.lost["uav-02"] = time.monotonic() - 3.0
+    vehicles = {v["vehicle_id"]: v for v in client.get("/api/v1/vehicles").json()}
+    assert vehicles["uav-02"]["alive"] is False
+    assert 2.5 < vehicles["uav-02"]["lost_age_s"] < 60.0
+    assert vehicles["uav-01"]["lost_age_s"] is None

@@ -32,10 +32,14 @@ class FakeBus:
         self.registry = VehicleRegistry(clock=clock.now_s)
         self._lock = threading.Lock()
         self.event_log: list[Event] = []
+        self.lost: dict[str, float] = {}
         self.event_listeners: list = []
 
     def alive_vehicles(self) -> list[str]:
         return sorted(self.alive)
+
+    def lost_vehicles(self) -> dict[str, float]:
+        return dict(self.lost)
 
     def latest_states(self) -> dict[str, Received[VehicleState]]:
         now = self._clock.now_s()

@@ -125,9 +125,7 @@ def test_a_new_vehicle_set_is_planned_by_a_planner_built_off_the_tick():
         assert report is not None
         assert report.vehicles == 3
         setpoints = {
-            m.vehicle_id
-            for _, m in bus.published[before:]
-            if isinstance(m, Setpoint)
+            m.vehicle_id for _, m in bus.published[before:] if isinstance(m, Setpoint)
         }
         assert "uav-03" not in setpoints
         gate.set()
