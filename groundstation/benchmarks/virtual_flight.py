@@ -10,7 +10,6 @@ controller settings are compared on the real vehicles, and what ``groundstation
 bench flight`` reports.
 """
 
-import concurrent.futures
 import math
 import time
 from collections.abc import Callable
@@ -22,6 +21,7 @@ import numpy as np
 from groundstation import metrics
 from groundstation.mission.control import MissionControl, PlannerFactory
 from groundstation.mission.control import default_planner_factory as _default
+from groundstation.mission.planning import InlineExecutor
 from groundstation.mission.registry import VehicleRegistry
 from groundstation.protocol import (
     Command,
@@ -132,20 +132,6 @@ class _Bus:
         self.listeners.append(listener)
 
 
-class _ImmediateExecutor(concurrent.futures.Executor):
-    """Runs mission control's commands at once: there is no wall time to wait."""
-
-    def submit(
-        self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any
-    ) -> "concurrent.futures.Future[Any]":
-        future: concurrent.futures.Future[Any] = concurrent.futures.Future()
-        try:
-            future.set_result(fn(*args, **kwargs))
-        except Exception as exc:
-            future.set_exception(exc)
-        return future
-
-
 @dataclass(frozen=True)
 class FlightResult:
     num_vehicles: int
@@ -218,7 +204,8 @@ def fly(
         bus,
         1.0 / PLANNER_RATE_HZ,
         planner_factory=planner_factory,
-        command_executor=_ImmediateExecutor(),
+        command_executor=InlineExecutor(),
+        planner_executor=InlineExecutor(),
     )
     dt_s = 1.0 / AGENT_RATE_HZ
     next_plan_s = 0.0

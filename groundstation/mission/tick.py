@@ -133,8 +133,11 @@ class PlanTick:
             self._last[v] = flying[v]
         # The planner's rows: its members, a departed one at its last state until
         # the planner without it swaps in; a newcomer waits for its own planner.
+        wanted = set(active.members) | set(members)
+        self._last = {v: o for v, o in self._last.items() if v in wanted}
+        if any(v not in self._last for v in active.members):
+            return None  # a row nobody has seen yet: wait for the next planner
         rows = [current.get(v) or _compensated(self._last[v]) for v in active.members]
-        self._last = {v: self._last[v] for v in active.members if v in self._last}
         positions = np.array([r[0] for r in rows])
         velocities = np.array([r[1] for r in rows])
         planner = active.planner

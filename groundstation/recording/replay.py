@@ -30,7 +30,7 @@ import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import IO, Any
+from typing import IO
 
 import msgspec
 
@@ -46,8 +46,6 @@ _log = logging.getLogger(__name__)
 PROGRESS_INTERVAL_S = 1.0
 LIVENESS_WINDOW_S = 1.0
 """How long ``run_replay`` looks for live agents and planners before it starts [s]."""
-LIVENESS_TIMEOUT_S = 1.0
-"""Timeout of one liveliness query [s]."""
 CONNECT_TIMEOUT_S = 10.0
 """How long ``run_replay`` waits to reach its ``connect`` endpoints [s]."""
 
@@ -165,26 +163,22 @@ def run_replay(
     except (OSError, ValueError) as exc:
         print(f"replay: {exc}", file=out)
         return 2
-    # zenoh is loaded only here, and its config built as every program builds it
-    import zenoh
-
-    from groundstation.protocol.zenoh_config import zenoh_config
+    from groundstation.recording.bus import ReplaySession, SessionError
 
     try:
-        session = zenoh.open(zenoh_config(endpoints))
-    except zenoh.ZError as exc:
+        session = ReplaySession(endpoints)
+    except SessionError as exc:
         print(f"replay: cannot open a Zenoh session: {exc}", file=out)
         return 1
-    publishers: dict[str, Any] = {}
     try:
-        if endpoints.connect and not _wait_connected(session, CONNECT_TIMEOUT_S):
+        if endpoints.connect and not session.wait_connected(CONNECT_TIMEOUT_S):
             print(
                 f"replay: not connected to {', '.join(endpoints.connect)} after "
                 f"{CONNECT_TIMEOUT_S:.0f} s",
                 file=out,
             )
             return 1
-        live = _live_tokens(session, keys, LIVENESS_WINDOW_S)
+        live = session.live_tokens(keys, LIVENESS_WINDOW_S)
         if live and not allow_live:
             print(
                 f"replay: refusing to replay into namespace {namespace!r}, "
@@ -195,12 +189,6 @@ def run_replay(
             return 2
         if live:
             print(f"replay: warning: {', '.join(live)} are alive", file=out)
-
-        def put(key: str, payload: bytes) -> None:
-            publisher = publishers.get(key)
-            if publisher is None:
-                publisher = publishers[key] = session.declare_publisher(key)
-            publisher.put(payload)
 
         wire = sum(n for topic, n in info.counts.items() if is_wire_topic(topic))
         duration_s = (
@@ -225,7 +213,7 @@ def run_replay(
 
         try:
             counts = replay(
-                path, put, root=keys.root, speed=speed, on_progress=progress
+                path, session.put, root=keys.root, speed=speed, on_progress=progress
             )
         except KeyboardInterrupt:
             print("replay: interrupted", file=out)
@@ -233,37 +221,4 @@ def run_replay(
         print(f"replay: done, {sum(counts.values())} messages put", file=out)
         return 0
     finally:
-        for publisher in publishers.values():
-            publisher.undeclare()
         session.close()
-
-
-def _wait_connected(session: Any, timeout_s: float) -> bool:
-    """Wait until the session reaches a router or a peer (a query sent before
-    that hears nobody, and the first puts would go nowhere)."""
-    deadline_s = time.monotonic() + timeout_s
-    while True:
-        if list(session.info.routers_zid()) or list(session.info.peers_zid()):
-            return True
-        if time.monotonic() >= deadline_s:
-            return False
-        time.sleep(0.05)
-
-
-def _live_tokens(session: Any, keys: Keys, window_s: float) -> list[str]:
-    """Keys of the liveliness tokens (agents, planner) alive in the namespace.
-
-    Asked again for ``window_s``: a session that has just reached its router
-    hears nobody for a moment, until Zenoh has connected it to the peers too.
-    The window also lets the replay's first puts find their subscribers.
-    """
-    deadline_s = time.monotonic() + window_s
-    while True:
-        found: list[str] = []
-        for key in (keys.all_alive, keys.planner_alive):
-            for reply in session.liveliness().get(key, timeout=LIVENESS_TIMEOUT_S):
-                if reply.ok is not None:
-                    found.append(str(reply.ok.key_expr))
-        if found or time.monotonic() >= deadline_s:
-            return sorted(found)
-        time.sleep(0.1)

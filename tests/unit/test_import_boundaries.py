@@ -16,7 +16,14 @@ ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ("groundstation", "vehicle_agent", "simulator", "web")
 
 ALLOWED = {
-    "zenoh": ["groundstation/bus.py", "vehicle_agent/bus.py", "web/bus.py"],
+    "zenoh": [
+        "groundstation/bus.py",
+        "groundstation/recording/bus.py",
+        "vehicle_agent/bus.py",
+        "web/bus.py",
+        # the one zenoh.Config builder the three programs share
+        "groundstation/protocol/zenoh_config.py",
+    ],
     "numba": ["groundstation/planner/kernels*.py", "simulator/kernels/*.py"],
     "pymavlink": ["vehicle_agent/backends/mavlink*.py", "simulator/sitl/*.py"],
     "fastapi": ["groundstation/api/*.py"],
