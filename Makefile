@@ -27,15 +27,19 @@ $(STAMP): pyproject.toml | $(BIN)/python
 setup: $(STAMP)
 
 # Debian's Chromium for the browser test (Playwright's own download cannot work
-# here). Installed only when missing and when we are root; otherwise the browser
-# test skips with its reason.
+# here) and nftables for the network fault tests. Installed only when missing and
+# when we are root; otherwise those tests skip with their reason.
+SYSTEM_PACKAGES := chromium:chromium nft:nftables
 browser-deps:
-	@if ! command -v chromium >/dev/null 2>&1; then \
+	@missing=""; for pair in $(SYSTEM_PACKAGES); do \
+	  command -v $${pair%%:*} >/dev/null 2>&1 || missing="$$missing $${pair##*:}"; \
+	done; \
+	if [ -n "$$missing" ]; then \
 	  if [ "$$(id -u)" = "0" ]; then \
-	    echo "installing Debian's chromium for the browser test"; \
-	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
+	    echo "installing Debian's$$missing for the browser and network fault tests"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \
 	  else \
-	    echo "chromium missing and not root: the browser test will be skipped"; \
+	    echo "missing$$missing and not root: the tests needing them will be skipped"; \
 	  fi; \
 	fi
 

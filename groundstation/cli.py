@@ -5,7 +5,6 @@ import contextlib
 import json
 import logging
 import os
-import secrets
 import signal
 import sys
 import threading
@@ -79,7 +78,15 @@ def _parser() -> argparse.ArgumentParser:
     serve.add_argument(
         "--api-token",
         metavar="TOKEN",
-        help="bearer token (default: $GS_API_TOKEN, else generated)",
+        help="bearer token (default: $GS_API_TOKEN, else --api-token-file, else "
+        "generated)",
+    )
+    serve.add_argument(
+        "--api-token-file",
+        type=Path,
+        metavar="FILE",
+        help="keep the token here: read it, or write a generated one (mode 0600) "
+        "that a restart reads again ($GS_API_TOKEN_FILE)",
     )
 
     demo = sub.add_parser("demo", help="the whole system on this machine")
@@ -243,11 +250,16 @@ def _run_serve(args: argparse.Namespace) -> int:
 
     from groundstation.api.app import create_app
 
-    token = settings.api_token or secrets.token_urlsafe(16)
-    generated = not settings.api_token
+    try:
+        token, origin = settings.resolved_token()
+    except (OSError, ValueError) as exc:
+        print(f"groundstation serve: API token: {exc}", file=sys.stderr)
+        return 2
     settings = settings.model_copy(update={"api_token": token})
-    if generated:
-        print(f"API token (generated): {token}", flush=True)
+    if origin.startswith("generated"):
+        print(f"API token ({origin}): {token}", flush=True)
+    else:
+        print(f"API token from {origin}", flush=True)
     print(
         f"REST API on http://{settings.api_host}:{settings.api_port} "
         "(OpenAPI at /docs); warming up the planner ...",

@@ -5,6 +5,8 @@ The Zenoh fields (``GS_NAMESPACE``, ``GS_MODE``, ``GS_CONNECT``, ``GS_LISTEN``,
 come from ``ZenohSettings``.
 """
 
+import os
+import secrets
 from pathlib import Path
 from typing import Literal
 
@@ -20,7 +22,15 @@ class GroundstationSettings(BaseSettings, ZenohSettings):
     api_host: str = "127.0.0.1"
     api_port: int = Field(default=8000, ge=0, le=65535)
     api_token: str | None = None
-    """Bearer token for mutating endpoints; the CLI generates one when unset."""
+    """Bearer token of the mutating endpoints (``GS_API_TOKEN``)."""
+    api_token_file: Path | None = None
+    """Where the token is kept when ``api_token`` is unset (``GS_API_TOKEN_FILE``):
+    read if it exists, else generated once and written there (mode 0600), so that a
+    restarted ground station keeps its operators' token."""
+    api_read_requires_token: bool = False
+    """``GS_API_READ_REQUIRES_TOKEN=true``: the read endpoints need the token too."""
+    api_max_body_bytes: int = Field(default=64 * 1024, ge=1024, le=16 * 1024 * 1024)
+    """Larger request bodies are refused with 413 before they are read."""
     rate_hz: float = Field(default=15.0, ge=1.0, le=100.0)
     setpoint_ttl_s: float = Field(default=0.5, gt=0.0, le=10.0)
     planner_mode: Literal["exact", "swarm"] = "exact"
@@ -35,3 +45,30 @@ class GroundstationSettings(BaseSettings, ZenohSettings):
     """Record every mission to MCAP (``GS_RECORD_MISSIONS=false``: memory only)."""
     planner_seed: int = Field(default=0, ge=0, lt=2**62)
     """Noise seed of the first mission's planner; each next mission takes the next."""
+
+    def resolved_token(self) -> tuple[str, str]:
+        """(token, where it came from): the setting, the token file, or generated
+        (and written to the token file when one is set).
+
+        Raises:
+            OSError: the token file cannot be read or written.
+            ValueError: the token file holds a token shorter than 8 characters.
+        """
+        if self.api_token:
+            return self.api_token, "settings"
+        path = self.api_token_file
+        if path is not None and path.exists():
+            token = path.read_text().strip()
+            if len(token) < 8:
+                raise ValueError(f"{path}: the API token must be at least 8 characters")
+            return token, f"file {path}"
+        token = secrets.token_urlsafe(16)
+        if path is None:
+            return token, "generated"
+        path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+        partial = path.with_name(f".{path.name}.partial")
+        fd = os.open(partial, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        with os.fdopen(fd, "w") as f:
+            f.write(token + "\n")
+        os.replace(partial, path)
+        return token, f"generated, written to {path}"
