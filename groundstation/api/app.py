@@ -16,9 +16,10 @@ from fastapi import FastAPI
 from starlette.concurrency import run_in_threadpool
 
 from groundstation.api import problems
+from groundstation.api.deps import AUTH
 from groundstation.api.idempotency import IdempotencyStore
+from groundstation.api.limits import BodySizeLimit
 from groundstation.api.routers import events, missions, status, vehicles
-from groundstation.protocol.rest import Problem
 from groundstation.service import GroundstationService
 from groundstation.settings import GroundstationSettings
 
@@ -66,20 +67,17 @@ def create_app(
         description="Start, change and stop path-integral missions; watch vehicles; "
         "download missions' recordings.",
         lifespan=lifespan,
-        responses={
-            400: {"model": Problem},
-            401: {"model": Problem},
-            404: {"model": Problem},
-            409: {"model": Problem},
-            422: {"model": Problem},
-            500: {"model": Problem},
-        },
+        responses=problems.documented(),
     )
     app.state.settings = settings
     app.state.api_token = token
     app.state.service = None
     app.state.idempotency = IdempotencyStore()
     problems.install(app)
+    # the read endpoints need the token only when the settings say so (and the
+    # OpenAPI document says which); the mutating ones always do
+    read = AUTH if settings.api_read_requires_token else []
     for router in (status.router, vehicles.router, missions.router, events.router):
-        app.include_router(router)
+        app.include_router(router, dependencies=read)
+    app.add_middleware(BodySizeLimit, max_bytes=settings.api_max_body_bytes)
     return app

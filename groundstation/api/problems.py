@@ -26,6 +26,21 @@ _TITLES = {
 }
 
 
+def documented() -> dict[int | str, dict[str, Any]]:
+    """The error answers every operation may give, for the OpenAPI document: a
+    problem-details body as ``application/problem+json``."""
+    body = {"schema": {"$ref": "#/components/schemas/Problem"}}
+    out: dict[int | str, dict[str, Any]] = {}
+    for code, title in {**_TITLES, 500: "Internal Server Error"}.items():
+        if code != 405:
+            out[code] = {
+                "description": title,
+                "model": Problem,
+                "content": {PROBLEM: body},
+            }
+    return out
+
+
 def problem(
     status_code: int,
     detail: str = "",

@@ -5,7 +5,7 @@ One definition for the server (``groundstation.api``) and its clients (the web U
 ``api_client``), so that neither guesses the other's shapes.
 """
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -18,6 +18,10 @@ from groundstation.protocol.messages import (
 
 ParameterValue = bool | float | str
 """A scenario parameter: a number, a choice (a formation) or a switch."""
+
+VEHICLE_ID_PATTERN = r"^[A-Za-z0-9_-]{1,64}$"
+"""A vehicle id, as the wire protocol allows it (``messages.VehicleId``)."""
+VehicleIdText = Annotated[str, Field(pattern=VEHICLE_ID_PATTERN)]
 
 
 class Problem(BaseModel):
@@ -103,7 +107,7 @@ class MissionRequest(BaseModel):
 
     scenario: str = Field(min_length=1, max_length=64)
     parameters: dict[str, ParameterValue] = Field(default_factory=dict, max_length=64)
-    vehicles: list[str] | None = Field(
+    vehicles: list[VehicleIdText] | None = Field(
         default=None,
         max_length=1024,
         description="Vehicle ids; all live vehicles when omitted.",

@@ -59,7 +59,9 @@ def start_mission(
     request: Request,
     service: Service,
     who: Caller,
-    idempotency_key: Annotated[str | None, Header()] = None,
+    idempotency_key: Annotated[
+        str | None, Header(pattern=r"^[\x21-\x7e]{1,255}$")
+    ] = None,
 ) -> Any:
     """Start a mission. With an ``Idempotency-Key`` a retry returns the first
     response instead of starting another; 409 while a mission is active."""

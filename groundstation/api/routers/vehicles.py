@@ -1,16 +1,19 @@
 """The vehicles: their latest states, and commands answered with the agent's ack."""
 
 import concurrent.futures
+import contextlib
 import time
+from typing import Annotated
 
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter, HTTPException, Path
 
 from groundstation.api.deps import AUTH, Caller, Service
 from groundstation.api.views import command_out, conflict_out
 from groundstation.bus import CommandError
+from groundstation.mission.control import MissionError
 from groundstation.protocol import Command, CommandKind
-from groundstation.protocol.keys import validate_vehicle_id
 from groundstation.protocol.rest import (
+    VEHICLE_ID_PATTERN,
     VehicleCommandOut,
     VehicleCommandRequest,
     VehicleOut,
@@ -100,12 +103,11 @@ def send_command(
     dependencies=AUTH,
 )
 def vehicle_command(
-    vehicle_id: str, body: VehicleCommandRequest, service: Service, who: Caller
+    vehicle_id: Annotated[str, Path(pattern=VEHICLE_ID_PATTERN)],
+    body: VehicleCommandRequest,
+    service: Service,
+    who: Caller,
 ) -> VehicleCommandOut:
-    try:
-        validate_vehicle_id(vehicle_id)
-    except ValueError as exc:
-        raise HTTPException(422, str(exc)) from None
     if vehicle_id not in service.bus.alive_vehicles():
         raise HTTPException(404, f"vehicle {vehicle_id!r} is not alive")
     out = send_command(service, vehicle_id, body.kind, body.height_m)
@@ -124,7 +126,8 @@ def vehicle_command(
     dependencies=AUTH,
 )
 def land_all(service: Service, who: Caller) -> list[VehicleCommandOut]:
-    if service.control.current() is not None:
+    # the mission may end between the check and the stop: land everyone anyway
+    with contextlib.suppress(MissionError):
         service.control.stop(time.monotonic(), "emergency land-all")
     alive = service.bus.alive_vehicles()
     # all at once: one dead agent's timeout must not delay the others' LAND

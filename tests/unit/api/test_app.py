@@ -202,3 +202,37 @@ def test_openapi_is_served(client):
     spec = client.get("/openapi.json").json()
     assert "/api/v1/missions" in spec["paths"]
     assert client.get("/docs").status_code == 200
+
+
+def test_a_body_over_the_limit_is_refused_before_it_is_read(client):
+    big = {"scenario": "holding", "parameters": {f"p{i}": 1.0 for i in range(8000)}}
+    r = client.post("/api/v1/missions", json=big, headers=AUTH)
+    assert_problem(r, 413, "limited to")
+    chunks = (b"x" * 4096 for _ in range(40))
+    r = client.post(
+        "/api/v1/missions",
+        content=chunks,
+        headers={**AUTH, "content-type": "application/json"},
+    )
+    assert_problem(r, 413)
+    assert client.service.control.current() is None
+
+
+def test_land_all_lands_everyone_when_no_mission_flies(client):
+    r = client.post("/api/v1/emergency/land-all", headers=AUTH)
+    assert r.status_code == 200, r.text
+    assert len(r.json()) == 2
+
+
+def test_the_read_endpoints_can_require_the_token(tmp_path):
+    services: list = []
+    settings = settings_for(tmp_path / "m").model_copy(
+        update={"api_read_requires_token": True}
+    )
+    app = create_app(settings, service_factory=factory(["uav-01"], services))
+    with TestClient(app) as c:
+        for path in ("/api/v1/health", "/api/v1/vehicles", "/api/v1/missions"):
+            r = c.get(path)
+            assert_problem(r, 401)
+            assert r.headers["www-authenticate"].startswith("Bearer")
+            assert c.get(path, headers=AUTH).status_code == 200
