@@ -112,7 +112,7 @@ def test_mutations_need_the_token(client):
         ({"scenario": "holding", "parameters": {"radius_m": -1}}, 422, "radius_m"),
         ({"scenario": "holding", "extra": 1}, 422, "extra"),
         ({}, 422, "scenario"),
-        ({"scenario": "holding", "vehicles": ["a/b"]}, 422, "invalid vehicle id"),
+        ({"scenario": "holding", "vehicles": ["a/b"]}, 422, "body.vehicles.0"),
         ({"scenario": "holding", "vehicles": ["uav-77"]}, 422, "not alive"),
     ],
 )
