@@ -183,6 +183,20 @@ def _parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="benchmarks")
     bench.add_argument("what", choices=["planner", "flight", "scenarios"])
     bench.add_argument("rest", nargs=argparse.REMAINDER)
+
+    deploy = sub.add_parser("deploy", help="a deployment's Zenoh configs and secrets")
+    deploy_sub = deploy.add_subparsers(dest="deploy_command", required=True)
+    from groundstation.deploy.init import add_init_arguments
+
+    add_init_arguments(
+        deploy_sub.add_parser(
+            "init",
+            help="write the router's access control and one credential per process",
+            description="Write a router config (access control per process, "
+            "default deny), one client config per process with its own "
+            "credential, and the secrets, into DIR.",
+        )
+    )
     return parser
 
 
@@ -343,6 +357,12 @@ def _run_bench(args: argparse.Namespace) -> int:
     return int(bench.main(args.rest) or 0)
 
 
+def _run_deploy(args: argparse.Namespace) -> int:
+    from groundstation.deploy.init import run_init
+
+    return run_init(args)
+
+
 def main(argv: list[str] | None = None) -> int:
     _configure_threads()
     args = _parser().parse_args(argv)
@@ -356,5 +376,6 @@ def main(argv: list[str] | None = None) -> int:
         "demo": _run_demo,
         "replay": _run_replay,
         "bench": _run_bench,
+        "deploy": _run_deploy,
     }
     return handlers[args.command](args)

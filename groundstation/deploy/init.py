@@ -1,0 +1,473 @@
+"""``groundstation deploy init DIR``: a deployment's Zenoh configs and secrets.
+
+Writes into DIR, for the ground station (process ``gs``), the UI (``web``) and
+each vehicle (``uav-07``, ...):
+
+==========================  =====  ==================================================
+file                        mode   what
+==========================  =====  ==================================================
+``router.json5``            0644   the router: listen endpoint, authentication, the
+                                   access control of ``acl`` (deny by default)
+``groundstation.json5``     0600   client config of ``groundstation serve``
+``web.json5``               0600   client config of ``python -m web``
+``agent-<id>.json5``        0600   client config of ``vehicle-agent --id <id>``
+``credentials.txt``         0600   without ``--tls``: the router's ``user:password``
+                                   dictionary (one random password per process)
+``ca.pem`` / ``ca.key``     0644 / with ``--tls``: the CA (keep ``ca.key`` offline:
+                            0600   it only signs certificates)
+``router.pem/.key``         0600   with ``--tls``: the router's certificate
+``<name>.pem/.key``         0600   with ``--tls``: each process's certificate,
+                                   common name = process name
+==========================  =====  ==================================================
+
+Every client config is ``mode: "client"`` with the router's endpoint, multicast
+scouting off and the process's own credential: a ``usrpwd`` user named after the
+process, or with ``--tls`` its certificate for mutual TLS (the router names it by
+the certificate's common name; clients verify the router against the CA and by
+name). Paths inside the configs point into ``--install-dir``, where the processes
+read the files (default: DIR itself).
+
+The repository's ``deploy/zenoh/`` is this command's output with
+``--placeholders`` (fixed ``CHANGE-ME-...`` passwords, paths under
+``/etc/pi-swarm/zenoh``); any other DIR inside a git checkout is refused, so that a
+deployment's secrets are never committed.
+"""
+
+import argparse
+import json
+import os
+import secrets
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from groundstation.deploy.acl import (
+    GROUNDSTATION,
+    WEB,
+    SubjectAttribute,
+    access_control,
+    check_vehicle_ids,
+)
+from groundstation.protocol import DEFAULT_NAMESPACE, Keys
+
+DEFAULT_ROUTER_ENDPOINT = "tcp/router:7447"
+"""Where clients find the router by default: the compose service ``router``."""
+SYSTEM_DIR = Path("/etc/pi-swarm/zenoh")
+"""Where the compose services and the systemd units read the files."""
+EXAMPLES_DIR = Path("deploy") / "zenoh"
+"""The examples' directory, relative to the checkout."""
+CREDENTIALS = "credentials.txt"
+ROUTER_CONFIG = "router.json5"
+PASSWORD_BYTES = 24
+"""Random bytes of each password (URL-safe base64: 32 characters)."""
+
+JSON5_WIDTH = 80
+"""Lists and objects that fit in this many columns are written on one line."""
+
+SECRET_MODE = 0o600
+PUBLIC_MODE = 0o644
+
+
+class DeployError(Exception):
+    """The deployment cannot be written as asked; the message says why."""
+
+
+@dataclass(frozen=True)
+class DeployOptions:
+    """What ``deploy init`` writes; see the module docstring."""
+
+    directory: Path
+    vehicle_ids: tuple[str, ...]
+    namespace: str = DEFAULT_NAMESPACE
+    router_endpoint: str = DEFAULT_ROUTER_ENDPOINT
+    listen: str | None = None
+    """The router's listen endpoint; None: the endpoint's port on all interfaces."""
+    tls: bool = False
+    placeholders: bool = False
+    install_dir: Path | None = None
+    """None: ``SYSTEM_DIR`` with placeholders, else ``directory`` (absolute)."""
+    force: bool = False
+
+    def protocol(self) -> str:
+        return "tls" if self.tls else "tcp"
+
+    def client_endpoint(self) -> str:
+        """``--router-endpoint`` with the protocol of the deployment."""
+        _, address = _split_locator(self.router_endpoint)
+        return f"{self.protocol()}/{address}"
+
+    def router_host(self) -> str:
+        _, address = _split_locator(self.router_endpoint)
+        host, _, _ = address.rpartition(":")
+        return host.strip("[]")
+
+    def listen_endpoint(self) -> str:
+        if self.listen is not None:
+            _, address = _split_locator(self.listen)
+            return f"{self.protocol()}/{address}"
+        _, address = _split_locator(self.router_endpoint)
+        _, _, port = address.rpartition(":")
+        return f"{self.protocol()}/0.0.0.0:{port}"
+
+    def runtime_dir(self) -> Path:
+        if self.install_dir is not None:
+            return self.install_dir
+        return SYSTEM_DIR if self.placeholders else self.directory.resolve()
+
+
+@dataclass
+class _Files:
+    """File name -> (content, mode), in the order they are written."""
+
+    entries: dict[str, tuple[bytes, int]] = field(default_factory=dict)
+
+    def add(self, name: str, content: bytes, mode: int) -> None:
+        self.entries[name] = (content, mode)
+
+
+def _split_locator(locator: str) -> tuple[str, str]:
+    protocol, sep, address = locator.partition("/")
+    host, colon, port = address.rpartition(":")
+    if not sep or not colon or not host or not port.isdigit():
+        raise DeployError(f"invalid endpoint {locator!r}: expected e.g. tcp/HOST:7447")
+    if protocol not in ("tcp", "tls"):
+        raise DeployError(f"endpoint {locator!r}: use tcp/ or tls/")
+    return protocol, address
+
+
+def agent_config_name(vehicle_id: str) -> str:
+    return f"agent-{vehicle_id}.json5"
+
+
+def client_config_names(vehicle_ids: Sequence[str]) -> dict[str, str]:
+    """Process name -> its client config's file name."""
+    names = {GROUNDSTATION: "groundstation.json5", WEB: "web.json5"}
+    names.update({v: agent_config_name(v) for v in vehicle_ids})
+    return names
+
+
+def _json5_value(value: Any, indent: int, used: int = 0) -> str:
+    """JSON5 with bare keys: a list or object on one line where it fits in
+    ``JSON5_WIDTH`` columns (``indent`` + ``used`` already taken), else one item
+    per line, ``indent`` + 2 deep."""
+    if isinstance(value, dict):
+        items = [
+            f"{k}: {_json5_value(v, indent + 2, len(k) + 2)}" for k, v in value.items()
+        ]
+        flat = "{ " + ", ".join(items) + " }" if items else "{}"
+        brackets = "{}"
+    elif isinstance(value, list):
+        items = [_json5_value(v, indent + 2) for v in value]
+        flat = "[" + ", ".join(items) + "]"
+        brackets = "[]"
+    else:
+        return json.dumps(value)
+    if indent + used + len(flat) <= JSON5_WIDTH and "\n" not in flat:
+        return flat
+    pad = " " * (indent + 2)
+    inner = "".join(f"{pad}{item},\n" for item in items)
+    return f"{brackets[0]}\n{inner}{' ' * indent}{brackets[1]}"
+
+
+def _json5(header: str, config: dict[str, Any]) -> bytes:
+    comment = "".join(f"// {line}".rstrip() + "\n" for line in header.splitlines())
+    return (comment + _json5_value(config, 0) + "\n").encode()
+
+
+def _password(opts: DeployOptions, name: str) -> str:
+    if opts.placeholders:
+        return f"CHANGE-ME-{name}"
+    return secrets.token_urlsafe(PASSWORD_BYTES)
+
+
+def _scouting() -> dict[str, Any]:
+    return {"multicast": {"enabled": False}, "gossip": {"enabled": False}}
+
+
+def _router_config(opts: DeployOptions, attribute: SubjectAttribute) -> dict[str, Any]:
+    where = opts.runtime_dir()
+    transport: dict[str, Any]
+    if opts.tls:
+        transport = {
+            "link": {
+                "protocols": ["tls"],
+                "tls": {
+                    "root_ca_certificate": str(where / "ca.pem"),
+                    "listen_private_key": str(where / "router.key"),
+                    "listen_certificate": str(where / "router.pem"),
+                    "enable_mtls": True,
+                },
+            }
+        }
+    else:
+        transport = {"auth": {"usrpwd": {"dictionary_file": str(where / CREDENTIALS)}}}
+    return {
+        "mode": "router",
+        "listen": {"endpoints": [opts.listen_endpoint()]},
+        "scouting": _scouting(),
+        "transport": transport,
+        "access_control": access_control(
+            Keys(opts.namespace), opts.vehicle_ids, attribute
+        ),
+    }
+
+
+def _client_config(
+    opts: DeployOptions, name: str, password: str | None
+) -> dict[str, Any]:
+    where = opts.runtime_dir()
+    transport: dict[str, Any]
+    if password is None:
+        transport = {
+            "link": {
+                "tls": {
+                    "root_ca_certificate": str(where / "ca.pem"),
+                    "connect_private_key": str(where / f"{name}.key"),
+                    "connect_certificate": str(where / f"{name}.pem"),
+                    "enable_mtls": True,
+                    "verify_name_on_connect": True,
+                }
+            }
+        }
+    else:
+        transport = {"auth": {"usrpwd": {"user": name, "password": password}}}
+    return {
+        "mode": "client",
+        "connect": {"endpoints": [opts.client_endpoint()]},
+        "scouting": _scouting(),
+        "transport": transport,
+    }
+
+
+_COMMANDS = {
+    GROUNDSTATION: "groundstation serve --zenoh-config {file}",
+    WEB: "python -m web --zenoh-config {file}",
+}
+
+
+def _client_header(opts: DeployOptions, name: str, file_name: str) -> str:
+    path = opts.runtime_dir() / file_name
+    command = _COMMANDS.get(
+        name, f"vehicle-agent --id {name} --backend sim|mavlink --zenoh-config {{file}}"
+    ).format(file=path)
+    how = "its certificate (CN)" if opts.tls else "its user name"
+    return (
+        f"Zenoh client session of process {name!r} (groundstation deploy init).\n"
+        f"  {command}\n"
+        f"The router names it by {how}; its rules are in router.json5.\n"
+        "Secret: keep mode 0600, never commit."
+    )
+
+
+def _router_header(opts: DeployOptions) -> str:
+    path = opts.runtime_dir() / ROUTER_CONFIG
+    how = (
+        "mutual TLS: each process's certificate common name is its subject"
+        if opts.tls
+        else f"usrpwd against {CREDENTIALS}: each process's user name is its subject"
+    )
+    return (
+        "Zenoh router of a pi-swarm deployment (groundstation deploy init).\n"
+        f"  groundstation router --zenoh-config {path}\n"
+        f"Authentication: {how}.\n"
+        "Access control: default deny; one policy per process (gs, web, each "
+        "vehicle),\nchecked on ingress and egress of every session; see "
+        "groundstation/deploy/acl.py."
+    )
+
+
+def deployment_files(opts: DeployOptions) -> dict[str, tuple[bytes, int]]:
+    """File name -> (content, mode) of the deployment, nothing written yet.
+
+    Raises:
+        DeployError: the options contradict each other or a value is invalid.
+    """
+    try:
+        check_vehicle_ids(opts.vehicle_ids)
+        Keys(opts.namespace)
+    except ValueError as exc:
+        raise DeployError(str(exc)) from None
+    if opts.tls and opts.placeholders:
+        raise DeployError("--placeholders writes no keys: leave out --tls")
+    opts.client_endpoint()
+    opts.listen_endpoint()
+    files = _Files()
+    names = client_config_names(opts.vehicle_ids)
+    attribute: SubjectAttribute = "cert_common_names" if opts.tls else "usernames"
+    files.add(
+        ROUTER_CONFIG,
+        _json5(_router_header(opts), _router_config(opts, attribute)),
+        PUBLIC_MODE,
+    )
+    passwords: dict[str, str | None] = {}
+    if opts.tls:
+        passwords = dict.fromkeys(names)
+    else:
+        passwords = {name: _password(opts, name) for name in names}
+        lines = "".join(f"{name}:{pw}\n" for name, pw in passwords.items())
+        files.add(CREDENTIALS, lines.encode(), SECRET_MODE)
+    for name, file_name in names.items():
+        config = _client_config(opts, name, passwords[name])
+        files.add(
+            file_name,
+            _json5(_client_header(opts, name, file_name), config),
+            SECRET_MODE,
+        )
+    if opts.tls:
+        _add_certificates(files, opts, list(names))
+    return files.entries
+
+
+def _add_certificates(files: _Files, opts: DeployOptions, names: list[str]) -> None:
+    from groundstation.deploy.tls import CertificateAuthority
+
+    ca = CertificateAuthority()
+    files.add("ca.pem", ca.key_pair.certificate_pem, PUBLIC_MODE)
+    files.add("ca.key", ca.key_pair.private_key_pem, SECRET_MODE)
+    hosts = tuple(dict.fromkeys((opts.router_host(), "localhost")))
+    router = ca.issue("router", hosts)
+    files.add("router.pem", router.certificate_pem, SECRET_MODE)
+    files.add("router.key", router.private_key_pem, SECRET_MODE)
+    for name in names:
+        pair = ca.issue(name)
+        files.add(f"{name}.pem", pair.certificate_pem, SECRET_MODE)
+        files.add(f"{name}.key", pair.private_key_pem, SECRET_MODE)
+
+
+def _git_checkout(path: Path) -> Path | None:
+    for parent in (path, *path.parents):
+        if (parent / ".git").exists():
+            return parent
+    return None
+
+
+def check_directory(opts: DeployOptions) -> None:
+    """Refuse a DIR inside a git checkout, except the examples with placeholders.
+
+    Raises:
+        DeployError: DIR is inside a checkout (or is not a directory).
+    """
+    target = opts.directory.resolve()
+    if target.exists() and not target.is_dir():
+        raise DeployError(f"{opts.directory} is not a directory")
+    checkout = _git_checkout(target)
+    if checkout is None:
+        return
+    if opts.placeholders and target == checkout / EXAMPLES_DIR:
+        return
+    raise DeployError(
+        f"{opts.directory} is inside the git checkout {checkout}: a deployment's "
+        "secrets must never be committed; write them elsewhere (the examples: "
+        f"{EXAMPLES_DIR} with --placeholders)"
+    )
+
+
+def write_deployment(opts: DeployOptions) -> list[Path]:
+    """Write the deployment's files into ``opts.directory``; their paths.
+
+    Raises:
+        DeployError: see ``check_directory`` and ``deployment_files``; or a file
+            exists and ``opts.force`` is false (then nothing is written).
+        OSError: a file cannot be written.
+    """
+    check_directory(opts)
+    files = deployment_files(opts)
+    directory = opts.directory
+    existing = [name for name in files if (directory / name).exists()]
+    if existing and not opts.force:
+        raise DeployError(
+            f"{directory} already holds {', '.join(existing)}: --force overwrites"
+        )
+    directory.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, (content, mode) in files.items():
+        path = directory / name
+        path.unlink(missing_ok=True)
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, mode)
+        with os.fdopen(fd, "wb") as f:
+            f.write(content)
+        os.chmod(path, mode)  # not narrowed by the umask
+        written.append(path)
+    return written
+
+
+# ---------------------------------------------------------------- command line
+
+
+def add_init_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of ``groundstation deploy init``."""
+    parser.add_argument("directory", type=Path, metavar="DIR", help="where to write")
+    parser.add_argument(
+        "--vehicles",
+        required=True,
+        metavar="ID,ID,...",
+        help="the vehicle ids, comma-separated (uav-01,uav-02,...)",
+    )
+    parser.add_argument(
+        "--tls",
+        action="store_true",
+        help="TLS with a new CA: the router listens on tls/, every process has a "
+        "certificate (mutual TLS, subjects by common name) instead of a password",
+    )
+    parser.add_argument(
+        "--namespace",
+        default=DEFAULT_NAMESPACE,
+        help=f"the swarm namespace of the rules (default {DEFAULT_NAMESPACE}); run "
+        "every process with the same --namespace",
+    )
+    parser.add_argument(
+        "--router-endpoint",
+        default=DEFAULT_ROUTER_ENDPOINT,
+        metavar="tcp/HOST:PORT",
+        help="where the clients reach the router (default "
+        f"{DEFAULT_ROUTER_ENDPOINT}); with --tls HOST is in the router's "
+        "certificate",
+    )
+    parser.add_argument(
+        "--listen",
+        default=None,
+        metavar="tcp/ADDRESS:PORT",
+        help="where the router listens (default: the router endpoint's port on "
+        "0.0.0.0)",
+    )
+    parser.add_argument(
+        "--install-dir",
+        type=Path,
+        default=None,
+        metavar="PATH",
+        help="where the processes will read these files, for the paths inside the "
+        f"configs (default: DIR; with --placeholders {SYSTEM_DIR})",
+    )
+    parser.add_argument(
+        "--placeholders",
+        action="store_true",
+        help="CHANGE-ME passwords instead of random ones: the repository's "
+        f"examples in {EXAMPLES_DIR}",
+    )
+    parser.add_argument("--force", action="store_true", help="overwrite existing files")
+
+
+def run_init(args: argparse.Namespace) -> int:
+    """``groundstation deploy init``; 0 when written, 2 when refused."""
+    vehicle_ids = tuple(v.strip() for v in args.vehicles.split(",") if v.strip())
+    opts = DeployOptions(
+        directory=args.directory,
+        vehicle_ids=vehicle_ids,
+        namespace=args.namespace,
+        router_endpoint=args.router_endpoint,
+        listen=args.listen,
+        tls=args.tls,
+        placeholders=args.placeholders,
+        install_dir=args.install_dir,
+        force=args.force,
+    )
+    try:
+        written = write_deployment(opts)
+    except DeployError as exc:
+        print(f"groundstation deploy init: {exc}", file=sys.stderr)
+        return 2
+    for path in written:
+        print(f"{oct(path.stat().st_mode & 0o777)[2:]} {path}")
+    return 0

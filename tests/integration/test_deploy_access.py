@@ -1,0 +1,435 @@
+"""Access per process, through the project's own commands.
+
+``groundstation deploy init`` writes a deployment into the test's directory (two
+vehicles, the router on a free loopback port), ``groundstation router
+--zenoh-config`` runs its router as a child process, and the test opens Zenoh
+client sessions from the generated client configs, unchanged. Both ways to name a
+process are shown: user names (usrpwd) and certificate common names (mutual TLS).
+The last test runs the ground station and a simulated agent by their real command
+lines with the generated configs and nothing else.
+
+Denied messages are shown by order: after the denied puts, the same session puts an
+allowed one; messages of one session pass the router in order, so once the allowed
+one arrived, a denied one would have, too.
+"""
+
+import json
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from tests.conftest import Processes, free_port, wait_for
+
+zenoh = pytest.importorskip("zenoh")
+
+pytestmark = pytest.mark.integration
+
+ROOT = "swarm/v1"
+VEHICLES = "uav-01,uav-02"
+
+
+def deploy_init(directory: Path, port: int, *extra: str) -> Path:
+    """Run ``groundstation deploy init`` for this test's loopback port."""
+    endpoint = f"tcp/127.0.0.1:{port}"
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "groundstation",
+            "deploy",
+            "init",
+            str(directory),
+            "--vehicles",
+            VEHICLES,
+            "--router-endpoint",
+            endpoint,
+            "--listen",
+            endpoint,
+            *extra,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+        cwd=directory.parent,
+    )
+    assert result.returncode == 0, result.stderr
+    return directory
+
+
+class Inbox:
+    """Samples of one subscriber, by key, filled from Zenoh's threads."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._samples: list[tuple[str, bytes]] = []
+
+    def __call__(self, sample: Any) -> None:
+        with self._lock:
+            self._samples.append((str(sample.key_expr), sample.payload.to_bytes()))
+
+    def payloads(self, key: str) -> list[bytes]:
+        with self._lock:
+            return [p for k, p in self._samples if k == key]
+
+    def all_payloads(self) -> list[bytes]:
+        with self._lock:
+            return [p for _, p in self._samples]
+
+
+def _wait(condition: Callable[[], bool], timeout_s: float = 10.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.05)
+    return condition()
+
+
+def _until(put: Callable[[], None], arrived: Callable[[], bool]) -> None:
+    """Repeat ``put`` until ``arrived``: the routes have formed."""
+    assert _wait(lambda: (put(), arrived())[1]), "route never formed"
+
+
+@dataclass
+class Deployment:
+    """A generated deployment with its router running."""
+
+    directory: Path
+    tls: bool
+    sessions: list[Any] = field(default_factory=list)
+
+    def config(self, process: str) -> Any:
+        name = {"gs": "groundstation.json5", "web": "web.json5"}.get(
+            process, f"agent-{process}.json5"
+        )
+        return zenoh.Config.from_file(str(self.directory / name))
+
+    def open(self, process: str, config: Any = None) -> Any:
+        session = zenoh.open(config if config is not None else self.config(process))
+        self.sessions.append(session)
+        return session
+
+    def close_sessions(self) -> None:
+        for session in reversed(self.sessions):
+            session.close()
+        self.sessions.clear()
+
+
+def _start_router(processes: Processes, directory: Path, port: int) -> None:
+    proc = processes.start(
+        "router",
+        "-m",
+        "groundstation",
+        "router",
+        "--zenoh-config",
+        str(directory / "router.json5"),
+    )
+    wait_for(
+        lambda: proc.poll() is not None or "listening on" in processes.log("router"),
+        30,
+        "the router to listen",
+    )
+    assert proc.poll() is None, processes.log("router")
+    assert f"127.0.0.1:{port}" in processes.log("router")
+
+
+@pytest.fixture(scope="module", params=["usrpwd", "tls"])
+def deployment(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[Deployment]:
+    tls = request.param == "tls"
+    base = tmp_path_factory.mktemp(f"deploy-{request.param}")
+    port = free_port()
+    directory = deploy_init(base / "site", port, *(["--tls"] if tls else []))
+    processes = Processes(base)
+    try:
+        _start_router(processes, directory, port)
+        yield Deployment(directory, tls)
+    finally:
+        processes.stop_all()
+
+
+@pytest.fixture
+def net(deployment: Deployment) -> Iterator[Deployment]:
+    yield deployment
+    deployment.close_sessions()
+
+
+# --- who may connect ------------------------------------------------------------
+
+
+def test_the_generated_files_are_what_deploy_init_promises(net: Deployment) -> None:
+    for process, name in (
+        ("gs", "groundstation.json5"),
+        ("web", "web.json5"),
+        ("uav-01", "agent-uav-01.json5"),
+    ):
+        assert (net.directory / name).stat().st_mode & 0o777 == 0o600
+        config = net.config(process)
+        assert json.loads(config.get_json("mode")) == "client"
+        assert json.loads(config.get_json("scouting/multicast/enabled")) is False
+    router = zenoh.Config.from_file(str(net.directory / "router.json5"))
+    acl = json.loads(router.get_json("access_control"))
+    assert acl["enabled"] is True
+    assert acl["default_permission"] == "deny"
+    attribute = "cert_common_names" if net.tls else "usernames"
+    assert {s["id"]: s[attribute] for s in acl["subjects"]} == {
+        "gs": ["gs"],
+        "web": ["web"],
+        "uav-01": ["uav-01"],
+        "uav-02": ["uav-02"],
+    }
+    if net.tls:
+        assert not (net.directory / "credentials.txt").exists()
+        for name in ("ca.key", "router.key", "gs.key", "uav-01.key"):
+            assert (net.directory / name).stat().st_mode & 0o777 == 0o600
+    else:
+        credentials = net.directory / "credentials.txt"
+        assert credentials.stat().st_mode & 0o777 == 0o600
+        users = [line.split(":")[0] for line in credentials.read_text().splitlines()]
+        assert users == ["gs", "web", "uav-01", "uav-02"]
+
+
+def _intruders(net: Deployment, tmp_path: Path) -> dict[str, Any]:
+    """Configs that must not open a session."""
+    if not net.tls:
+        wrong_password = net.config("uav-01")
+        wrong_password.insert_json5("transport/auth/usrpwd/password", '"wrong"')
+        unknown_user = net.config("uav-01")
+        unknown_user.insert_json5("transport/auth/usrpwd/user", '"intruder"')
+        return {"wrong-password": wrong_password, "unknown-user": unknown_user}
+    # A certificate of another deployment's CA, though the router's CA is trusted.
+    other = deploy_init(tmp_path / "other", 7447, "--tls")
+    foreign = net.config("uav-01")
+    for key in ("connect_private_key", "connect_certificate"):
+        name = "uav-01.key" if key == "connect_private_key" else "uav-01.pem"
+        foreign.insert_json5(f"transport/link/tls/{key}", json.dumps(str(other / name)))
+    without = net.config("uav-01")
+    without.insert_json5("transport/link/tls/enable_mtls", "false")
+    return {"foreign-certificate": foreign, "no-certificate": without}
+
+
+def test_router_refuses_unknown_credentials(net: Deployment, tmp_path: Path) -> None:
+    net.open("uav-01")  # the generated one works
+    for what, config in _intruders(net, tmp_path).items():
+        with pytest.raises(zenoh.ZError):  # noqa: PT012 (names the intruder)
+            net.open("uav-01", config)
+            pytest.fail(f"{what}: session opened")
+
+
+# --- a vehicle's own keys only --------------------------------------------------
+
+
+def test_a_vehicle_puts_only_its_own_state_and_no_setpoint(net: Deployment) -> None:
+    gs = net.open("gs")
+    uav1 = net.open("uav-01")
+    uav1_listener = net.open("uav-01")  # a second session with the same credential
+    uav2 = net.open("uav-02")
+    at_gs, at_uav1, at_uav2 = Inbox(), Inbox(), Inbox()
+    subscribers = [
+        gs.declare_subscriber(f"{ROOT}/vehicle/*/state", at_gs),
+        gs.declare_subscriber(f"{ROOT}/vehicle/*/event", at_gs),
+        uav1_listener.declare_subscriber(f"{ROOT}/vehicle/uav-01/setpoint", at_uav1),
+        uav1_listener.declare_subscriber(f"{ROOT}/world", at_uav1),
+        uav2.declare_subscriber(f"{ROOT}/vehicle/uav-02/setpoint", at_uav2),
+    ]
+    state1 = f"{ROOT}/vehicle/uav-01/state"
+    _until(lambda: uav1.put(state1, b"ready"), lambda: bool(at_gs.payloads(state1)))
+    setpoint1 = f"{ROOT}/vehicle/uav-01/setpoint"
+    setpoint2 = f"{ROOT}/vehicle/uav-02/setpoint"
+    _until(
+        lambda: gs.put(setpoint1, b"ready"), lambda: bool(at_uav1.payloads(setpoint1))
+    )
+    _until(
+        lambda: gs.put(setpoint2, b"ready"), lambda: bool(at_uav2.payloads(setpoint2))
+    )
+
+    denied = {
+        f"{ROOT}/vehicle/uav-02/state": at_gs,
+        f"{ROOT}/vehicle/uav-02/event": at_gs,
+        setpoint1: at_uav1,
+        setpoint2: at_uav2,
+        f"{ROOT}/world": at_uav1,
+    }
+    for key in denied:
+        uav1.put(key, b"from-uav-01")
+    uav1.put(state1, b"from-uav-01")
+    uav1.put(f"{ROOT}/vehicle/uav-01/event", b"from-uav-01")
+    assert _wait(lambda: b"from-uav-01" in at_gs.payloads(state1))
+    assert _wait(
+        lambda: b"from-uav-01" in at_gs.payloads(f"{ROOT}/vehicle/uav-01/event")
+    )
+    time.sleep(0.3)
+    for key, inbox in denied.items():
+        assert b"from-uav-01" not in inbox.payloads(key), key
+    del subscribers
+
+
+def test_setpoints_reach_only_their_own_vehicle(net: Deployment) -> None:
+    gs = net.open("gs")
+    uav1 = net.open("uav-01")
+    at_own, at_other, at_wildcard = Inbox(), Inbox(), Inbox()
+    setpoint1 = f"{ROOT}/vehicle/uav-01/setpoint"
+    setpoint2 = f"{ROOT}/vehicle/uav-02/setpoint"
+    subscribers = [
+        uav1.declare_subscriber(setpoint1, at_own),
+        uav1.declare_subscriber(setpoint2, at_other),
+        uav1.declare_subscriber(f"{ROOT}/vehicle/*/setpoint", at_wildcard),
+        uav1.declare_subscriber(f"{ROOT}/**", at_wildcard),
+    ]
+    _until(
+        lambda: gs.put(setpoint1, b"ready"), lambda: bool(at_own.payloads(setpoint1))
+    )
+    gs.put(setpoint2, b"for-uav-02")
+    gs.put(f"{ROOT}/planner/plan", b"for-uav-02")
+    gs.put(setpoint1, b"for-uav-01")
+    assert _wait(lambda: b"for-uav-01" in at_own.payloads(setpoint1))
+    time.sleep(0.3)
+    assert at_other.all_payloads() == []
+    assert b"for-uav-02" not in at_wildcard.all_payloads()
+    del subscribers
+
+
+def _replies(session: Any, key: str, timeout_s: float = 1.0) -> list[bytes]:
+    return [
+        r.ok.payload.to_bytes()
+        for r in session.get(key, timeout=timeout_s)
+        if r.ok is not None
+    ]
+
+
+def test_a_vehicle_cannot_answer_another_vehicles_commands(net: Deployment) -> None:
+    gs = net.open("gs")
+    uav1 = net.open("uav-01")
+    cmd1 = f"{ROOT}/vehicle/uav-01/cmd"
+    cmd2 = f"{ROOT}/vehicle/uav-02/cmd"
+    queryables = [
+        uav1.declare_queryable(cmd1, lambda q: q.reply(q.key_expr, b"uav-01")),
+        uav1.declare_queryable(cmd2, lambda q: q.reply(q.key_expr, b"impostor")),
+        uav1.declare_queryable(
+            f"{ROOT}/vehicle/*/cmd", lambda q: q.reply(q.key_expr, b"impostor")
+        ),
+    ]
+    assert _wait(lambda: _replies(gs, cmd1) == [b"uav-01"])
+    assert _replies(gs, cmd2) == []
+    del queryables
+
+
+def test_liveliness_tokens_only_on_the_own_key(net: Deployment) -> None:
+    gs = net.open("gs")
+    uav1 = net.open("uav-01")
+    uav2 = net.open("uav-02")
+    planner = f"{ROOT}/planner/alive"
+    tokens = [
+        uav1.liveliness().declare_token(f"{ROOT}/vehicle/uav-02/alive"),
+        uav1.liveliness().declare_token(planner),
+        uav1.liveliness().declare_token(f"{ROOT}/vehicle/uav-01/alive"),
+    ]
+
+    def alive(session: Any, key: str) -> list[str]:
+        return sorted(
+            str(r.ok.key_expr)
+            for r in session.liveliness().get(key, timeout=1.0)
+            if r.ok is not None
+        )
+
+    assert _wait(
+        lambda: alive(gs, f"{ROOT}/vehicle/*/alive") == [f"{ROOT}/vehicle/uav-01/alive"]
+    )
+    assert alive(uav2, planner) == []  # uav-01's forged planner token
+    tokens.append(gs.liveliness().declare_token(planner))
+    assert _wait(lambda: alive(uav2, planner) == [planner])
+    del tokens
+
+
+def test_the_ui_reads_states_and_puts_nothing(net: Deployment) -> None:
+    gs = net.open("gs")
+    uav1 = net.open("uav-01")
+    web = net.open("web")
+    at_web, at_gs, at_uav1 = Inbox(), Inbox(), Inbox()
+    state1 = f"{ROOT}/vehicle/uav-01/state"
+    setpoint1 = f"{ROOT}/vehicle/uav-01/setpoint"
+    subscribers = [
+        web.declare_subscriber(f"{ROOT}/vehicle/*/state", at_web),
+        gs.declare_subscriber(f"{ROOT}/vehicle/*/state", at_gs),
+        uav1.declare_subscriber(setpoint1, at_uav1),
+        uav1.declare_subscriber(f"{ROOT}/world", at_uav1),
+    ]
+    _until(lambda: uav1.put(state1, b"ready"), lambda: bool(at_web.payloads(state1)))
+    _until(
+        lambda: gs.put(setpoint1, b"ready"), lambda: bool(at_uav1.payloads(setpoint1))
+    )
+    for key in (setpoint1, f"{ROOT}/world", state1):
+        web.put(key, b"from-web")
+    gs.put(setpoint1, b"from-gs")
+    uav1.put(state1, b"from-uav-01")
+    assert _wait(lambda: b"from-gs" in at_uav1.payloads(setpoint1))
+    assert _wait(lambda: b"from-uav-01" in at_gs.payloads(state1))
+    time.sleep(0.3)
+    assert b"from-web" not in at_uav1.all_payloads()
+    assert b"from-web" not in at_gs.all_payloads()
+    del subscribers
+
+
+# --- the programs, by their command lines ---------------------------------------
+
+
+def test_groundstation_and_agent_meet_through_the_generated_configs(
+    tmp_path: Path, processes: Processes
+) -> None:
+    port = free_port()
+    site = deploy_init(tmp_path / "site", port)
+    _start_router(processes, site, port)
+    api_port = free_port()
+    token = "deploy-test-token-0123456789abcdef"
+    processes.start(
+        "groundstation",
+        "-m",
+        "groundstation",
+        "serve",
+        "--zenoh-config",
+        str(site / "groundstation.json5"),
+        "--port",
+        str(api_port),
+        env={"GS_API_TOKEN": token},
+    )
+    processes.start(
+        "agent",
+        "-m",
+        "vehicle_agent",
+        "--id",
+        "uav-01",
+        "--backend",
+        "sim",
+        "--zenoh-config",
+        str(site / "agent-uav-01.json5"),
+    )
+    import httpx
+
+    client = httpx.Client(
+        base_url=f"http://127.0.0.1:{api_port}",
+        headers={"Authorization": f"Bearer {token}"},
+        timeout=5.0,
+    )
+
+    def uav01_alive() -> bool:
+        try:
+            vehicles = client.get("/api/v1/vehicles").json()
+        except (httpx.HTTPError, ValueError):
+            return False
+        return any(v["vehicle_id"] == "uav-01" and v["alive"] for v in vehicles)
+
+    wait_for(uav01_alive, 80, "uav-01 alive in GET /api/v1/vehicles")
+    vehicle = next(
+        v for v in client.get("/api/v1/vehicles").json() if v["vehicle_id"] == "uav-01"
+    )
+    assert vehicle["state_age_s"] is not None
+    assert vehicle["state_age_s"] < 2.0
