@@ -1,0 +1,354 @@
+"""Faults survived: links cut, packets dropped, router and ground station killed.
+
+Each test runs the real commands on network namespaces (``swarm.py``): a router,
+``groundstation serve``, two agents in one namespace and a third, ``uav-03``, alone
+in another. A holding mission is started through the API and the fault is made
+while every vehicle tracks. What the ground station reports comes from GET
+/vehicles; what the agents did during the fault, from their own logs. Deadlines
+are the agents' (``failsafe_limits`` of default ``AgentSettings``) and the
+ground station's setpoint time-to-live.
+"""
+
+import json
+import signal
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from groundstation.settings import GroundstationSettings
+from tests.conftest import wait_for
+from tests.integration.netns.swarm import IDS, SOLO, Sample, Swarm
+from vehicle_agent.__main__ import failsafe_limits
+from vehicle_agent.settings import AgentSettings
+
+pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.timeout(180)]
+
+LIMITS = failsafe_limits(AgentSettings())
+TTL_S = min(GroundstationSettings().setpoint_ttl_s, LIMITS.max_setpoint_ttl_s)
+SLACK_S = 0.5
+"""Scheduling slack on a loaded 2-core machine: the last setpoint arrives up to a
+planner period before the fault, the agent sees its age at its next tick, and the
+log line is written after that [s]."""
+EARLY_S = 0.1
+"""A deadline counted from the last setpoint may fire this much before one counted
+from the fault: a planner period (1/15 s) and the log's millisecond stamp [s]."""
+OTHERS = tuple(v for v in IDS if v != SOLO)
+AIRBORNE = {"takeoff", "hover", "tracking", "hold", "landing", "returning"}
+LAND_FAILSAFES = {"link_lost", "planner_lost"}
+
+
+def fly(swarm: Swarm, *, token_file: bool = False) -> None:
+    """Start everything, start a holding mission, wait until all vehicles track."""
+    swarm.start_all(token_file=token_file)
+    wait_for(swarm.api_ready, 60, "the API with three live vehicles", 0.5)
+    r = swarm.start_mission()
+    assert r.status == 201, r.body
+    wait_for(swarm.all_tracking, 60, "every vehicle tracking", 0.5)
+    swarm.start_polling()
+    time.sleep(2.0)
+
+
+def assert_tracking_throughout(samples: list[Sample], ids: tuple[str, ...]) -> None:
+    assert samples, "no GET /vehicles answer in the window"
+    for sample in samples:
+        for v in ids:
+            assert sample.vehicles[v]["mode"] == "tracking", (v, sample)
+
+
+def assert_held_within_ttl(swarm: Swarm, vehicle_id: str, fault_s: float) -> float:
+    """The first mode change since the fault is tracking -> hold, in time."""
+    log = swarm.agent_log()
+    changes = log.modes_of(vehicle_id, fault_s)
+    assert changes, f"{vehicle_id}: no mode change after the fault"
+    first = changes[0]
+    assert (first.old, first.new) == ("tracking", "hold"), first
+    assert "setpoint_stale" in log.entered(vehicle_id, fault_s)
+    held_after_s = first.wall_s - fault_s
+    assert held_after_s <= TTL_S + SLACK_S, f"{vehicle_id} held {held_after_s:.2f} s"
+    return held_after_s
+
+
+def assert_no_tracebacks(swarm: Swarm, names: tuple[str, ...]) -> None:
+    for name in names:
+        assert "Traceback" not in swarm.topo.log(name), f"{name} logged a traceback"
+
+
+def test_link_cut_2s_solo_holds_then_tracks(swarm: Swarm) -> None:
+    fly(swarm)
+    cut_s = time.time()
+    swarm.topo.cut("solo")
+    time.sleep(2.0)
+    swarm.topo.restore("solo")
+
+    def solo_back() -> bool:
+        v = swarm.vehicles().get(SOLO)
+        return bool(
+            v and v["alive"] and v["mode"] == "tracking" and v["state_age_s"] < 0.5
+        )
+
+    wait_for(solo_back, 20, f"{SOLO} tracking again with fresh states", 0.25)
+    back_s = time.time()
+    time.sleep(2.0)
+
+    log = swarm.agent_log()
+    held_after_s = assert_held_within_ttl(swarm, SOLO, cut_s)
+    solo_modes = [m.new for m in log.modes_of(SOLO, cut_s)]
+    assert solo_modes[-1] == "tracking", solo_modes
+    assert not set(solo_modes) & {"landing", "landed"}, solo_modes
+    assert not set(log.entered(SOLO, cut_s)) & LAND_FAILSAFES
+    for v in OTHERS:
+        assert not log.modes_of(v, cut_s), log.modes_of(v, cut_s)
+    assert_tracking_throughout(swarm.samples_between(cut_s, time.time()), OTHERS)
+    solo = swarm.vehicles()[SOLO]
+    assert solo["alive"], solo
+    assert solo["lost_age_s"] is None, solo
+    assert solo["failsafe"] is None, solo
+    assert swarm.mission_phase() == "running"
+    print(
+        f"\n2 s cut: {SOLO} held {held_after_s:.2f} s after the cut, "
+        f"tracking again {back_s - cut_s - 2.0:.2f} s after the link returned"
+    )
+
+
+def test_link_cut_10s_solo_lands_by_link_lost(swarm: Swarm) -> None:
+    fly(swarm)
+    cut_s = time.time()
+    swarm.topo.cut("solo")
+    time.sleep(10.0)
+    swarm.topo.restore("solo")
+    restored_s = time.time()
+
+    def solo_landed_seen() -> bool:
+        v = swarm.vehicles().get(SOLO)
+        return bool(
+            v and v["alive"] and v["mode"] == "landed" and v["state_age_s"] < 1.0
+        )
+
+    wait_for(solo_landed_seen, 40, f"{SOLO} seen again, landed", 0.25)
+    seen_s = time.time()
+
+    log = swarm.agent_log()
+    assert_held_within_ttl(swarm, SOLO, cut_s)
+    entered = log.entered(SOLO, cut_s)
+    assert "link_lost" in entered, entered
+    lost_after_s = entered["link_lost"] - cut_s
+    assert (
+        LIMITS.link_lost_s - EARLY_S <= lost_after_s <= LIMITS.link_lost_s + SLACK_S
+    ), lost_after_s
+    landing = [m for m in log.modes_of(SOLO, cut_s) if m.new == "landing"]
+    assert landing, log.modes_of(SOLO, cut_s)
+    assert landing[0].why == "failsafe link_lost", landing
+    assert [m.new for m in log.modes_of(SOLO, cut_s)][-1] == "landed"
+    for v in OTHERS:
+        assert not log.modes_of(v, cut_s), log.modes_of(v, cut_s)
+    assert_tracking_throughout(swarm.samples_between(cut_s, time.time()), OTHERS)
+    # while cut, the ground station saw the state of uav-03 age
+    during = swarm.samples_between(cut_s + 3.0, restored_s)
+    assert during
+    assert max(s.vehicles[SOLO]["state_age_s"] for s in during) > 2.0
+    solo = swarm.vehicles()[SOLO]
+    assert solo["alive"], solo
+    assert solo["lost_age_s"] is None, solo
+    assert solo["armed"] is False, solo
+    print(
+        f"\n10 s cut: {SOLO} link_lost {lost_after_s:.2f} s after the cut, "
+        f"seen again landed {seen_s - restored_s:.2f} s after the link returned"
+    )
+
+
+def _setpoint_rates(
+    first: dict[str, dict[str, Any]], last: dict[str, dict[str, Any]], span_s: float
+) -> dict[str, float]:
+    return {
+        v: (last[v]["setpoints_received"] - first[v]["setpoints_received"]) / span_s
+        for v in IDS
+    }
+
+
+def _window(swarm: Swarm, seconds: float) -> dict[str, Any]:
+    """Watch for ``seconds``: setpoint rates, deadline misses, tracking share."""
+    stats0 = swarm.get("/api/v1/planner/stats").body
+    v0 = swarm.vehicles()
+    t0 = time.time()
+    phases: list[str | None] = []
+    while time.time() - t0 < seconds:
+        phases.append(swarm.mission_phase())
+        time.sleep(1.0)
+    v1 = swarm.vehicles()
+    t1 = time.time()
+    stats1 = swarm.get("/api/v1/planner/stats").body
+    samples = swarm.samples_between(t0, t1)
+    log = swarm.agent_log()
+    return {
+        "seconds": round(t1 - t0, 2),
+        "setpoints_per_s": {
+            k: round(x, 2) for k, x in _setpoint_rates(v0, v1, t1 - t0).items()
+        },
+        "planner_ticks": stats1["ticks"] - stats0["ticks"],
+        "planner_deadline_misses": stats1["deadline_misses"]
+        - stats0["deadline_misses"],
+        "replan_ms_p99": stats1["replan_ms_p99"],
+        "jitter_ms_p99": stats1["jitter_ms_p99"],
+        "tracking_share": {
+            v: round(
+                sum(s.vehicles[v]["mode"] == "tracking" for s in samples)
+                / max(1, len(samples)),
+                3,
+            )
+            for v in IDS
+        },
+        "stale_holds": {
+            v: sum(
+                1
+                for f in log.failsafes
+                if f.vehicle_id == v
+                and f.entered
+                and f.failsafe == "setpoint_stale"
+                and t0 <= f.wall_s <= t1
+            )
+            for v in IDS
+        },
+        "phases": sorted({str(p) for p in phases}),
+        "samples": len(samples),
+        "_t0": t0,
+    }
+
+
+def test_random_drop_20_percent(swarm: Swarm, tmp_path: Path) -> None:
+    fly(swarm)
+    baseline = _window(swarm, 10.0)
+    for host in ("agents", "solo"):
+        swarm.topo.drop_random(host, 20)
+    lossy = _window(swarm, 30.0)
+    lossy["dropped_packets"] = {
+        host: swarm.topo.drop_counter(host) for host in ("agents", "solo")
+    }
+    for host in ("agents", "solo"):
+        swarm.topo.clear_drops(host)
+    wait_for(swarm.all_tracking, 10, "every vehicle tracking after the loss", 0.25)
+
+    log = swarm.agent_log()
+    figures = {"drop_percent": 20, "baseline": baseline, "lossy": lossy}
+    for window in (baseline, lossy):
+        del window["_t0"]
+    out = tmp_path / "drop-figures.json"
+    out.write_text(json.dumps(figures, indent=2))
+    print(f"\n20 % drop figures ({out}):\n{json.dumps(figures, indent=2)}")
+
+    assert lossy["phases"] == ["running"], lossy["phases"]
+    assert all(n > 0 for n in lossy["dropped_packets"].values())
+    for v in IDS:
+        assert not set(log.entered(v)) & LAND_FAILSAFES, v
+        assert not {m.new for m in log.modes_of(v)} & {"landing", "landed"}, v
+        assert lossy["setpoints_per_s"][v] > 5.0, lossy
+        assert lossy["tracking_share"][v] >= 0.5, lossy
+
+
+def test_router_restart_sessions_reconnect(swarm: Swarm) -> None:
+    fly(swarm)
+    router = next(p for name, p in swarm.topo.children if name == "router")
+    kill_s = time.time()
+    swarm.topo.kill(router)
+    time.sleep(1.0)
+    swarm.start_router()
+    restarted_s = time.time()
+
+    def all_back() -> bool:
+        vehicles = swarm.vehicles()
+        return len(vehicles) == len(IDS) and all(
+            v["alive"] and v["state_age_s"] < 1.0 for v in vehicles.values()
+        )
+
+    wait_for(all_back, 30, "every vehicle alive with fresh states", 0.25)
+    back_s = time.time()
+
+    def settled() -> bool:
+        vehicles = swarm.vehicles()
+        return all(vehicles[v]["mode"] in ("tracking", "landed") for v in IDS)
+
+    wait_for(settled, 30, "every vehicle tracking again or landed", 0.25)
+    time.sleep(2.0)
+
+    log = swarm.agent_log()
+    outcome: dict[str, str] = {}
+    for v in IDS:
+        assert_held_within_ttl(swarm, v, kill_s)
+        modes = [m.new for m in log.modes_of(v, kill_s)]
+        entered = log.entered(v, kill_s)
+        if "landing" in modes:
+            landing = next(m for m in log.modes_of(v, kill_s) if m.new == "landing")
+            failsafe = landing.why.removeprefix("failsafe ")
+            assert failsafe in LAND_FAILSAFES, landing
+            assert entered[failsafe] - kill_s >= LIMITS.link_lost_s - EARLY_S
+            outcome[v] = f"landed by {failsafe}"
+        else:
+            assert modes[-1] == "tracking", modes
+            outcome[v] = "tracking again"
+    for name, proc in swarm.topo.children:
+        if proc is not router:
+            assert proc.poll() is None, f"{name} exited with {proc.returncode}"
+    assert_no_tracebacks(swarm, ("router", "gs", "agents", "solo"))
+    print(
+        f"\nrouter restart: all sessions back {back_s - restarted_s:.2f} s after "
+        f"the new router started ({restarted_s - kill_s:.2f} s after the kill); "
+        f"{outcome}"
+    )
+
+
+def test_groundstation_killed_and_restarted(swarm: Swarm) -> None:
+    fly(swarm, token_file=True)
+    token = swarm.token
+    gs = next(p for name, p in swarm.topo.children if name == "gs")
+    kill_s = time.time()
+    swarm.topo.kill(gs, signal.SIGKILL)
+    swarm.start_gs(token_file=True)
+    wait_for(swarm.api_ready, 60, "the restarted API with three live vehicles", 0.25)
+    ready_s = time.time()
+    seen: list[tuple[float, str, str, str | None]] = []
+
+    def all_landed() -> bool:
+        now = time.time()
+        vehicles = swarm.vehicles()
+        for v in IDS:
+            if v in vehicles and vehicles[v]["state_age_s"] is not None:
+                seen.append(
+                    (now - vehicles[v]["state_age_s"], v, vehicles[v]["mode"], None)
+                )
+        return len(vehicles) == len(IDS) and all(
+            vehicles[v]["mode"] == "landed" for v in IDS
+        )
+
+    wait_for(all_landed, 40, "every vehicle reported landed", 0.25)
+    time.sleep(0.5)
+
+    log = swarm.agent_log()
+    for v in IDS:
+        assert_held_within_ttl(swarm, v, kill_s)
+        landing = [m for m in log.modes_of(v, kill_s) if m.new == "landing"]
+        assert landing, log.modes_of(v, kill_s)
+        failsafe = landing[0].why.removeprefix("failsafe ")
+        assert failsafe in LAND_FAILSAFES, landing[0]
+        assert landing[0].wall_s - kill_s >= LIMITS.planner_lost_s - EARLY_S
+    # what the restarted ground station reported is what the agent was in at the
+    # time of the state it reported (allowing the log line's own delay)
+    airborne_seen = 0
+    for state_s, v, mode, _ in seen:
+        truth = {log.mode_at(v, state_s + d) for d in (-SLACK_S, 0.0, SLACK_S)} - {None}
+        assert mode in truth, (v, mode, truth, state_s - kill_s)
+        airborne_seen += mode in AIRBORNE
+    assert airborne_seen > 0, "the restarted ground station never saw one airborne"
+    # the token kept in the file: the same, and accepted by the restarted API
+    assert swarm.token == token
+    assert swarm.post("/api/v1/missions/current/stop", token="wrong").status == 401
+    r = swarm.post("/api/v1/missions/current/stop", token=token)
+    assert r.status not in (0, 401, 403), r
+    mission = swarm.get("/api/v1/missions/current")
+    assert_no_tracebacks(swarm, ("router", "agents", "solo"))
+    print(
+        f"\nground station restart: API ready {ready_s - kill_s:.2f} s after the "
+        f"kill; {airborne_seen} airborne reports; stop with the old token -> "
+        f"{r.status}; current mission after restart -> {mission.status} "
+        f"{mission.body}"
+    )
