@@ -199,6 +199,13 @@ class GroundstationBus:
         with self._lock:
             self._state_listeners = [*self._state_listeners, listener]
 
+    def subscribe(self, key_expr: str, callback: Callable[[Any], None]) -> None:
+        """Call ``callback(sample)`` on Zenoh's thread for each sample on
+        ``key_expr`` (a probe's raw view; undeclared at ``close``)."""
+        subscriber = self._session.declare_subscriber(key_expr, callback)
+        with self._lock:
+            self._subscribers.append(subscriber)
+
     # -- outputs -----------------------------------------------------------
 
     def declare_planner_alive(self) -> None:

@@ -181,7 +181,7 @@ def _parser() -> argparse.ArgumentParser:
     _add_zenoh_args(replay)
 
     bench = sub.add_parser("bench", help="benchmarks")
-    bench.add_argument("what", choices=["planner", "flight", "scenarios"])
+    bench.add_argument("what", choices=["planner", "flight", "scenarios", "soak"])
     bench.add_argument("rest", nargs=argparse.REMAINDER)
 
     deploy = sub.add_parser("deploy", help="a deployment's Zenoh configs and secrets")
@@ -352,6 +352,7 @@ def _run_bench(args: argparse.Namespace) -> int:
         "planner": "groundstation.benchmarks.bench",
         "flight": "groundstation.benchmarks.flight_bench",
         "scenarios": "groundstation.benchmarks.scenarios_bench",
+        "soak": "groundstation.benchmarks.soak",
     }[args.what]
     bench = importlib.import_module(module)
     return int(bench.main(args.rest) or 0)

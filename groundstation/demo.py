@@ -188,7 +188,7 @@ def _start_sitl_agents(
         children.append(spawn(f"agent-{vehicle_id}", argv, log_dir))
 
 
-def _agent_commands(opts: DemoOptions, router: str) -> list[tuple[str, list[str]]]:
+def agent_commands(opts: DemoOptions, router: str) -> list[tuple[str, list[str]]]:
     """The simulated agents' processes (``backend="sim"``): name and argv each."""
     layout = get_scenario(opts.scenario).layout_m(opts.vehicles)
     common = [
@@ -278,7 +278,7 @@ def run_demo(opts: DemoOptions) -> int:
         if opts.backend == "sitl":
             _start_sitl_agents(opts, router_locator, log_dir, children)
         else:
-            for name, argv in _agent_commands(opts, router_locator):
+            for name, argv in agent_commands(opts, router_locator):
                 children.append(spawn(name, argv, log_dir))
         settings = GroundstationSettings(
             namespace=opts.namespace,

@@ -2,7 +2,7 @@
 
 import pytest
 
-from groundstation.demo import DemoOptions, _agent_commands, geofence_radius_m
+from groundstation.demo import DemoOptions, agent_commands, geofence_radius_m
 
 
 def test_geofence_is_the_default_for_small_scenarios() -> None:
@@ -16,8 +16,8 @@ def test_geofence_grows_with_the_scaling_ring() -> None:
     assert geofence_radius_m("holding", 100) == pytest.approx(160.0)
 
 
-def test_agent_commands_carry_the_geofence() -> None:
+def testagent_commands_carry_the_geofence() -> None:
     opts = DemoOptions(vehicles=100, swarm_process=True)
-    [(name, argv)] = _agent_commands(opts, "tcp/127.0.0.1:7447")
+    [(name, argv)] = agent_commands(opts, "tcp/127.0.0.1:7447")
     assert name == "agents"
     assert "--geofence-radius-m=160.0" in argv
