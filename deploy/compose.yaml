@@ -1,77 +1,94 @@
-# A whole pi-swarm on one host: a Zenoh router with access control, the ground
-# station, three simulated vehicle agents and the operator UI.
+# A whole pi-swarm on one host: the Zenoh router with access control per process,
+# the ground station, three simulated vehicle agents and the operator UI, all
+# built from this checkout (deploy/Dockerfile). See deploy/README.md:
 #
-#   cp deploy/zenoh/credentials.example.txt deploy/zenoh/credentials.txt   # then edit
+#   groundstation deploy init ~/pi-swarm-site --vehicles uav-01,uav-02,uav-03 \
+#       --install-dir /etc/pi-swarm/zenoh
+#   export PI_SWARM_SITE=~/pi-swarm-site PI_SWARM_UID=$(id -u) \
+#       PI_SWARM_API_TOKEN=$(python3 -c 'import secrets; print(secrets.token_urlsafe(32))')
 #   docker compose -f deploy/compose.yaml up --build
 #
-# Images install the PyPI package `pi-swarm` with the role's extra:
-# `[groundstation]` (router, groundstation), `[agent]` (agents), `[web]` (UI).
-# More agents: copy an agent service and change its --id.
+# Without PI_SWARM_SITE the containers read the placeholder examples of
+# deploy/zenoh (CHANGE-ME passwords: a local trial only). Each service mounts only
+# its own process's files. More agents: deploy init with more --vehicles, then
+# copy an agent service and change its id in three places.
 name: pi-swarm
 
-x-image: &groundstation-image
-  build: { context: ., args: { EXTRAS: groundstation } }
+x-groundstation-image: &groundstation-image
+  build: { context: .., dockerfile: deploy/Dockerfile, args: { EXTRAS: groundstation } }
   image: pi-swarm-groundstation
+  user: "${PI_SWARM_UID:-10001}"
+  restart: unless-stopped
 
 x-agent: &agent
-  build: { context: ., args: { EXTRAS: agent } }
+  build: { context: .., dockerfile: deploy/Dockerfile, args: { EXTRAS: agent } }
   image: pi-swarm-agent
+  user: "${PI_SWARM_UID:-10001}"
   depends_on: [router]
   restart: unless-stopped
-  volumes:
-    - ./zenoh:/etc/pi-swarm/zenoh:ro
 
 services:
   router:
     <<: *groundstation-image
-    command: >-
-      groundstation router --listen tcp/0.0.0.0:7447
-      --config /etc/pi-swarm/zenoh/router.json5
+    command: groundstation router --zenoh-config /etc/pi-swarm/zenoh/router.json5
     ports: ["7447:7447"]
-    restart: unless-stopped
     volumes:
-      # router.json5 reads /etc/pi-swarm/zenoh/credentials.txt
-      - ./zenoh:/etc/pi-swarm/zenoh:ro
+      - ${PI_SWARM_SITE:-./zenoh}/router.json5:/etc/pi-swarm/zenoh/router.json5:ro
+      - ${PI_SWARM_SITE:-./zenoh}/credentials.txt:/etc/pi-swarm/zenoh/credentials.txt:ro
 
   groundstation:
     <<: *groundstation-image
     command: >-
-      groundstation serve --connect tcp/router:7447
+      groundstation serve --host 0.0.0.0
       --zenoh-config /etc/pi-swarm/zenoh/groundstation.json5
+    environment:
+      GS_API_TOKEN: ${PI_SWARM_API_TOKEN:?export PI_SWARM_API_TOKEN (see deploy/README.md)}
+      GS_RECORDINGS_DIR: /var/lib/pi-swarm/missions
     depends_on: [router]
     ports: ["8000:8000"]
-    restart: unless-stopped
     volumes:
-      - ./zenoh:/etc/pi-swarm/zenoh:ro
+      - ${PI_SWARM_SITE:-./zenoh}/groundstation.json5:/etc/pi-swarm/zenoh/groundstation.json5:ro
+      - missions:/var/lib/pi-swarm/missions
 
   agent-uav-01:
     <<: *agent
     command: >-
-      vehicle-agent --id uav-01 --backend sim --connect tcp/router:7447
-      --zenoh-config /etc/pi-swarm/zenoh/agent.json5
+      vehicle-agent --id uav-01 --backend sim
+      --zenoh-config /etc/pi-swarm/zenoh/agent-uav-01.json5
+    volumes:
+      - ${PI_SWARM_SITE:-./zenoh}/agent-uav-01.json5:/etc/pi-swarm/zenoh/agent-uav-01.json5:ro
 
   agent-uav-02:
     <<: *agent
     command: >-
-      vehicle-agent --id uav-02 --backend sim --connect tcp/router:7447
-      --zenoh-config /etc/pi-swarm/zenoh/agent.json5
+      vehicle-agent --id uav-02 --backend sim
+      --zenoh-config /etc/pi-swarm/zenoh/agent-uav-02.json5
+    volumes:
+      - ${PI_SWARM_SITE:-./zenoh}/agent-uav-02.json5:/etc/pi-swarm/zenoh/agent-uav-02.json5:ro
 
   agent-uav-03:
     <<: *agent
     command: >-
-      vehicle-agent --id uav-03 --backend sim --connect tcp/router:7447
-      --zenoh-config /etc/pi-swarm/zenoh/agent.json5
+      vehicle-agent --id uav-03 --backend sim
+      --zenoh-config /etc/pi-swarm/zenoh/agent-uav-03.json5
+    volumes:
+      - ${PI_SWARM_SITE:-./zenoh}/agent-uav-03.json5:/etc/pi-swarm/zenoh/agent-uav-03.json5:ro
 
   web:
-    build: { context: ., args: { EXTRAS: web } }
+    build: { context: .., dockerfile: deploy/Dockerfile, args: { EXTRAS: web } }
     image: pi-swarm-web
-    # web.json5 carries the UI's read-only ACL user; without credentials the
-    # router refuses the session.
+    user: "${PI_SWARM_UID:-10001}"
+    # read-only on Zenoh (its ACL subject `web`); its controls call the API
     command: >-
-      python -m web --connect tcp/router:7447 --api http://groundstation:8000
+      python -m web --host 0.0.0.0 --api http://groundstation:8000
       --zenoh-config /etc/pi-swarm/zenoh/web.json5
+    environment:
+      WEB_API_TOKEN: ${PI_SWARM_API_TOKEN:?export PI_SWARM_API_TOKEN (see deploy/README.md)}
     depends_on: [router, groundstation]
     ports: ["8080:8080"]
     restart: unless-stopped
     volumes:
-      - ./zenoh:/etc/pi-swarm/zenoh:ro
+      - ${PI_SWARM_SITE:-./zenoh}/web.json5:/etc/pi-swarm/zenoh/web.json5:ro
+
+volumes:
+  missions:

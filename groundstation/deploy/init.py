@@ -257,8 +257,15 @@ def _client_header(opts: DeployOptions, name: str, file_name: str) -> str:
         f"Zenoh client session of process {name!r} (groundstation deploy init).\n"
         f"  {command}\n"
         f"The router names it by {how}; its rules are in router.json5.\n"
-        "Secret: keep mode 0600, never commit."
+        + _SECRET_NOTE[opts.placeholders]
     )
+
+
+_SECRET_NOTE = {
+    False: "Secret: keep mode 0600, never commit.",
+    True: "Example: the password is a placeholder; a real deployment's files come "
+    "from\n`groundstation deploy init DIR` with DIR outside the checkout.",
+}
 
 
 def _router_header(opts: DeployOptions) -> str:

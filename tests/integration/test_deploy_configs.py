@@ -1,284 +1,195 @@
-"""The files under deploy/: Zenoh configs parse, and the router's ACL holds.
+"""The files under deploy/, checked by the commands that use them.
 
-The ACL test opens the router of ``deploy/zenoh/router.json5`` in this process
-(zenoh-python in router mode enforces ``access_control`` like ``zenohd``), with
-only its listen endpoint moved to a free loopback port and its credentials file
-pointed at ``credentials.example.txt``. The clients are opened from the deploy
-files of the ground station, an agent and the UI, with only ``connect`` moved.
-Subjects are user names authenticated with ``usrpwd``: that works on loopback,
-where every session shares the interface ``lo`` and so interfaces cannot tell
-them apart.
+- ``deploy/zenoh/`` is exactly what ``groundstation deploy init deploy/zenoh
+  --vehicles uav-01,uav-02,uav-03 --placeholders`` writes, and Zenoh reads it;
+- every command of ``deploy/compose.yaml`` parses with the program's own parser,
+  and each service mounts only its own process's files;
+- the systemd units' ``ExecStart`` lines, run as written (the install paths moved
+  into the test's directory), bring up a router, the ground station and an agent
+  that find each other.
+
+What the access control allows and denies: tests/integration/test_deploy_access.py.
 """
 
 import json
+import os
+import re
+import shlex
 import shutil
-import socket
 import subprocess
-import threading
-import time
-from collections.abc import Callable, Iterator
+import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
+
+from tests.conftest import REPO, Processes, free_port, wait_for
 
 zenoh = pytest.importorskip("zenoh")
 
 pytestmark = pytest.mark.integration
 
-REPO = Path(__file__).resolve().parents[2]
 DEPLOY = REPO / "deploy"
 ZENOH_DIR = DEPLOY / "zenoh"
-CREDENTIALS = ZENOH_DIR / "credentials.example.txt"
-ROOT = "swarm/v1"
+EXAMPLE_VEHICLES = "uav-01,uav-02,uav-03"
+BIN = Path(sys.executable).parent
 
 
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+def _deploy_init(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "groundstation", "deploy", "init", *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+        cwd=REPO,
+    )
 
 
-# --- the files parse --------------------------------------------------------------
+# --- the examples ---------------------------------------------------------------
 
 
-def test_the_expected_zenoh_files_exist() -> None:
-    names = {p.name for p in ZENOH_DIR.glob("*.json5")}
-    assert {"router.json5", "groundstation.json5", "agent.json5"} <= names
+def test_the_examples_are_deploy_inits_output(tmp_path: Path) -> None:
+    out = tmp_path / "zenoh"
+    result = _deploy_init(str(out), "--vehicles", EXAMPLE_VEHICLES, "--placeholders")
+    assert result.returncode == 0, result.stderr
+    assert sorted(p.name for p in ZENOH_DIR.iterdir()) == sorted(
+        p.name for p in out.iterdir()
+    )
+    for generated in out.iterdir():
+        assert (ZENOH_DIR / generated.name).read_bytes() == generated.read_bytes(), (
+            f"deploy/zenoh/{generated.name}: regenerate with groundstation deploy "
+            f"init deploy/zenoh --vehicles {EXAMPLE_VEHICLES} --placeholders"
+        )
 
 
 @pytest.mark.parametrize(
     "path", sorted(ZENOH_DIR.glob("*.json5")), ids=lambda p: p.name
 )
-def test_every_zenoh_file_parses(path: Path) -> None:
+def test_every_example_parses_with_scouting_off(path: Path) -> None:
     config = zenoh.Config.from_file(str(path))
     assert json.loads(config.get_json("scouting/multicast/enabled")) is False
+    mode = json.loads(config.get_json("mode"))
+    assert mode == ("router" if path.name == "router.json5" else "client")
 
 
-def test_router_listens_on_7447_with_access_control_on() -> None:
-    config = zenoh.Config.from_file(str(ZENOH_DIR / "router.json5"))
-    assert json.loads(config.get_json("mode")) == "router"
-    assert json.loads(config.get_json("listen/endpoints")) == ["tcp/0.0.0.0:7447"]
-    acl = json.loads(config.get_json("access_control"))
-    assert acl["enabled"] is True
-    assert acl["default_permission"] == "deny"
+def test_the_examples_hold_placeholders_and_no_keys() -> None:
+    assert not list(ZENOH_DIR.glob("*.key"))
+    assert not list(ZENOH_DIR.glob("*.pem"))
+    for line in (ZENOH_DIR / "credentials.txt").read_text().splitlines():
+        user, password = line.split(":", 1)
+        assert password == f"CHANGE-ME-{user}"
 
 
-@pytest.mark.parametrize(
-    ("name", "user"),
-    [
-        ("groundstation.json5", "groundstation"),
-        ("agent.json5", "agent"),
-        ("web.json5", "web"),
-    ],
-)
-def test_clients_are_client_mode_with_a_known_user(name: str, user: str) -> None:
-    config = zenoh.Config.from_file(str(ZENOH_DIR / name))
-    assert json.loads(config.get_json("mode")) == "client"
-    assert json.loads(config.get_json("transport/auth/usrpwd/user")) == user
-    users = {line.split(":", 1)[0] for line in CREDENTIALS.read_text().splitlines()}
-    assert user in users
-    router = zenoh.Config.from_file(str(ZENOH_DIR / "router.json5"))
-    subjects = json.loads(router.get_json("access_control/subjects"))
-    assert any(user in s.get("usernames", []) for s in subjects)
+def test_deploy_init_refuses_the_checkout_and_existing_files(tmp_path: Path) -> None:
+    inside = _deploy_init(str(REPO / "deploy" / "secrets"), "--vehicles", "uav-01")
+    assert inside.returncode == 2
+    assert "inside the git checkout" in inside.stderr
+    examples = _deploy_init(str(ZENOH_DIR), "--vehicles", EXAMPLE_VEHICLES)
+    assert examples.returncode == 2  # real secrets, even in the examples' place
+    assert _deploy_init(str(tmp_path), "--vehicles", "uav-01").returncode == 0
+    again = _deploy_init(str(tmp_path), "--vehicles", "uav-01")
+    assert again.returncode == 2
+    assert "--force" in again.stderr
+    forced = _deploy_init(str(tmp_path), "--vehicles", "uav-01", "--force")
+    assert forced.returncode == 0
 
 
-# --- the ACL, enforced by a real router on loopback ------------------------------
-
-
-class Inbox:
-    """Samples received by one subscriber, by key, filled from Zenoh's threads."""
-
-    def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self._samples: list[tuple[str, bytes]] = []
-
-    def __call__(self, sample: "zenoh.Sample") -> None:
-        with self._lock:
-            self._samples.append((str(sample.key_expr), sample.payload.to_bytes()))
-
-    def payloads(self, key: str) -> list[bytes]:
-        with self._lock:
-            return [p for k, p in self._samples if k == key]
-
-    def wait_for(self, key: str, payload: bytes, timeout_s: float = 5.0) -> bool:
-        return _wait(lambda: payload in self.payloads(key), timeout_s)
-
-
-def _wait(condition: Callable[[], bool], timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        time.sleep(0.02)
-    return condition()
-
-
-class Network:
-    def __init__(self, locator: str) -> None:
-        self.locator = locator
-        self.sessions: list[zenoh.Session] = []
-
-    def open(self, name: str, **auth: str) -> "zenoh.Session":
-        config = zenoh.Config.from_file(str(ZENOH_DIR / name))
-        config.insert_json5("connect/endpoints", json.dumps([self.locator]))
-        for key, value in auth.items():
-            config.insert_json5(f"transport/auth/usrpwd/{key}", json.dumps(value))
-        session = zenoh.open(config)
-        self.sessions.append(session)
-        return session
-
-
-@pytest.fixture
-def network() -> Iterator[Network]:
-    locator = f"tcp/127.0.0.1:{_free_port()}"
-    config = zenoh.Config.from_file(str(ZENOH_DIR / "router.json5"))
-    config.insert_json5("listen/endpoints", json.dumps([locator]))
-    config.insert_json5(
-        "transport/auth/usrpwd/dictionary_file", json.dumps(str(CREDENTIALS))
-    )
-    router = zenoh.open(config)
-    net = Network(locator)
-    try:
-        yield net
-    finally:
-        for session in reversed(net.sessions):
-            session.close()
-        router.close()
-
-
-def _until_routed(put: Callable[[], None], arrived: Callable[[], bool]) -> None:
-    """Repeat ``put`` until ``arrived``: the subscription has reached the router."""
-    assert _wait(lambda: (put(), arrived())[1], timeout_s=10.0), "route never formed"
-
-
-def test_acl_lets_agents_put_state_but_not_setpoints(network: Network) -> None:
-    groundstation = network.open("groundstation.json5")
-    agent = network.open("agent.json5")
-    at_ground = Inbox()
-    at_agent = Inbox()
-    subscribers = [
-        groundstation.declare_subscriber(f"{ROOT}/**", at_ground),
-        agent.declare_subscriber(f"{ROOT}/vehicle/uav-01/setpoint", at_agent),
-        agent.declare_subscriber(f"{ROOT}/world", at_agent),
+def test_gitignore_covers_a_deployments_secrets() -> None:
+    names = [
+        "site/credentials.txt",
+        "site/router.key",
+        "site/gs.pem",
+        "deploy/secrets/groundstation.json5",
     ]
-    state = f"{ROOT}/vehicle/uav-01/state"
-    _until_routed(
-        lambda: agent.put(state, b"ready"),
-        lambda: bool(at_ground.payloads(state)),
+    result = subprocess.run(
+        ["git", "check-ignore", "--no-index", *names],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        check=False,
     )
-    _until_routed(
-        lambda: groundstation.put(f"{ROOT}/world", b"ready"),
-        lambda: bool(at_agent.payloads(f"{ROOT}/world")),
-    )
-
-    # An agent (a compromised or buggy one) tries the ground station's keys...
-    denied = [
-        f"{ROOT}/vehicle/uav-01/setpoint",
-        f"{ROOT}/vehicle/uav-02/setpoint",
-        f"{ROOT}/planner/plan",
-        f"{ROOT}/planner/stats",
-        f"{ROOT}/mission",
-        f"{ROOT}/world",
-    ]
-    for key in denied:
-        agent.put(key, b"from-agent")
-    # ...then its own. One link, in order: once these arrive, the others would have.
-    agent.put(state, b"from-agent")
-    agent.put(f"{ROOT}/vehicle/uav-01/event", b"from-agent")
-    assert at_ground.wait_for(state, b"from-agent")
-    assert at_ground.wait_for(f"{ROOT}/vehicle/uav-01/event", b"from-agent")
-    time.sleep(0.2)
-    for key in denied:
-        assert b"from-agent" not in at_ground.payloads(key), key
-
-    # The ground station's setpoints do reach the agent.
-    groundstation.put(f"{ROOT}/vehicle/uav-01/setpoint", b"from-groundstation")
-    assert at_agent.wait_for(f"{ROOT}/vehicle/uav-01/setpoint", b"from-groundstation")
-    # The agent saw only its own attempts locally, none relayed back by the router.
-    assert (
-        at_agent.payloads(f"{ROOT}/vehicle/uav-01/setpoint").count(b"from-agent") == 1
-    )
-    del subscribers
+    assert result.stdout.split() == names
 
 
-def test_acl_allows_the_agent_cmd_queryable_and_liveliness(network: Network) -> None:
-    groundstation = network.open("groundstation.json5")
-    agent = network.open("agent.json5")
-    cmd = f"{ROOT}/vehicle/uav-01/cmd"
-    queryable = agent.declare_queryable(
-        cmd, lambda query: query.reply(query.key_expr, b"accepted")
-    )
-    agent_token = agent.liveliness().declare_token(f"{ROOT}/vehicle/uav-01/alive")
-    planner_token = groundstation.liveliness().declare_token(f"{ROOT}/planner/alive")
-
-    def replies() -> list[bytes]:
-        return [
-            r.ok.payload.to_bytes()
-            for r in groundstation.get(cmd, timeout=1.0)
-            if r.ok is not None
-        ]
-
-    assert _wait(lambda: replies() == [b"accepted"], timeout_s=10.0)
-
-    def alive(session: "zenoh.Session", key: str) -> list[str]:
-        return [
-            str(r.ok.key_expr)
-            for r in session.liveliness().get(key, timeout=1.0)
-            if r.ok is not None
-        ]
-
-    assert _wait(
-        lambda: (
-            alive(groundstation, f"{ROOT}/vehicle/*/alive")
-            == [f"{ROOT}/vehicle/uav-01/alive"]
-        ),
-        timeout_s=10.0,
-    )
-    assert alive(agent, f"{ROOT}/planner/alive") == [f"{ROOT}/planner/alive"]
-    del queryable, agent_token, planner_token
+# --- compose ---------------------------------------------------------------------
 
 
-def test_acl_keeps_the_ui_read_only(network: Network) -> None:
-    groundstation = network.open("groundstation.json5")
-    agent = network.open("agent.json5")
-    web = network.open("web.json5")
-    at_web = Inbox()
-    at_agent = Inbox()
-    subscribers = [
-        web.declare_subscriber(f"{ROOT}/**", at_web),
-        agent.declare_subscriber(f"{ROOT}/vehicle/uav-01/setpoint", at_agent),
-    ]
-    state = f"{ROOT}/vehicle/uav-01/state"
-    _until_routed(
-        lambda: agent.put(state, b"ready"), lambda: bool(at_web.payloads(state))
-    )
-    setpoint = f"{ROOT}/vehicle/uav-01/setpoint"
-    _until_routed(
-        lambda: groundstation.put(setpoint, b"ready"),
-        lambda: bool(at_agent.payloads(setpoint)),
-    )
-    web.put(setpoint, b"from-web")
-    groundstation.put(setpoint, b"from-groundstation")
-    assert at_agent.wait_for(setpoint, b"from-groundstation")
-    assert at_web.wait_for(setpoint, b"from-groundstation")
-    time.sleep(0.2)
-    assert b"from-web" not in at_agent.payloads(setpoint)
-    del subscribers
+def _compose() -> dict[str, Any]:
+    yaml = pytest.importorskip("yaml")
+    loaded: dict[str, Any] = yaml.safe_load((DEPLOY / "compose.yaml").read_text())
+    return loaded
 
 
-@pytest.mark.parametrize(
-    "auth",
-    [{"password": "wrong"}, {"user": "intruder", "password": "change-me-agent"}],
-    ids=["wrong-password", "unknown-user"],
-)
-def test_router_refuses_clients_without_valid_credentials(
-    network: Network, auth: dict[str, str]
-) -> None:
-    with pytest.raises(zenoh.ZError):
-        network.open("agent.json5", **auth)
+def _volume(spec: str) -> tuple[str, str]:
+    """(source, target) of a compose volume ``SOURCE:TARGET[:ro]``; the source may
+    hold a ``${VAR:-default}``."""
+    source, target = spec.removesuffix(":ro").rsplit(":", 1)
+    return source, target
 
 
-# --- compose and systemd ----------------------------------------------------------
+def _parse_command(argv: list[str]) -> Any:
+    """Parse a service's command line with its program's own parser."""
+    if argv[0] == "groundstation":
+        from groundstation.cli import _parser
+
+        return _parser().parse_args(argv[1:])
+    if argv[0] == "vehicle-agent":
+        from vehicle_agent.__main__ import build_parser
+
+        return build_parser().parse_args(argv[1:])
+    assert argv[:3] == ["python", "-m", "web"], argv
+    from web.__main__ import parse_args
+
+    return parse_args(argv[3:])
+
+
+def test_compose_services_run_the_programs_with_their_own_config_only() -> None:
+    services = _compose()["services"]
+    assert set(services) == {
+        "router",
+        "groundstation",
+        "agent-uav-01",
+        "agent-uav-02",
+        "agent-uav-03",
+        "web",
+    }
+    for name, service in services.items():
+        argv = shlex.split(service["command"])
+        args = _parse_command(argv)
+        config = Path(str(args.zenoh_config))
+        volumes = dict(_volume(v)[::-1] for v in service["volumes"])
+        mounted = set(volumes)
+        allowed = {str(config)}
+        if name == "router":
+            assert argv[:2] == ["groundstation", "router"]
+            allowed.add("/etc/pi-swarm/zenoh/credentials.txt")
+        else:
+            assert "--mode" not in argv, name  # the config's client mode applies
+            assert "--connect" not in argv, name  # the config's router endpoint
+        if name == "groundstation":
+            allowed.add("/var/lib/pi-swarm/missions")
+        assert mounted == allowed, name
+        source = volumes[str(config)]
+        example = source.replace("${PI_SWARM_SITE:-./zenoh}", str(ZENOH_DIR))
+        assert Path(example).is_file(), f"{name}: {source} is no example file"
+        build = service["build"]
+        assert build["context"] == ".."
+        assert build["dockerfile"] == "deploy/Dockerfile"
+    web = _parse_command(shlex.split(services["web"]["command"]))
+    assert web.host == "0.0.0.0"
+    assert web.api_url == "http://groundstation:8000"
+    assert "WEB_API_TOKEN" in services["web"]["environment"]
+    serve = _parse_command(shlex.split(services["groundstation"]["command"]))
+    assert serve.api_host == "0.0.0.0"
+
+
+def test_the_image_installs_this_checkout_not_pypi() -> None:
+    text = (DEPLOY / "Dockerfile").read_text()
+    assert "COPY . /src" in text
+    assert 'pip install --no-cache-dir "/src[${EXTRAS}]"' in text
+    ignored = (REPO / ".dockerignore").read_text().split()
+    assert {".venv", ".git", "*.key", "*.pem", "credentials.txt"} <= set(ignored)
 
 
 def test_compose_file_is_valid() -> None:
@@ -297,34 +208,119 @@ def test_compose_file_is_valid() -> None:
         text=True,
         timeout=60,
         check=False,
+        env={**os.environ, "PI_SWARM_API_TOKEN": "compose-config-check-token"},
     )
     assert result.returncode == 0, result.stderr
 
 
-def test_compose_runs_router_groundstation_agents_and_web() -> None:
-    text = (DEPLOY / "compose.yaml").read_text()
-    for command in (
-        "groundstation router --listen tcp/0.0.0.0:7447",
-        "groundstation serve --connect tcp/router:7447",
-        "--backend sim --connect tcp/router:7447",
-        "python -m web --connect tcp/router:7447 --api http://groundstation:8000",
-    ):
-        assert command in " ".join(text.split()), command
+# --- systemd, run as written -----------------------------------------------------
 
 
-@pytest.mark.parametrize(
-    ("unit", "command"),
-    [
-        ("zenoh-router.service", "groundstation router --listen tcp/0.0.0.0:7447"),
-        ("groundstation.service", "groundstation serve --connect"),
-        ("vehicle-agent@.service", "vehicle-agent --id %i"),
-    ],
-)
-def test_systemd_units_run_the_project_commands(unit: str, command: str) -> None:
-    text = (DEPLOY / "systemd" / unit).read_text()
+def _unit(name: str) -> tuple[list[str], dict[str, str]]:
+    """A unit's ExecStart (``%i`` = uav-01) and its Environment= settings."""
+    text = (DEPLOY / "systemd" / name).read_text()
     for section in ("[Unit]", "[Service]", "[Install]"):
         assert section in text
-    exec_start = next(
-        line for line in text.splitlines() if line.startswith("ExecStart=")
+    lines = text.splitlines()
+    exec_start = next(line for line in lines if line.startswith("ExecStart="))
+    env = dict(
+        line.removeprefix("Environment=").split("=", 1)
+        for line in lines
+        if line.startswith("Environment=")
     )
-    assert command in exec_start
+    argv = shlex.split(exec_start.removeprefix("ExecStart=").replace("%i", "uav-01"))
+    return argv, env
+
+
+def _moved(text: str, site: Path, state: Path) -> str:
+    """The unit's install paths moved into the test's directories."""
+    text = text.replace("/opt/pi-swarm/bin/", f"{BIN}/")
+    text = text.replace("/etc/pi-swarm/zenoh", str(site))
+    return re.sub(r"/var/(lib|cache)/pi-swarm", str(state), text)
+
+
+def test_the_units_run_the_programs_with_their_configs_only() -> None:
+    router, _ = _unit("zenoh-router.service")
+    assert router[1:] == [
+        "router",
+        "--zenoh-config",
+        "/etc/pi-swarm/zenoh/router.json5",
+    ]
+    serve, env = _unit("groundstation.service")
+    assert serve[1:] == [
+        "serve",
+        "--zenoh-config",
+        "/etc/pi-swarm/zenoh/groundstation.json5",
+    ]
+    assert env["GS_API_TOKEN_FILE"].startswith("/var/lib/pi-swarm/")
+    agent, env = _unit("vehicle-agent@.service")
+    assert agent[1:] == [
+        "--id",
+        "uav-01",
+        "--zenoh-config",
+        "/etc/pi-swarm/zenoh/agent-uav-01.json5",
+    ]
+    assert env["AGENT_BACKEND"] in ("sim", "mavlink")
+
+
+def test_the_units_exec_start_lines_bring_up_a_swarm(
+    tmp_path: Path, processes: Processes
+) -> None:
+    port = free_port()
+    site = tmp_path / "site"
+    state = tmp_path / "state"
+    state.mkdir()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    result = _deploy_init(
+        str(site),
+        "--vehicles",
+        "uav-01",
+        "--router-endpoint",
+        endpoint,
+        "--listen",
+        endpoint,
+    )
+    assert result.returncode == 0, result.stderr
+    api_port = free_port()
+    started = {}
+    for unit, extra_env in (
+        ("zenoh-router.service", {}),
+        ("groundstation.service", {"GS_API_PORT": str(api_port)}),
+        # no autopilot here: the unit's other backend
+        ("vehicle-agent@.service", {"AGENT_BACKEND": "sim"}),
+    ):
+        argv, env = _unit(unit)
+        argv = [_moved(a, site, state) for a in argv]
+        env = {k: _moved(v, site, state) for k, v in env.items()} | extra_env
+        # numba's cache of this checkout: a cold one compiles for minutes here
+        env.pop("NUMBA_CACHE_DIR", None)
+        # Processes runs sys.executable: the console script is a Python file
+        started[unit] = processes.start(unit, *argv, env=env)
+        if unit == "zenoh-router.service":
+            wait_for(
+                lambda: "listening on" in processes.log("zenoh-router.service"),
+                30,
+                "the router to listen",
+            )
+    import httpx
+
+    client = httpx.Client(base_url=f"http://127.0.0.1:{api_port}", timeout=5.0)
+
+    def uav01_alive() -> bool:
+        for unit, proc in started.items():
+            assert proc.poll() is None, processes.log(unit)
+        if not token_file.exists():
+            return False
+        token = token_file.read_text().strip()
+        try:
+            response = client.get(
+                "/api/v1/vehicles", headers={"Authorization": f"Bearer {token}"}
+            )
+        except httpx.HTTPError:
+            return False
+        vehicles = response.json() if response.status_code == 200 else []
+        return any(v["vehicle_id"] == "uav-01" and v["alive"] for v in vehicles)
+
+    token_file = state / "api-token"  # the unit's GS_API_TOKEN_FILE, generated
+    wait_for(uav01_alive, 80, "uav-01 alive in GET /api/v1/vehicles")
+    assert token_file.stat().st_mode & 0o777 == 0o600
