@@ -22,6 +22,8 @@ gs       ingress  declare_liveliness_subscriber,  vehicle/*/alive
 gs       egress   put                             vehicle/*/state, vehicle/*/event
 gs       egress   liveliness_token                vehicle/*/alive
 gs       egress   reply                           vehicle/*/cmd
+gs       egress   declare_subscriber              vehicle/*/setpoint, planner/plan,
+                                                  planner/stats, mission, world
 web      ingress  declare_subscriber              vehicle/*/state, planner/stats,
                                                   planner/plan, mission, world
 web      egress   put                             the same five
@@ -36,7 +38,14 @@ V        egress   put                             vehicle/V/setpoint,
                                                   vehicle/V/state, world
 V        egress   query                           vehicle/V/cmd
 V        egress   liveliness_token                planner/alive
+V        egress   declare_subscriber              vehicle/*/state, vehicle/*/event
 =======  =======  ==============================  ===============================
+
+Egress ``declare_subscriber`` tells a process's declared publishers that someone
+subscribes: without it a client's publisher drops its puts before sending them
+(zenoh's write-side filtering), so the ground station hears of the setpoint, plan,
+stats, mission and world subscriptions, and a vehicle of the state and event ones
+(it learns only that they exist; what it may put is the ingress rules' matter).
 
 These are the flows of the programs' buses (``groundstation/bus.py``,
 ``vehicle_agent/bus.py``, ``web/bus.py``): an agent subscribes to its own state
@@ -121,6 +130,18 @@ def groundstation_rules(keys: Keys) -> list[Rule]:
             ("reply",),
             (f"{keys.root}/vehicle/*/cmd",),
         ),
+        Rule(
+            f"{name}-hear-subscribers",
+            "egress",
+            ("declare_subscriber",),
+            (
+                keys.all_setpoints,
+                keys.planner_plan,
+                keys.planner_stats,
+                keys.mission,
+                keys.world,
+            ),
+        ),
     ]
 
 
@@ -158,6 +179,12 @@ def vehicle_rules(keys: Keys, vehicle_id: str) -> list[Rule]:
             "egress",
             ("liveliness_token",),
             (keys.planner_alive,),
+        ),
+        Rule(
+            f"{v}-hear-subscribers",
+            "egress",
+            ("declare_subscriber",),
+            (keys.all_states, keys.all_events),
         ),
     ]
 

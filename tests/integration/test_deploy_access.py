@@ -273,6 +273,46 @@ def test_a_vehicle_puts_only_its_own_state_and_no_setpoint(net: Deployment) -> N
     del subscribers
 
 
+def test_declared_publishers_reach_later_subscribers(net: Deployment) -> None:
+    """The programs put through declared publishers, which a client only sends
+    on once the router told it of a matching subscriber."""
+    gs = net.open("gs")
+    uav1 = net.open("uav-01")
+    web = net.open("web")
+    state1 = f"{ROOT}/vehicle/uav-01/state"
+    setpoint1 = f"{ROOT}/vehicle/uav-01/setpoint"
+    publishers = {
+        state1: uav1.declare_publisher(state1),
+        f"{ROOT}/vehicle/uav-01/event": uav1.declare_publisher(
+            f"{ROOT}/vehicle/uav-01/event"
+        ),
+        setpoint1: gs.declare_publisher(setpoint1),
+        f"{ROOT}/world": gs.declare_publisher(f"{ROOT}/world"),
+        f"{ROOT}/planner/plan": gs.declare_publisher(f"{ROOT}/planner/plan"),
+    }
+    time.sleep(0.3)
+    at_gs, at_uav1, at_web = Inbox(), Inbox(), Inbox()
+    subscribers = [
+        gs.declare_subscriber(f"{ROOT}/vehicle/*/state", at_gs),
+        gs.declare_subscriber(f"{ROOT}/vehicle/*/event", at_gs),
+        uav1.declare_subscriber(setpoint1, at_uav1),
+        uav1.declare_subscriber(f"{ROOT}/world", at_uav1),
+        web.declare_subscriber(f"{ROOT}/planner/plan", at_web),
+    ]
+    for key, inbox in (
+        (state1, at_gs),
+        (f"{ROOT}/vehicle/uav-01/event", at_gs),
+        (setpoint1, at_uav1),
+        (f"{ROOT}/world", at_uav1),
+        (f"{ROOT}/planner/plan", at_web),
+    ):
+        publisher = publishers[key]
+        _until(
+            lambda p=publisher: p.put(b"x"), lambda k=key, i=inbox: bool(i.payloads(k))
+        )
+    del subscribers
+
+
 def test_setpoints_reach_only_their_own_vehicle(net: Deployment) -> None:
     gs = net.open("gs")
     uav1 = net.open("uav-01")
@@ -425,11 +465,12 @@ def test_groundstation_and_agent_meet_through_the_generated_configs(
             vehicles = client.get("/api/v1/vehicles").json()
         except (httpx.HTTPError, ValueError):
             return False
-        return any(v["vehicle_id"] == "uav-01" and v["alive"] for v in vehicles)
+        return any(
+            v["vehicle_id"] == "uav-01"
+            and v["alive"]
+            and v["state_age_s"] is not None
+            and v["state_age_s"] < 2.0
+            for v in vehicles
+        )
 
-    wait_for(uav01_alive, 80, "uav-01 alive in GET /api/v1/vehicles")
-    vehicle = next(
-        v for v in client.get("/api/v1/vehicles").json() if v["vehicle_id"] == "uav-01"
-    )
-    assert vehicle["state_age_s"] is not None
-    assert vehicle["state_age_s"] < 2.0
+    wait_for(uav01_alive, 80, "uav-01 alive with fresh states in GET /api/v1/vehicles")

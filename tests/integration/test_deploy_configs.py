@@ -319,8 +319,14 @@ def test_the_units_exec_start_lines_bring_up_a_swarm(
         except httpx.HTTPError:
             return False
         vehicles = response.json() if response.status_code == 200 else []
-        return any(v["vehicle_id"] == "uav-01" and v["alive"] for v in vehicles)
+        return any(
+            v["vehicle_id"] == "uav-01"
+            and v["alive"]
+            and v["state_age_s"] is not None
+            and v["state_age_s"] < 2.0
+            for v in vehicles
+        )
 
     token_file = state / "api-token"  # the unit's GS_API_TOKEN_FILE, generated
-    wait_for(uav01_alive, 80, "uav-01 alive in GET /api/v1/vehicles")
+    wait_for(uav01_alive, 80, "uav-01 alive with fresh states in the API")
     assert token_file.stat().st_mode & 0o777 == 0o600
