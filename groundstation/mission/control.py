@@ -59,6 +59,7 @@ from groundstation.protocol import (
     Keys,
     Message,
     MissionPhase,
+    Setpoint,
     VehicleState,
 )
 from groundstation.protocol.inbox import Received
@@ -106,6 +107,13 @@ class MissionBus(Protocol):
 LAND_RETRIES = 2
 """A LAND that got no valid reply is sent this many more times."""
 
+RECORDED_PER_VEHICLE_KIND_PER_S = 500.0
+"""States, and setpoints, recorded per second over all vehicles: ten vehicles are
+recorded whole (states at 50 Hz, setpoints at 15 Hz); a hundred at 5 Hz each. The
+MCAP writer costs the ground station's Python about 30 us a message: the
+100-vehicle demo recording every message missed 23-27 % of its deadlines against
+2-13 % without recording (docs/missions.md)."""
+
 
 class MissionControl:
     """One mission at a time over one namespace."""
@@ -123,6 +131,7 @@ class MissionControl:
         sample_budget: SampleBudget | None = None,
         archive: MissionArchive | None = None,
         seed: int = 0,
+        record_budget_per_s: float = RECORDED_PER_VEHICLE_KIND_PER_S,
     ) -> None:
         """
         Args:
@@ -132,6 +141,8 @@ class MissionControl:
             archive: where each mission is recorded (None: memory only).
             seed: the first mission's planner noise seed; each mission after it
                 takes the next.
+            record_budget_per_s: states (and setpoints) recorded per second over
+                all vehicles, thinned evenly beyond.
         """
         self._bus = bus
         self._keys = bus.keys
@@ -186,6 +197,8 @@ class MissionControl:
         so each mission's summary counts its own."""
         self._loop_at_start: LoopCounters | None = None
         self._clamped_at_start = 0
+        self._recorded_s: dict[tuple[str, str], float] = {}
+        self._record_budget_per_s = record_budget_per_s
         self.summaries: dict[str, dict[str, Any]] = {}
         """Summary of every mission this process flew, by mission id."""
         bus.add_event_listener(self._on_event)
@@ -329,10 +342,37 @@ class MissionControl:
             track.action(who, what, dict(detail), outcome)
 
     def record_state(self, key: str, state: VehicleState) -> None:
-        """A vehicle state as received (Zenoh's thread): into the recording."""
+        """A vehicle state as received (Zenoh's thread): into the recording,
+        thinned beyond ``RECORDED_PER_VEHICLE_KIND_PER_S``."""
         track = self._track
-        if track is not None:
+        if track is not None and self._thinned_ok("state", state.vehicle_id):
             track.message(key, state)
+
+    def _record_sent(self, key: str, message: Message) -> None:
+        """A message the outbox sent: into the recording, setpoints thinned as
+        the states are."""
+        track = self._track
+        if track is None:
+            return
+        if isinstance(message, Setpoint) and not self._thinned_ok(
+            "setpoint", message.vehicle_id
+        ):
+            return
+        track.message(key, message)
+
+    def _thinned_ok(self, kind: str, vehicle_id: str) -> bool:
+        """Whether this vehicle's next message of ``kind`` is recorded: every one
+        while the mission's vehicles send fewer than the budget, else evenly."""
+        mission = self._mission
+        if mission is None:
+            return False
+        interval_s = len(mission.vehicles) / self._record_budget_per_s
+        now_s = time.monotonic()
+        slot = (kind, vehicle_id)
+        if now_s - self._recorded_s.get(slot, -math.inf) < interval_s * 0.9:
+            return False
+        self._recorded_s[slot] = now_s
+        return True
 
     def warm_up(self) -> None:
         """Compile the planner kernels before the loop starts (every scenario)."""
@@ -359,6 +399,7 @@ class MissionControl:
 
     def tick(self, now_s: float) -> TickReport | None:
         """Advance the lifecycle; plan and publish when running."""
+        started = time.perf_counter()
         states = self._bus.latest_states()
         with self._lock:
             mission = self._mission
@@ -381,6 +422,8 @@ class MissionControl:
             out = self._tick_planner.run(mission, version, fresh)
             if out is not None:
                 report = self._publish(mission, out, now_s)
+                # the sample budget models the whole tick, publishing included
+                self._tick_planner.observe(report, time.perf_counter() - started)
         self._commands.reap()
         with self._lock:
             if self._mission is mission and (
@@ -539,7 +582,7 @@ class MissionControl:
             _log.exception("mission %s: recording not opened", mission.mission_id)
             return
         self._track = track
-        self._outbox.sink = track.message
+        self._outbox.sink = self._record_sent
 
     def _end(self, mission: Mission) -> None:
         """The mission is done or aborted: its summary, its recording closed."""

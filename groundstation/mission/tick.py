@@ -93,6 +93,11 @@ class PlanTick:
         self._last: dict[str, Observed] = {}
         """The last state of each vehicle the active planner flies (stand-ins)."""
 
+    def observe(self, report: TickReport, tick_s: float) -> None:
+        """The whole tick's duration (snapshot to published), for the budget."""
+        if self._budget is not None:
+            self._budget.observe(report.num_samples, report.replan_ms * 1e-3, tick_s)
+
     def reset(self) -> None:
         self._last.clear()
         if self._budget is not None:
@@ -105,7 +110,6 @@ class PlanTick:
         observed: Mapping[str, Observed],
     ) -> TickOutput | None:
         """Plan, or None when nothing can be planned this tick."""
-        tick_started = time.perf_counter()
         flying = {
             v: o
             for v, o in observed.items()
@@ -180,10 +184,6 @@ class PlanTick:
             if scripted
             else np.zeros((0, 2))
         )
-        if self._budget is not None:
-            self._budget.observe(
-                out.num_samples, replan_ms * 1e-3, time.perf_counter() - tick_started
-            )
         return TickOutput(
             report=TickReport(
                 replan_ms=replan_ms,

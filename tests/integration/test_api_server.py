@@ -45,7 +45,10 @@ def served(tmp_path) -> Iterator[tuple[Server, FakeService, httpx.Client]]:
     services: list[FakeService] = []
     app = create_app(
         settings_for(tmp_path / "missions"),
-        service_factory=factory(["uav-01", "uav-02"], services),
+        # the fake ticks far faster than 15 Hz: record everything, unthinned
+        service_factory=factory(
+            ["uav-01", "uav-02"], services, record_budget_per_s=1e9
+        ),
     )
     with (
         Server(app, free_port()) as server,

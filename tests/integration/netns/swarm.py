@@ -1,10 +1,14 @@
 """The whole system started with its real commands on a ``Topology``.
 
-Hosts: ``router`` runs ``groundstation router``; ``gs`` runs ``groundstation
-serve`` (Zenoh client of the router, its API on the host's own 127.0.0.1);
-``agents`` runs ``vehicle_agent --swarm 2`` (uav-01, uav-02); ``solo`` runs
-``vehicle_agent --id uav-03``, alone in its namespace so that its link can be cut
-without touching the others'. Every Zenoh session is a client of the one router.
+The deployment is written by ``groundstation deploy init`` (per-process
+credentials, access control per vehicle, default deny), and every process runs
+with nothing but its own generated config: hosts ``router`` runs ``groundstation
+router --zenoh-config router.json5``; ``gs`` runs ``groundstation serve
+--zenoh-config groundstation.json5`` (its API on the host's own 127.0.0.1);
+``agents`` runs ``vehicle_agent --id uav-01`` and ``--id uav-02``, each with its
+own ``agent-<id>.json5``; ``solo`` runs ``uav-03``, alone in its namespace so that
+its link can be cut without touching the others'. Every Zenoh session is a client
+of the one router, as the configs say (no ``--mode``, no ``--connect``).
 
 The API is reached with ``Topology.http`` (curl inside ``gs``). What the agents
 did is read from their logs (``agent_log``): a cut link keeps their states from
@@ -16,6 +20,7 @@ test's ``time.time()``.
 import datetime as dt
 import re
 import secrets
+import subprocess
 import sys
 import threading
 import time
@@ -120,6 +125,16 @@ class Swarm:
         self.api = f"http://127.0.0.1:{API_PORT}"
         self.token_file = tmp / "api-token"
         self.env_token = secrets.token_urlsafe(16)
+        self.site = tmp / "site"
+        subprocess.run(
+            [
+                PYTHON, "-m", "groundstation", "deploy", "init", str(self.site),
+                "--vehicles", ",".join(IDS),
+                "--router-endpoint", self.locator, "--listen", self.locator,
+            ],
+            check=True,
+            capture_output=True,
+        )  # fmt: skip
         self.samples: list[Sample] = []
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -131,7 +146,8 @@ class Swarm:
         return self.topo.start(
             "router",
             "router",
-            PYTHON, "-m", "groundstation", "router", "--listen", self.locator,
+            PYTHON, "-m", "groundstation", "router",
+            "--zenoh-config", str(self.site / "router.json5"),
         )  # fmt: skip
 
     def start_gs(self, *, token_file: bool = False) -> Any:
@@ -146,29 +162,25 @@ class Swarm:
             "gs",
             "gs",
             PYTHON, "-m", "groundstation", "serve",
-            "--connect", self.locator, "--mode", "client",
+            "--zenoh-config", str(self.site / "groundstation.json5"),
             "--port", str(API_PORT),
             env=env,
         )  # fmt: skip
 
     def start_agents(self) -> list[Any]:
         layout = takeoff_layout_m(len(IDS))
-        common = (
-            "--connect", self.locator, "--mode", "client",
-            "--backend", "sim", "--sim-world", "ideal", "--seed", "0",
-        )  # fmt: skip
-        starts = [f"--start-enu={e:.2f},{n:.2f}" for e, n in layout]
-        swarm = self.topo.start(
-            "agents",
-            "agents",
-            PYTHON, "-m", "vehicle_agent", "--swarm", "2", *common, *starts[:2],
-        )  # fmt: skip
-        solo = self.topo.start(
-            "solo",
-            "solo",
-            PYTHON, "-m", "vehicle_agent", "--id", SOLO, *common, starts[2],
-        )  # fmt: skip
-        return [swarm, solo]
+        agents = []
+        for vehicle_id, (east, north) in zip(IDS, layout, strict=True):
+            host = "solo" if vehicle_id == SOLO else "agents"
+            config = self.site / f"agent-{vehicle_id}.json5"
+            argv = [
+                PYTHON, "-m", "vehicle_agent", "--id", vehicle_id,
+                "--zenoh-config", str(config),
+                "--backend", "sim", "--sim-world", "ideal", "--seed", "0",
+                f"--start-enu={east:.2f},{north:.2f}",
+            ]  # fmt: skip
+            agents.append(self.topo.start(host, host, *argv))
+        return agents
 
     def start_all(self, *, token_file: bool = False) -> None:
         self.start_router()
