@@ -27,9 +27,9 @@ $(STAMP): pyproject.toml | $(BIN)/python
 setup: $(STAMP)
 
 # Debian's Chromium for the browser test (Playwright's own download cannot work
-# here) and nftables for the network fault tests. Installed only when missing and
+# here), nftables and curl for the network fault tests. Installed only when missing and
 # when we are root; otherwise those tests skip with their reason.
-SYSTEM_PACKAGES := chromium:chromium nft:nftables
+SYSTEM_PACKAGES := chromium:chromium nft:nftables curl:curl
 browser-deps:
 	@missing=""; for pair in $(SYSTEM_PACKAGES); do \
 	  command -v $${pair%%:*} >/dev/null 2>&1 || missing="$$missing $${pair##*:}"; \

@@ -19,7 +19,6 @@ from groundstation.mission.control import MissionControl
 from groundstation.mission.mcap_archive import McapArchive
 from groundstation.mission.planning import planner_factory_for
 from groundstation.mission.runner import PlannerLoop
-from groundstation.protocol import VehicleState
 from groundstation.recording.catalog import default_recordings_dir
 from groundstation.settings import GroundstationSettings
 
@@ -49,13 +48,10 @@ class GroundstationService:
             archive=self.archive,
             seed=settings.planner_seed,
         )
-        self.bus.add_state_listener(self._on_state)
+        self.bus.add_state_listener(self.control.record_state)
         self.loop = PlannerLoop(self.control, rate_hz=settings.rate_hz)
         self.control.loop_counters = self.loop.counters
         self._running = False
-
-    def _on_state(self, key: str, state: VehicleState) -> None:
-        self.control.record_state(key, state)
 
     def start(self) -> None:
         started = time.perf_counter()

@@ -77,9 +77,10 @@ class Scenario(ABC, Generic[P]):
 
     # -- parameters ---------------------------------------------------------
 
-    @abstractmethod
     def default_params(self, num_vehicles: int) -> P:
-        """The parameters for ``num_vehicles`` mission vehicles (paper defaults)."""
+        """The parameters for ``num_vehicles`` mission vehicles (paper defaults);
+        by default the model's own defaults, whatever the count."""
+        return self.params_type()  # type: ignore[return-value]
 
     def parameters_schema(self) -> dict[str, Any]:
         """The JSON schema of the parameters (``GET /api/v1/scenarios``)."""

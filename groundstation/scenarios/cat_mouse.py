@@ -167,9 +167,6 @@ class CatAndMouse(Scenario[CatMouseScenarioParams]):
     params_type = CatMouseScenarioParams
     min_vehicles = 2
 
-    def default_params(self, num_vehicles: int) -> CatMouseScenarioParams:
-        return CatMouseScenarioParams()
-
     def roles(self, vehicles: list[str]) -> Roles:
         """The last vehicle is the mouse."""
         return Roles(planned=tuple(vehicles[:-1]), scripted=tuple(vehicles[-1:]))

@@ -118,9 +118,6 @@ class DrunkenQuadrotor(Scenario[DrunkenParams]):
     min_vehicles = 1
     max_vehicles = 1
 
-    def default_params(self, num_vehicles: int) -> DrunkenParams:
-        return DrunkenParams()
-
     def layout_m(self, num_vehicles: int) -> FloatArray:
         return np.zeros((num_vehicles, 2))
 

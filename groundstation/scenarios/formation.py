@@ -198,9 +198,6 @@ class FormationTransit(Scenario[FormationParams]):
     params_type = FormationParams
     min_vehicles = 2
 
-    def default_params(self, num_vehicles: int) -> FormationParams:
-        return FormationParams()
-
     def layout_m(self, num_vehicles: int) -> FloatArray:
         return takeoff_layout_m(num_vehicles)
 

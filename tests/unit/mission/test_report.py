@@ -1,6 +1,7 @@
 """The mission summary, and each scenario's own metrics, on hand-made runs."""
 
 import numpy as np
+import pytest
 
 from groundstation.mission.recorder import RecordedRun
 from groundstation.mission.report import LoopCounters, build_report
@@ -62,6 +63,6 @@ def test_the_summary_counts_the_missions_own_ticks_and_keeps_its_metrics():
     assert report["ticks"] == 100
     assert report["deadline_misses"] == 2
     assert report["deadline_miss_ratio"] == 0.02
-    assert report["radius_mean_m"] == 7.0 or abs(report["radius_mean_m"] - 7.0) < 1e-9
+    assert report["radius_mean_m"] == pytest.approx(7.0)
     assert report["x"] == 1
     assert "ticks" not in build_report(run(ring), None, {}, [])
