@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 export OMP_WAIT_POLICY ?= passive
 export PYTHONDONTWRITEBYTECODE :=
 
-.PHONY: help setup demo test test-fast lint bench browser-deps clean
+.PHONY: help setup compile demo test test-fast lint bench browser-deps clean
 
 help:
 	@echo "make demo    set up and run the ground station with 10 simulated vehicles"
@@ -25,6 +25,12 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	touch $(STAMP)
 
 setup: $(STAMP)
+
+# numba's compiled kernels, cached beside the sources: a cold compile of the
+# planner takes over a minute on 2 cores, a cached load a second or two.
+compile: setup
+	$(BIN)/simulator compile
+	$(BIN)/groundstation compile
 
 # Debian's Chromium for the browser test (Playwright's own download cannot work
 # here), nftables and curl for the network fault tests. Installed only when missing and
@@ -43,7 +49,7 @@ browser-deps:
 	  fi; \
 	fi
 
-demo: setup
+demo: compile
 	$(BIN)/groundstation demo --vehicles 10 --scenario holding
 
 lint: setup
@@ -52,13 +58,13 @@ lint: setup
 	$(BIN)/mypy
 	$(BIN)/lint-imports
 
-test: setup browser-deps lint
+test: compile browser-deps lint
 	$(BIN)/pytest -q
 
 test-fast: setup
 	$(BIN)/pytest -q -m "not integration and not browser and not slow"
 
-bench: setup
+bench: compile
 	mkdir -p artifacts
 	@# the peers extra (torch's CPU build, pytorch-mppi) for the comparison column;
 	@# the bench leaves that column out when it cannot be installed

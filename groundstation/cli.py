@@ -1,4 +1,5 @@
-"""The ``groundstation`` command line: router, serve, demo, replay, bench."""
+"""The ``groundstation`` command line: router, serve, demo, replay, bench, compile,
+deploy."""
 
 import argparse
 import contextlib
@@ -179,6 +180,15 @@ def _parser() -> argparse.ArgumentParser:
         help="replay even where agents or a planner are alive",
     )
     _add_zenoh_args(replay)
+
+    sub.add_parser(
+        "compile",
+        help="compile the planner's kernels into numba's cache",
+        description="Compile (or check in numba's on-disk cache) the planner "
+        "kernels of every scenario in both planner modes, so that the first "
+        "`serve` or `demo` after an install or an edit does not spend a minute "
+        "compiling. `make test` runs it; the simulator has `simulator compile`.",
+    )
 
     bench = sub.add_parser("bench", help="benchmarks")
     bench.add_argument("what", choices=["planner", "flight", "scenarios", "soak"])
@@ -364,6 +374,22 @@ def _run_deploy(args: argparse.Namespace) -> int:
     return run_init(args)
 
 
+def _run_compile(args: argparse.Namespace) -> int:
+    import time
+
+    from groundstation.mission.planning import planner_factory_for, warm_up_planners
+
+    for mode in ("exact", "swarm"):
+        t0 = time.perf_counter()
+        warm_up_planners(planner_factory_for(mode))
+        print(
+            f"planner kernels ({mode} mode) compiled or loaded from the cache in "
+            f"{time.perf_counter() - t0:.1f} s",
+            flush=True,
+        )
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     _configure_threads()
     args = _parser().parse_args(argv)
@@ -377,6 +403,7 @@ def main(argv: list[str] | None = None) -> int:
         "demo": _run_demo,
         "replay": _run_replay,
         "bench": _run_bench,
+        "compile": _run_compile,
         "deploy": _run_deploy,
     }
     return handlers[args.command](args)

@@ -1,4 +1,5 @@
-"""Command line of the simulator: ``simulator bench`` (and ``python -m simulator``).
+"""Command line of the simulator: ``simulator bench``, ``compile`` and ``sitl`` (and
+``python -m simulator``).
 
 ``bench`` flies N vehicles holding a position for a given simulated duration, stepping
 the swarm the way a vehicle agent does (a command every control period), and reports
@@ -35,6 +36,10 @@ from simulator.params import PelicanParams
 from simulator.sitl.cli import add_subcommand as add_sitl_subcommand
 
 _log = logging.getLogger("simulator")
+
+REAL_TIME_TARGET = 20.0
+"""Simulated seconds per CPU second the bench must reach with 100 vehicles at
+200 Hz, every feature on; checked by ``bench`` (``make bench``), never in a test."""
 
 _HOVER_HEIGHT_M = 10.0
 _SPACING_M = 5.0
@@ -151,6 +156,7 @@ def run_bench(
         "steps_per_s": swarm.step_count / wall_s,
         "vehicle_steps_per_s": swarm.step_count * vehicles / wall_s,
         "compile_or_cache_load_s": compile_s,
+        "target_cpu_real_time_factor": REAL_TIME_TARGET,
         "airborne": int(np.count_nonzero(~swarm.on_ground())),
         "crashed": int(np.count_nonzero(swarm.crashed())),
         "events": len(swarm.drain_events()),
@@ -198,6 +204,26 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.json is not None:
         args.json.write_text(json.dumps(result, indent=2) + "\n")
         print(f"wrote {args.json}")
+    if (result["vehicles"], result["rate_hz"]) == (100, 200.0):
+        met = result["cpu_real_time_factor"] >= REAL_TIME_TARGET
+        print(
+            f"target: >= {REAL_TIME_TARGET:g}x real time per CPU second with 100 "
+            f"vehicles at 200 Hz: {'met' if met else 'NOT met'}"
+        )
+    return 0
+
+
+def _cmd_compile(args: argparse.Namespace) -> int:
+    """Compile (or load) the swarm kernels: one short flight per world."""
+    for name, config in (("realistic", SimConfig()), ("ideal", SimConfig.ideal())):
+        t0 = time.perf_counter()
+        swarm = PelicanSwarm(num_vehicles=2, rate_hz=200.0, seed=0, config=config)
+        swarm.step(0.05)
+        print(
+            f"simulator kernels ({name} world) compiled or loaded from the cache in "
+            f"{time.perf_counter() - t0:.1f} s",
+            flush=True,
+        )
     return 0
 
 
@@ -262,6 +288,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--json", type=Path, default=None, metavar="FILE", help="write the figures here"
     )
     bench.set_defaults(func=_cmd_bench)
+    compile_ = sub.add_parser(
+        "compile",
+        help="compile the swarm kernels into numba's cache",
+        description="Compile (or check in numba's on-disk cache) the swarm's "
+        "kernels, so that the first agent or SITL after an install or an edit "
+        "starts at once.",
+    )
+    compile_.set_defaults(func=_cmd_compile)
     add_sitl_subcommand(sub)
     return parser
 

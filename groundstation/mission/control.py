@@ -45,6 +45,7 @@ from groundstation.mission.planning import (
     PlannerSlot,
     default_planner_factory,
     planner_factory_for,
+    warm_up_planners,
 )
 from groundstation.mission.recorder import MissionRecorder
 from groundstation.mission.registry import VehicleRegistry, conflict_refusal
@@ -63,7 +64,7 @@ from groundstation.protocol import (
     VehicleState,
 )
 from groundstation.protocol.inbox import Received
-from groundstation.scenarios import get_scenario, scenario_names
+from groundstation.scenarios import get_scenario
 
 __all__ = [
     "Mission",
@@ -376,16 +377,7 @@ class MissionControl:
 
     def warm_up(self) -> None:
         """Compile the planner kernels before the loop starts (every scenario)."""
-        for name in scenario_names():
-            scenario = get_scenario(name)
-            count = scenario.min_vehicles
-            count = max(count, min(3, scenario.max_vehicles or 3))
-            params = scenario.default_params(count)
-            planned = scenario.planned_count(count)
-            planner = self._planner_factory(
-                scenario.planner_config(0), planned, scenario.cost(params, planned)
-            )
-            planner.warm_up()
+        warm_up_planners(self._planner_factory)
 
     def close(self) -> None:
         self._pool.shutdown(wait=False, cancel_futures=True)

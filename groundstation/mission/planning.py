@@ -20,6 +20,7 @@ import numpy as np
 
 from groundstation.planner.costs import CostParams
 from groundstation.planner.mppi import PathIntegralPlanner, PlannerConfig
+from groundstation.scenarios import get_scenario, scenario_names
 
 _log = logging.getLogger(__name__)
 
@@ -43,6 +44,23 @@ def planner_factory_for(mode: Literal["exact", "swarm"] = "exact") -> PlannerFac
 
 
 default_planner_factory = planner_factory_for("exact")
+
+
+def warm_up_planners(factory: PlannerFactory = default_planner_factory) -> None:
+    """Compile (or load from numba's cache) the kernels of every scenario's planner.
+
+    Each scenario plans once on dummy data at its smallest vehicle count (at least
+    three where it allows them), so that the first mission does not compile.
+    """
+    for name in scenario_names():
+        scenario = get_scenario(name)
+        count = max(scenario.min_vehicles, min(3, scenario.max_vehicles or 3))
+        params = scenario.default_params(count)
+        planned = scenario.planned_count(count)
+        planner = factory(
+            scenario.planner_config(0), planned, scenario.cost(params, planned)
+        )
+        planner.warm_up()
 
 
 @dataclass(frozen=True)

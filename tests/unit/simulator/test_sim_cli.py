@@ -35,3 +35,17 @@ def test_bad_arguments_exit_nonzero() -> None:
     with pytest.raises(SystemExit) as exc:
         main(["bench", "--vehicles", "0"])
     assert exc.value.code == 2
+
+
+def test_compile_flies_each_world(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["compile"]) == 0
+    out = capsys.readouterr().out
+    assert "realistic world" in out
+    assert "ideal world" in out
+
+
+def test_bench_states_its_target_for_the_target_size(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["bench", "--vehicles", "100", "--duration", "0.1"]) == 0
+    assert "target: >= 20x real time per CPU second" in capsys.readouterr().out
