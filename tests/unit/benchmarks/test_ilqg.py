@@ -13,6 +13,7 @@ from groundstation.benchmarks.ilqg import (
     IlqgProblem,
     QuadraticCost,
     SmoothDrunkenCost,
+    SmoothHoldingCost,
     drunken_problems,
     ilqg,
     ilqg_homotopy,
@@ -68,7 +69,9 @@ def test_one_iteration_on_lq_problem_is_finite_horizon_lqr(num_vehicles: int) ->
     np.testing.assert_allclose(result.states, rollout(problem, x0, expected), atol=1e-9)
 
 
-def _fd_check(cost: QuadraticCost | SmoothDrunkenCost, x: Array) -> None:
+def _fd_check(
+    cost: QuadraticCost | SmoothDrunkenCost | SmoothHoldingCost, x: Array
+) -> None:
     h = 1e-6
     eye = np.eye(x.size)
     g_fd = np.array(
@@ -182,3 +185,42 @@ def test_shift_controls_fills_the_tail_with_zeros() -> None:
     np.testing.assert_array_equal(shift_controls(u, 2)[:3], u[2:])
     np.testing.assert_array_equal(shift_controls(u, 2)[3:], 0.0)
     np.testing.assert_array_equal(shift_controls(u, 7), 0.0)
+
+
+def test_holding_derivatives_match_finite_differences() -> None:
+    rng = np.random.default_rng(5)
+    for x in (rng.normal(scale=3.0, size=16), np.zeros(16) + 0.1 * np.arange(16)):
+        _fd_check(SmoothHoldingCost(4), x)
+
+
+def test_holding_cost_is_the_planners_within_the_smoothing() -> None:
+    from groundstation.planner.costs import HoldingPatternParams
+
+    rng = np.random.default_rng(6)
+    x = rng.normal(scale=4.0, size=12)
+    exact = HoldingPatternParams()
+    p, v = x.reshape(3, 4)[:, :2], x.reshape(3, 4)[:, 2:]
+    speed, dist = np.hypot(*v.T), np.hypot(*p.T)
+    r = np.sum(np.exp(speed - 3.0) + np.exp(1.0 - speed) + np.exp(dist - 7.0))
+    for i, j in itertools.combinations(range(3), 2):
+        r += exact.c_hit / np.hypot(*(p[i] - p[j]))
+    assert SmoothHoldingCost(3).value(x) == pytest.approx(r, rel=1e-3)
+
+
+def test_mpc_step_fits_the_replan_period() -> None:
+    """Warm-started and bounded, a replan of the drunken quadrotor's 3 s plan
+    takes well under the 15 Hz period."""
+    import time
+
+    dt = 1.0 / 15.0
+    problems = drunken_problems(45, dt)
+    plan = ilqg_homotopy(problems, np.zeros(4)).controls
+    a, b = point_mass_matrices(1, dt)
+    x = np.zeros(4)
+    times = []
+    for _ in range(15):
+        started = time.perf_counter()
+        plan = ilqg_mpc_step(x, plan, problems[-1]).controls
+        times.append(time.perf_counter() - started)
+        x = a @ x + b @ plan[0]
+    assert float(np.median(times)) < dt
