@@ -8,13 +8,14 @@ STAMP := $(VENV)/.installed
 export OMP_WAIT_POLICY ?= passive
 export PYTHONDONTWRITEBYTECODE :=
 
-.PHONY: help setup compile demo test test-fast lint bench browser-deps clean
+.PHONY: help setup compile demo test test-fast lint bench reproduce browser-deps clean
 
 help:
 	@echo "make demo    set up and run the ground station with 10 simulated vehicles"
 	@echo "make test    set up and run lint, type checks and the whole test suite"
 	@echo "make bench   planner and simulator benchmarks (tables + JSON in artifacts/)"
 	@echo "make lint    ruff, mypy --strict and the import contracts"
+	@echo "make reproduce  the paper's figures, PI against iLQG (JSON + PNG in artifacts/reproduce/)"
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -75,6 +76,12 @@ bench: compile
 	$(BIN)/groundstation --log-level WARNING bench flight --vehicles 10 --seeds 0,1,2 --duration 90 --json artifacts/bench-flight.json
 	$(BIN)/simulator bench --vehicles 100 --rate 200 --duration 10 --json artifacts/bench-simulator.json
 	$(BIN)/groundstation --log-level WARNING bench scenarios --json artifacts/bench-scenarios.json
+
+# The paper's experiments at full size (docs/reproduction.md: about half an hour
+# on 2 cores); not part of `make test` or `make bench`.
+reproduce: compile
+	mkdir -p artifacts/reproduce
+	$(BIN)/groundstation --log-level ERROR reproduce all --size full --out artifacts/reproduce
 
 clean:
 	rm -rf $(VENV) build *.egg-info .mypy_cache .ruff_cache .pytest_cache artifacts

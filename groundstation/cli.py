@@ -1,5 +1,5 @@
 """The ``groundstation`` command line: router, serve, demo, replay, bench, compile,
-deploy."""
+deploy, reproduce."""
 
 import argparse
 import contextlib
@@ -194,6 +194,31 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("what", choices=["planner", "flight", "scenarios", "soak"])
     bench.add_argument("rest", nargs=argparse.REMAINDER)
 
+    reproduce = sub.add_parser(
+        "reproduce",
+        help="the paper's figures: PI against iLQG (docs/reproduction.md)",
+        description="Run the paper's experiments (drunken: Figs 3 and 4; holding: "
+        "Fig. 5a-d; catmouse: Fig. 7), write each one's numbers as JSON and its "
+        "figures as PNG into --out, and print every claim with holds / does not "
+        "hold. Progress goes to stderr. The figures need the reproduce extra "
+        "(matplotlib).",
+    )
+    reproduce.add_argument(
+        "experiment", choices=["drunken", "holding", "catmouse", "all"]
+    )
+    reproduce.add_argument("--out", type=Path, required=True, help="output folder")
+    reproduce.add_argument(
+        "--size",
+        choices=["tiny", "full"],
+        default="full",
+        help="tiny: seconds each (the smoke test); full: the paper's sizes, "
+        "reduced where noted in docs/reproduction.md (default)",
+    )
+    reproduce.add_argument("--seed", type=int, default=0, help="first seed")
+    reproduce.add_argument(
+        "--no-figures", action="store_true", help="JSON only (no matplotlib needed)"
+    )
+
     deploy = sub.add_parser("deploy", help="a deployment's Zenoh configs and secrets")
     deploy_sub = deploy.add_subparsers(dest="deploy_command", required=True)
     from groundstation.deploy.init import add_init_arguments
@@ -368,6 +393,25 @@ def _run_bench(args: argparse.Namespace) -> int:
     return int(bench.main(args.rest) or 0)
 
 
+def _run_reproduce(args: argparse.Namespace) -> int:
+    from groundstation.benchmarks.reproduce.runner import (
+        EXPERIMENTS,
+        run,
+        summary_table,
+    )
+
+    names = list(EXPERIMENTS) if args.experiment == "all" else [args.experiment]
+    try:
+        results = run(
+            names, args.out, size=args.size, seed=args.seed, figures=not args.no_figures
+        )
+    except RuntimeError as exc:
+        print(f"groundstation reproduce: {exc}", file=sys.stderr)
+        return 2
+    print(summary_table(results), flush=True)
+    return 0
+
+
 def _run_deploy(args: argparse.Namespace) -> int:
     from groundstation.deploy.init import run_init
 
@@ -405,5 +449,6 @@ def main(argv: list[str] | None = None) -> int:
         "bench": _run_bench,
         "compile": _run_compile,
         "deploy": _run_deploy,
+        "reproduce": _run_reproduce,
     }
     return handlers[args.command](args)

@@ -75,6 +75,7 @@ def fly_point_masses(
     stop_within_m: float | None = None,
     target_m: tuple[float, float] | None = None,
     max_speed_mps: float | None = 4.5,
+    planner: PathIntegralPlanner | None = None,
 ) -> PointMassRun:
     """Fly M point masses from rest at ``start_m`` for ``duration_s`` of virtual time.
 
@@ -93,6 +94,8 @@ def fly_point_masses(
         target_m: the target for ``stop_within_m``.
         max_speed_mps: commands faster than this are cut to it, keeping their
             direction, as mission control does (its default 4.5 m/s); None: no cut.
+        planner: the controller to fly (a subclass with another ``plan``, such
+            as the iLQG baseline); None: ``PathIntegralPlanner(config, M, cost)``.
 
     Returns:
         The recorded run.
@@ -105,7 +108,8 @@ def fly_point_masses(
         raise ValueError("cat and mouse needs mouse_start_m")
     mouse = np.array(mouse_start_m if has_mouse else (0.0, 0.0), dtype=np.float64)
     vmax_mouse = cost.vmax_mouse_mps if isinstance(cost, CatMouseParams) else 0.0
-    planner = PathIntegralPlanner(config, m, cost)
+    if planner is None:
+        planner = PathIntegralPlanner(config, m, cost)
     rng = np.random.default_rng(seed)
     period = config.replan_period_s
     h = period / substeps

@@ -170,6 +170,7 @@ def fly(
     planner_factory: PlannerFactory = _default,
     window_s: float = 20.0,
     gains: PidGains | None = None,
+    wind_speed_mps: float | None = None,
 ) -> FlightResult:
     """Take off, run ``scenario`` for ``duration_s`` of virtual time, report.
 
@@ -180,6 +181,8 @@ def fly(
         realistic: the full simulated world, or the ideal model.
         window_s: the ring metrics' window at the end of the run [s].
         gains: the agents' PID gains (their defaults when None).
+        wind_speed_mps: the realistic world's mean wind at 6 m [m/s]; None: the
+            simulator's default.
     """
     started = time.perf_counter()
     vclock = _VirtualClock()
@@ -193,6 +196,7 @@ def fly(
         seed=seed,
         vehicle_ids=ids,
         realistic=realistic,
+        wind_speed_mps=wind_speed_mps,
     )
     for i, vehicle_id in enumerate(ids):
         link = _Link(vehicle_id, bus)

@@ -66,6 +66,8 @@ class SimWorld:
         battery_initial: the battery's charge at start, 0..1 (realistic world).
         start_heights_m: each vehicle's start height [m]; above 0 it starts
             hovering there (an agent restarted next to a flying vehicle).
+        wind_speed_mps: mean wind at 6 m in the realistic world [m/s]; None:
+            the simulator's default.
     """
 
     def __init__(
@@ -81,6 +83,7 @@ class SimWorld:
         realistic: bool = False,
         battery_initial: float = 1.0,
         start_heights_m: Sequence[float] = (),
+        wind_speed_mps: float | None = None,
     ) -> None:
         if not start_enu_m:
             raise ValueError("a world needs at least one vehicle")
@@ -102,6 +105,13 @@ class SimWorld:
                     config.battery, initial_fraction=battery_initial
                 ),
             )
+            if wind_speed_mps is not None:
+                config = dataclasses.replace(
+                    config,
+                    wind=dataclasses.replace(
+                        config.wind, speed_at_6m_mps=wind_speed_mps
+                    ),
+                )
         self.time_scale = time_scale
         self._lock = threading.Lock()
         self._swarm = simulator.PelicanSwarm(
