@@ -394,21 +394,19 @@ def _run_bench(args: argparse.Namespace) -> int:
 
 
 def _run_reproduce(args: argparse.Namespace) -> int:
-    from groundstation.benchmarks.reproduce.runner import (
-        EXPERIMENTS,
-        run,
-        summary_table,
-    )
+    import importlib
 
-    names = list(EXPERIMENTS) if args.experiment == "all" else [args.experiment]
+    # by name, as _run_bench: the benchmarks may fly the simulator, the CLI not
+    runner = importlib.import_module("groundstation.benchmarks.reproduce.runner")
+    names = list(runner.EXPERIMENTS) if args.experiment == "all" else [args.experiment]
     try:
-        results = run(
+        results = runner.run(
             names, args.out, size=args.size, seed=args.seed, figures=not args.no_figures
         )
     except RuntimeError as exc:
         print(f"groundstation reproduce: {exc}", file=sys.stderr)
         return 2
-    print(summary_table(results), flush=True)
+    print(runner.summary_table(results), flush=True)
     return 0
 
 
