@@ -86,7 +86,7 @@ SIZES: dict[SizeName, DrunkenSize] = {
         fig3_duration_s=40.0,
         fig3_samples=2000,
         fig4_seeds=20,
-        fig4_winds_mps=(0.0, 2.0, 4.0, 6.0),
+        fig4_winds_mps=(0.0, 3.0, 6.0),
         fig4_duration_s=40.0,
         sensitivity_seeds=6,
         sensitivity_control_costs=(10.0, 50.0, 200.0),
@@ -94,6 +94,8 @@ SIZES: dict[SizeName, DrunkenSize] = {
 }
 
 FIG3_NOISE = (1e-3, 1.0)
+FIG3_METHODS = ("pi", "ilqg", "ilqg_open_loop")
+"""iLQG's reference flown with its feedback, and open loop (its controls alone)."""
 FIG4_NOISE = 0.5
 
 
@@ -171,12 +173,12 @@ def fig3(size: DrunkenSize, seed: int, progress: Progress) -> dict[str, Any]:
         "cases": [],
     }
     for sigma2 in FIG3_NOISE:
-        for method in ("pi", "ilqg"):
+        for method in FIG3_METHODS:
             runs = []
             for s in seeds_from(seed, size.fig3_seeds):
                 cfg = _pm_config(s, sigma2, size.fig3_samples, DRUNKEN_CONTROL_COST)
                 planner: PathIntegralPlanner | None = None
-                if method == "ilqg":
+                if method != "pi":
                     planner = IlqgPlanner(
                         cfg,
                         1,
@@ -184,6 +186,7 @@ def fig3(size: DrunkenSize, seed: int, progress: Progress) -> dict[str, Any]:
                         ilqg_problems(dt),
                         "reference",
                         reference=reference,
+                        feedback=method == "ilqg",
                     )
                 values = _fly_pm(cfg, s, size.fig3_duration_s, planner)
                 values["seed"] = s
@@ -320,7 +323,9 @@ def claims(
     f3: dict[str, Any], f4: dict[str, Any], winds: tuple[float, ...]
 ) -> list[Claim]:
     lo_pi, lo_il = (_case(f3, method=m, noise_variance=1e-3) for m in ("pi", "ilqg"))
-    hi_pi, hi_il = (_case(f3, method=m, noise_variance=1.0) for m in ("pi", "ilqg"))
+    hi_pi, hi_il, hi_ol = (
+        _case(f3, method=m, noise_variance=1.0) for m in FIG3_METHODS
+    )
     out = [
         Claim(
             "3 (left)",
@@ -334,8 +339,9 @@ def claims(
             "At sigma_u^2 = 1 PI goes around the building; iLQG's reference does "
             "not change and collides when flown noisily.",
             f"PI around {hi_pi['around']:.2f} (crashed {hi_pi['crashed']:.2f}); "
-            f"iLQG reference route {f3['ilqg_reference_route']}, flown: gap "
-            f"{hi_il['gap']:.2f}, crashed {hi_il['crashed']:.2f}",
+            f"iLQG reference route {f3['ilqg_reference_route']}; flown with its "
+            f"feedback: gap {hi_il['gap']:.2f}, crashed {hi_il['crashed']:.2f}; "
+            f"open loop: crashed {hi_ol['crashed']:.2f}",
             hi_pi["around"] > 0.5
             and f3["ilqg_reference_route"] == "gap"
             and hi_il["crashed"] > hi_pi["crashed"],

@@ -70,7 +70,7 @@ class HoldingSize:
     fig5c_window_s: float
     fig5c_samples: int
     sensitivity_factors: tuple[float, ...]
-    """lambda times these at sigma_u^2 = 0.1 (Fig. 5c's PI run)."""
+    """lambda times these at sigma_u^2 = 0.1 (Fig. 5c's PI runs are factor 1)."""
 
 
 SIZES: dict[SizeName, HoldingSize] = {
@@ -88,7 +88,7 @@ SIZES: dict[SizeName, HoldingSize] = {
         fig5c_duration_s=3.0,
         fig5c_window_s=1.0,
         fig5c_samples=200,
-        sensitivity_factors=(1.0,),
+        sensitivity_factors=(2.0,),
     ),
     "full": HoldingSize(
         fig5a_samples=(10, 100, 1000),
@@ -97,14 +97,14 @@ SIZES: dict[SizeName, HoldingSize] = {
         fig5b_vehicles=(2, 3, 5, 10, 20, 50, 100),
         fig5b_samples=(100, 1000, 10_000),
         fig5b_seeds=3,
-        fig5b_large_seeds=2,
+        fig5b_large_seeds=1,
         fig5b_duration_s=60.0,
         fig5c_noise=(0.01, 0.1, 0.5, 1.0),
-        fig5c_seeds=3,
-        fig5c_duration_s=60.0,
-        fig5c_window_s=20.0,
+        fig5c_seeds=2,
+        fig5c_duration_s=40.0,
+        fig5c_window_s=15.0,
         fig5c_samples=10_000,
-        sensitivity_factors=(0.5, 1.0, 2.0),
+        sensitivity_factors=(0.5, 2.0),
     ),
 }
 
@@ -325,14 +325,28 @@ def fig5cd(size: HoldingSize, seed: int, progress: Progress) -> dict[str, Any]:
     return {"cases": cases, "horizon_steps": horizon}
 
 
-def sensitivity(size: HoldingSize, seed: int, progress: Progress) -> dict[str, Any]:
+def sensitivity(
+    size: HoldingSize, seed: int, progress: Progress, cd: dict[str, Any]
+) -> dict[str, Any]:
     """PI's cost after convergence (Fig. 5c's setting, sigma_u^2 = 0.1) against
-    lambda, as a factor of R sigma_u^2."""
+    lambda, as a factor of R sigma_u^2; factor 1 is Fig. 5c's own run."""
     cost = holding_pattern_params(PAPER_VEHICLES)
     horizon = round(2.0 / holding_pattern_config().dt_s)
     period = holding_pattern_config().replan_period_s
     sigma2 = 0.1
-    cases = []
+    cases = [
+        {
+            "temperature_factor": 1.0,
+            "temperature": CONTROL_COST * sigma2,
+            "noise_variance": sigma2,
+            "summary": {
+                "cost_mean": c["summary"]["pi_cost"],
+                "ess_mean": c["summary"]["ess_mean"],
+            },
+        }
+        for c in cd["cases"]
+        if c["noise_variance"] == sigma2
+    ]
     for factor in size.sensitivity_factors:
         runs = []
         for s in seeds_from(seed, size.fig5c_seeds):
@@ -435,7 +449,7 @@ def run(size_name: SizeName, seed: int, progress: Progress) -> ExperimentResult:
     a = fig5a(size, seed, progress)
     b = fig5b(size, seed, progress)
     cd = fig5cd(size, seed, progress)
-    sens = sensitivity(size, seed, progress)
+    sens = sensitivity(size, seed, progress, cd)
     base = holding_pattern_config()
     result = ExperimentResult(
         name="holding",

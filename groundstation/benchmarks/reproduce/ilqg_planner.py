@@ -78,6 +78,7 @@ class IlqgPlanner(PathIntegralPlanner):
         control_noise_variance: float = 0.0,
         noise_seed: int = 0,
         reference: IlqgResult | None = None,
+        feedback: bool = True,
     ) -> None:
         """Args:
         config: the PI planner's config (period, lead, dt); N is not used.
@@ -94,6 +95,8 @@ class IlqgPlanner(PathIntegralPlanner):
         noise_seed: seed of that kick.
         reference: a reference already solved from the same start (reused:
             it is deterministic).
+        feedback: ``reference`` mode with iLQG's feedback K (True), or the
+            reference's controls open loop (False).
         """
         small = dataclasses.replace(
             config, num_samples=min(config.num_samples, ADAPTER_SAMPLES)
@@ -107,6 +110,7 @@ class IlqgPlanner(PathIntegralPlanner):
         self._noise_std = math.sqrt(control_noise_variance * config.replan_period_s)
         self._noise = np.random.default_rng(noise_seed)
         self._reference = reference
+        self._feedback = feedback
         self._plan_u: FloatArray | None = None
         self._ilqg_tick = 0
         self._lead = (
@@ -156,10 +160,11 @@ class IlqgPlanner(PathIntegralPlanner):
                 raise RuntimeError("iLQG returned no feedback gains")
             steps = ref.controls.shape[0]
             s = self._ilqg_tick * self._period_steps
+            gain = 1.0 if self._feedback else 0.0
             if s < steps:
-                u = ref.controls[s] + ref.feedback[s] @ (x - ref.states[s])
+                u = ref.controls[s] + gain * ref.feedback[s] @ (x - ref.states[s])
             else:  # past the horizon: hold the reference's end
-                u = ref.feedback[-1] @ (x - ref.states[-1])
+                u = gain * ref.feedback[-1] @ (x - ref.states[-1])
             return u, ref.states
         warm = self._plan_u
         shift = self._period_steps
