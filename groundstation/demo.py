@@ -315,8 +315,6 @@ def run_demo(opts: DemoOptions) -> int:
                         str(opts.web_port),
                         "--api",
                         api_url,
-                        "--api-token",
-                        token,
                         "--namespace",
                         opts.namespace,
                         "--mode",
@@ -331,7 +329,10 @@ def run_demo(opts: DemoOptions) -> int:
         print(f"REST API       {api_url}/api/v1/health   (OpenAPI: {api_url}/docs)")
         print(f"API token      {token}")
         if not opts.headless:
-            print(f"operator UI    http://{opts.host}:{opts.web_port}")
+            print(
+                f"operator UI    http://{opts.host}:{opts.web_port}"
+                "   (log in with the API token)"
+            )
         print(f"process logs   {log_dir}", flush=True)
         exit_code = _fly(opts, service, children)
     except KeyboardInterrupt:

@@ -1,8 +1,9 @@
 """``python -m web``: serve the operator page for one swarm namespace.
 
-Opens the Zenoh session (subscribers only), the Viser server and the API client,
-draws the page at ``--render-rate`` and runs until SIGINT or SIGTERM, then closes
-everything in reverse order.
+Opens the Zenoh session (subscribers only), the Viser server, the API client and
+the API's event stream, draws the page at ``--render-rate`` and runs until SIGINT
+or SIGTERM, then closes everything in reverse order. The process holds no API
+token: each browser's operator logs in with theirs.
 """
 
 import argparse
@@ -25,7 +26,7 @@ def parse_args(argv: Sequence[str] | None = None) -> WebSettings:
     """Flags (those given) over ``WEB_*`` environment variables over defaults."""
     parser = argparse.ArgumentParser(
         prog="python -m web",
-        description="Operator UI: the swarm live in 3D, mission start and stop.",
+        description="Operator UI: the swarm live in 3D; each browser logs in to act.",
         argument_default=argparse.SUPPRESS,
     )
     parser.add_argument(
@@ -41,10 +42,11 @@ def parse_args(argv: Sequence[str] | None = None) -> WebSettings:
         help="ground station REST API root (default http://127.0.0.1:8000)",
     )
     parser.add_argument(
-        "--api-token",
-        dest="api_token",
-        metavar="TOKEN",
-        help="bearer token for the API",
+        "--view-requires-login",
+        dest="view_requires_login",
+        action="store_const",
+        const=True,
+        help="show the swarm only after login (default: read-only viewing for all)",
     )
     add_zenoh_arguments(parser)
     parser.add_argument(
@@ -75,6 +77,7 @@ def run(settings: WebSettings, stop: threading.Event) -> None:
     from web.api_client import ApiClient
     from web.app import RenderLoop, ScenarioLoader, build_ui
     from web.bus import WebBus
+    from web.events import EventFeed, EventLog
     from web.fleet_view import FleetView
 
     keys = settings.keys()
@@ -82,12 +85,19 @@ def run(settings: WebSettings, stop: threading.Event) -> None:
         trail_length=settings.trail_length, trail_period_s=settings.trail_period_s
     )
     bus = WebBus(settings.endpoints(), keys, fleet_view)
-    api_client = ApiClient(settings.api_url, token=settings.api_token)
+    api_client = ApiClient(settings.api_url)
+    events = EventLog()
     server = viser.ViserServer(
         host=settings.host, port=settings.port, label=f"{keys.root} ground station"
     )
     try:
-        ui = build_ui(server, fleet_view, api_client)
+        ui = build_ui(
+            server,
+            fleet_view,
+            api_client,
+            view_requires_login=settings.view_requires_login,
+            events=events,
+        )
         bus.open()
         loops = [
             RenderLoop(
@@ -97,6 +107,7 @@ def run(settings: WebSettings, stop: threading.Event) -> None:
                 vehicle_timeout_s=settings.vehicle_timeout_s,
             ),
             ScenarioLoader(ui, stop),
+            EventFeed(settings.api_url, events, stop),
         ]
         for loop in loops:
             loop.start()

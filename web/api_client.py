@@ -9,6 +9,10 @@ needs to read what went wrong in the page's status line.
 Responses are read with the API's own models (``groundstation.protocol.rest``):
 a body of another shape is an error the status line shows, never a guess.
 
+The client holds no credential: every call takes the token of the operator it is
+made for (``token=``), so that one UI process serves several browsers, each acting
+with its own login, and a browser that has not logged in cannot act at all.
+
 The transport is injectable (``httpx.MockTransport`` in the unit tests).
 """
 
@@ -20,6 +24,7 @@ from typing import Any
 import httpx
 from pydantic import TypeAdapter, ValidationError
 
+from groundstation.protocol import CommandKind
 from groundstation.protocol.rest import (
     MissionOut,
     ParameterValue,
@@ -45,11 +50,10 @@ class ApiResult:
 
 
 class ApiClient:
-    """Mission start/stop, land-all and scenario listing against ``{base_url}/api/v1``.
+    """Missions, emergency, vehicle commands and scenarios at ``{base_url}/api/v1``.
 
     Args:
         base_url: the API root, e.g. ``http://127.0.0.1:8000``.
-        token: bearer token for mutating endpoints; sent on every request when set.
         timeout_s: per request; short, because an operator is waiting on it.
         transport: an httpx transport, for tests.
     """
@@ -57,17 +61,13 @@ class ApiClient:
     def __init__(
         self,
         base_url: str,
-        token: str | None = None,
         timeout_s: float = 5.0,
         transport: httpx.BaseTransport | None = None,
     ) -> None:
-        headers = {"Accept": "application/json"}
-        if token:
-            headers["Authorization"] = f"Bearer {token}"
         self.base_url = base_url.rstrip("/")
         self._client = httpx.Client(
             base_url=self.base_url,
-            headers=headers,
+            headers={"Accept": "application/json"},
             timeout=timeout_s,
             transport=transport,
         )
@@ -81,36 +81,90 @@ class ApiClient:
     def __exit__(self, *_: object) -> None:
         self.close()
 
-    def scenario_list(self) -> list[ScenarioOut] | None:
+    def check_token(self, token: str) -> ApiResult:
+        """``GET /api/v1/auth``: ok when the API takes ``token`` as the operator's."""
+        result = self._request("GET", "/api/v1/auth", token=token)
+        if result.status_code == 401:
+            return ApiResult(False, "the API refused this token", 401)
+        return result
+
+    def scenario_list(self, token: str | None = None) -> list[ScenarioOut] | None:
         """``GET /api/v1/scenarios`` (names, descriptions, parameter schemas);
         None if it does not answer or answers in another shape."""
-        result = self._request("GET", "/api/v1/scenarios", model=_SCENARIOS)
+        result = self._request(
+            "GET", "/api/v1/scenarios", model=_SCENARIOS, token=token
+        )
         return result.body if result.ok else None
 
-    def scenarios(self) -> list[str] | None:
+    def scenarios(self, token: str | None = None) -> list[str] | None:
         """Scenario names from ``GET /api/v1/scenarios``; None if it does not answer."""
-        listed = self.scenario_list()
+        listed = self.scenario_list(token)
         return [s.name for s in listed] if listed else None
 
-    def start_mission(
-        self, scenario: str, parameters: Mapping[str, ParameterValue] | None = None
-    ) -> ApiResult:
-        """``POST /api/v1/missions``; the body of an ok result is a ``MissionOut``."""
+    def current_mission(self, token: str | None = None) -> ApiResult:
+        """``GET /api/v1/missions/current``; body: ``MissionOut`` (404: none)."""
         return self._request(
-            "POST",
-            "/api/v1/missions",
-            json={"scenario": scenario, "parameters": dict(parameters or {})},
-            model=_MISSION,
+            "GET", "/api/v1/missions/current", model=_MISSION, token=token
         )
 
-    def stop_mission(self) -> ApiResult:
-        """``POST /api/v1/missions/current/stop``; body: ``MissionOut``."""
-        return self._request("POST", "/api/v1/missions/current/stop", model=_MISSION)
+    def start_mission(
+        self,
+        scenario: str,
+        parameters: Mapping[str, ParameterValue] | None = None,
+        vehicles: list[str] | None = None,
+        *,
+        token: str | None = None,
+    ) -> ApiResult:
+        """``POST /api/v1/missions``; the body of an ok result is a ``MissionOut``.
 
-    def land_all(self) -> ApiResult:
+        ``vehicles``: which live vehicles fly it; all of them when None."""
+        body: dict[str, Any] = {
+            "scenario": scenario,
+            "parameters": dict(parameters or {}),
+        }
+        if vehicles is not None:
+            body["vehicles"] = vehicles
+        return self._request(
+            "POST", "/api/v1/missions", json=body, model=_MISSION, token=token
+        )
+
+    def update_mission(
+        self, parameters: Mapping[str, ParameterValue], *, token: str | None = None
+    ) -> ApiResult:
+        """``PATCH /api/v1/missions/current``: the running mission's parameters,
+        effective at the planner's next tick; body: ``MissionOut``."""
+        return self._request(
+            "PATCH",
+            "/api/v1/missions/current",
+            json={"parameters": dict(parameters)},
+            model=_MISSION,
+            token=token,
+        )
+
+    def stop_mission(self, *, token: str | None = None) -> ApiResult:
+        """``POST /api/v1/missions/current/stop``; body: ``MissionOut``."""
+        return self._request(
+            "POST", "/api/v1/missions/current/stop", model=_MISSION, token=token
+        )
+
+    def land_all(self, *, token: str | None = None) -> ApiResult:
         """``POST /api/v1/emergency/land-all``: stop the mission, land every vehicle;
         body: a ``VehicleCommandOut`` per vehicle."""
-        return self._request("POST", "/api/v1/emergency/land-all", model=_COMMANDS)
+        return self._request(
+            "POST", "/api/v1/emergency/land-all", model=_COMMANDS, token=token
+        )
+
+    def vehicle_command(
+        self, vehicle_id: str, kind: CommandKind, *, token: str | None = None
+    ) -> ApiResult:
+        """``POST /api/v1/vehicles/{id}/commands``; body: ``VehicleCommandOut``."""
+        return self._request(
+            "POST",
+            f"/api/v1/vehicles/{vehicle_id}/commands",
+            json={"kind": kind.value},
+            model=_COMMAND,
+            token=token,
+        )
 
     def _request(
         self,
@@ -118,9 +172,11 @@ class ApiClient:
         path: str,
         json: dict[str, Any] | None = None,
         model: TypeAdapter[Any] | None = None,
+        token: str | None = None,
     ) -> ApiResult:
+        headers = {"Authorization": f"Bearer {token}"} if token else None
         try:
-            response = self._client.request(method, path, json=json)
+            response = self._client.request(method, path, json=json, headers=headers)
         except httpx.TimeoutException:
             return ApiResult(False, f"{method} {path}: no answer from {self.base_url}")
         except httpx.HTTPError as exc:
@@ -178,6 +234,9 @@ def _problem(body: Any) -> str:
 def _summary(body: Any) -> str:
     if isinstance(body, MissionOut):
         return f"(mission {body.mission_id} {body.phase})"
+    if isinstance(body, VehicleCommandOut):
+        verdict = "accepted" if body.accepted else f"refused: {body.reason}"
+        return f"({body.vehicle_id} {verdict})"
     if isinstance(body, list):
         return f"({len(body)} vehicles)"
     return ""
@@ -185,4 +244,5 @@ def _summary(body: Any) -> str:
 
 _SCENARIOS: TypeAdapter[list[ScenarioOut]] = TypeAdapter(list[ScenarioOut])
 _MISSION: TypeAdapter[MissionOut] = TypeAdapter(MissionOut)
+_COMMAND: TypeAdapter[VehicleCommandOut] = TypeAdapter(VehicleCommandOut)
 _COMMANDS: TypeAdapter[list[VehicleCommandOut]] = TypeAdapter(list[VehicleCommandOut])

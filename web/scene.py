@@ -7,7 +7,8 @@ prefix (STYLE §4), so a node can be traced to its key:
   ``/vehicle/{id}/trail`` from ``vehicle/{id}/state``;
 - ``/planner/plan/{id}`` from ``planner/plan``;
 - ``/mission/ring`` from ``mission`` (when it has a ``radius_m`` parameter);
-- ``/world/obstacle/{i}``, ``/world/target``, ``/world/geofence`` from ``world``.
+- ``/world/obstacle/{name}`` (or its index), ``/world/target``,
+  ``/world/geofence`` from ``world``.
 
 ``FleetScene.render`` is called by the render loop with a fresh snapshot and
 touches only the nodes whose data changed since the last call (versions in the
@@ -15,6 +16,7 @@ snapshot), so a quiet swarm costs the page nothing. ENU maps to Viser's world
 frame directly: x east, y north, z up (Viser's default up direction).
 """
 
+import logging
 import math
 from dataclasses import dataclass, field
 
@@ -24,6 +26,8 @@ import viser
 
 from groundstation.protocol import FlightMode, MissionState, Plan, VehicleState, World
 from web.fleet_view import FleetSnapshot, Point3_m, VehicleView
+
+_log = logging.getLogger(__name__)
 
 Rgb = tuple[int, int, int]
 
@@ -130,6 +134,7 @@ class _SceneVersions:
     plan: int = -1
     mission: int = -1
     world: int = -1
+    world_drawn: tuple[object, ...] | None = None
     plans: dict[str, viser.LineSegmentsHandle] = field(default_factory=dict)
     world_nodes: list[viser.SceneNodeHandle] = field(default_factory=list)
     ring: viser.LineSegmentsHandle | None = None
@@ -365,6 +370,16 @@ class FleetScene:
             ring.points = segments
 
     def _render_world(self, world: World) -> None:
+        # mission control republishes the world every second: redraw on change only
+        drawn = (
+            world.mission_id,
+            tuple(world.obstacles),
+            world.target_m,
+            world.geofence,
+        )
+        if drawn == self._versions.world_drawn:
+            return
+        self._versions.world_drawn = drawn
         for handle in self._versions.world_nodes:
             handle.remove()
         nodes: list[viser.SceneNodeHandle] = []
@@ -377,7 +392,7 @@ class FleetScene:
             ]
             nodes.append(
                 self._scene.add_box(
-                    f"/world/obstacle/{index}",
+                    f"/world/obstacle/{box.name or index}",
                     (170, 120, 90),
                     (size[0], size[1], size[2]),
                     opacity=0.6,
@@ -405,6 +420,16 @@ class FleetScene:
                 )
             )
         self._versions.world_nodes = nodes
+        _log.info(
+            "world of %s drawn: %s",
+            world.mission_id or "-",
+            " ".join(node.name for node in nodes) or "nothing",
+        )
+
+    @property
+    def world_node_names(self) -> list[str]:
+        """The scene paths of the world's nodes, as drawn last."""
+        return [node.name for node in self._versions.world_nodes]
 
 
 def _label(vehicle_id: str, mouse_id: str | None) -> str:

@@ -22,8 +22,10 @@ class WebSettings(BaseSettings, ZenohSettings):
     """HTTP/WebSocket port of the page."""
     api_url: str = "http://127.0.0.1:8000"
     """Root of the ground station's REST API."""
-    api_token: str | None = None
-    """Bearer token for the API's mutating endpoints."""
+    view_requires_login: bool = False
+    """Show the swarm only to browsers whose operator logged in; by default anyone
+    who can open the page watches read-only. The UI holds no API token: each
+    browser's operator enters theirs."""
     render_rate_hz: float = Field(default=15.0, gt=0.0, le=60.0)
     """How often the scene and panel are refreshed from the fleet view."""
     vehicle_timeout_s: float = Field(default=10.0, gt=0.0)

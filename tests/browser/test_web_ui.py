@@ -1,48 +1,36 @@
-"""The operator page in a real headless Chromium (STYLE §7, testing.md).
+"""The operator page in Debian's headless Chromium against the real system.
 
-Everything the page needs is started here, on fresh 127.0.0.1 ports with multicast
-scouting off: a Zenoh router session, a fake swarm publishing three vehicles on a
-circle with planner stats and a plan, a fake REST API that records requests, and
-``python -m web`` as a subprocess. Playwright drives Debian's chromium (its own
-browser download does not work on these machines) and saves a screenshot to
-``artifacts/ui.png``.
+A Zenoh router (in this process), ``groundstation serve``, three simulated
+``vehicle-agent`` s and ``python -m web``, each on its own loopback ports
+(``tests.browser.system``). Two browser contexts open the page: the operator logs
+in with the API's token and flies from the page; the other never logs in and
+cannot act. Every step's effect is checked through the REST API, not the page,
+and a screenshot of each step goes to the test's tmp dir and ``artifacts/ui/``.
 """
 
-import contextlib
-import json
-import math
-import os
 import re
 import shutil
-import signal
-import socket
-import subprocess
-import sys
-import threading
 import time
-from collections.abc import Iterator
-from dataclasses import dataclass, field
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 from typing import Any
 
 import pytest
 
+from tests.browser.system import (
+    CHROMIUM,
+    CHROMIUM_ARGS,
+    TOKEN,
+    System,
+    mission,
+    modes,
+    start_system,
+    wait_until,
+)
+
 REPO = Path(__file__).resolve().parents[2]
-ARTIFACTS = REPO / "artifacts"
-CHROMIUM = shutil.which("chromium")
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--use-gl=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
-VEHICLES = ("uav-01", "uav-02", "uav-03")
-RING_RADIUS_M = 7.0
-NAMESPACE = "uitest"
+ARTIFACTS = REPO / "artifacts" / "ui"
+VIEWPORT = {"width": 1280, "height": 800}
+LANDED_OR_LANDING = {"landing", "landed", "disarmed"}
 
 pytestmark = [
     pytest.mark.browser,
@@ -53,318 +41,173 @@ pytestmark = [
 ]
 
 
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
+class Shots:
+    """Numbered screenshots under the test's tmp dir, copied to artifacts/ui/."""
+
+    def __init__(self, tmp_path: Path) -> None:
+        self.dir = tmp_path / "screenshots"
+        self.dir.mkdir()
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        self.count = 0
+
+        self.started_s = time.monotonic()
+
+    def take(self, page: Any, name: str) -> None:
+        print(f"{time.monotonic() - self.started_s:6.1f} s  {name}", flush=True)
+        self.count += 1
+        path = self.dir / f"{self.count:02d}-{name}.png"
+        page.screenshot(path=str(path))
+        shutil.copy(path, ARTIFACTS / path.name)
 
 
-def zenoh_session(mode: str, **endpoints: list[str]) -> Any:
-    import zenoh
-
-    config = zenoh.Config()
-    config.insert_json5("mode", json.dumps(mode))
-    config.insert_json5("scouting/multicast/enabled", "false")
-    for name, locators in endpoints.items():
-        config.insert_json5(f"{name}/endpoints", json.dumps(locators))
-    return zenoh.open(config)
+def open_page(browser: Any, system: System) -> Any:
+    page = browser.new_context(viewport=VIEWPORT).new_page()
+    page.goto(system.web_url)
+    page.wait_for_selector("canvas", timeout=60_000)
+    # the software-WebGL notice would hide part of the pictures
+    page.add_style_tag(content="[role=alert] { display: none !important; }")
+    return page
 
 
-# A fake swarm ------------------------------------------------------------------
-
-
-def publish_swarm(session: Any, stop: threading.Event, rate_hz: float = 20.0) -> None:
-    """Three vehicles circling the origin, planner stats and a plan, until stop."""
-    from groundstation.protocol import (
-        Failsafe,
-        FlightMode,
-        Keys,
-        MissionPhase,
-        MissionState,
-        Plan,
-        PlannedPath,
-        PlannerStats,
-        VehicleState,
-        encode,
+def token_box(page: Any) -> Any:
+    return page.get_by_text("Operator token", exact=True).locator(
+        "xpath=following::input[1]"
     )
 
-    keys = Keys(NAMESPACE)
-    omega_radps = 2.0 / RING_RADIUS_M  # 2 m/s along the ring
-    seq = 0
-    start_s = time.monotonic()
-    while not stop.is_set():
-        t_s = time.monotonic() - start_s
-        paths = []
-        for index, vehicle_id in enumerate(VEHICLES):
-            angle = omega_radps * t_s + index * 2.0 * math.pi / len(VEHICLES)
-            height_m = 2.0 + 0.75 * index
-            east, north = (
-                RING_RADIUS_M * math.cos(angle),
-                RING_RADIUS_M * math.sin(angle),
-            )
-            held = vehicle_id == "uav-03"
-            state = VehicleState(
-                vehicle_id=vehicle_id,
-                seq=seq,
-                stamp_s=time.time(),
-                position_m=(east, north, height_m),
-                velocity_mps=(-2.0 * math.sin(angle), 2.0 * math.cos(angle), 0.0),
-                yaw_rad=(angle + math.pi / 2.0) % (2.0 * math.pi) - math.pi,
-                armed=True,
-                mode=FlightMode.HOLD if held else FlightMode.TRACKING,
-                failsafe=Failsafe.SETPOINT_STALE if held else None,
-                battery_fraction=0.9 - 0.1 * index,
-            )
-            session.put(keys.state(vehicle_id), encode(state))
-            ahead = [angle + omega_radps * step * (1.0 / 15.0) for step in range(1, 16)]
-            paths.append(
-                PlannedPath(
-                    vehicle_id=vehicle_id,
-                    positions_m=[
-                        (RING_RADIUS_M * math.cos(a), RING_RADIUS_M * math.sin(a))
-                        for a in ahead
-                    ],
-                    height_m=height_m,
-                )
-            )
-        stamp_s = time.time()
-        session.put(
-            keys.planner_stats,
-            encode(
-                PlannerStats(
-                    seq=seq,
-                    stamp_s=stamp_s,
-                    tick=seq,
-                    mission_id="m-test",
-                    scenario="holding",
-                    vehicles=len(VEHICLES),
-                    replan_ms=3.5,
-                    tick_interval_ms=66.7,
-                    ess=123.4,
-                    state_cost=10.0,
-                    num_samples=10_000,
-                    horizon_steps=15,
-                    deadline_misses=0,
-                    jitter_ms=0.2,
-                )
-            ),
-        )
-        session.put(
-            keys.planner_plan,
-            encode(
-                Plan(
-                    seq=seq,
-                    stamp_s=stamp_s,
-                    tick=seq,
-                    mission_id="m-test",
-                    dt_s=1.0 / 15.0,
-                    paths=paths,
-                )
-            ),
-        )
-        if seq % 20 == 0:
-            session.put(
-                keys.mission,
-                encode(
-                    MissionState(
-                        seq=seq,
-                        stamp_s=stamp_s,
-                        mission_id="m-test",
-                        scenario="holding",
-                        phase=MissionPhase.RUNNING,
-                        parameters={"radius_m": RING_RADIUS_M},
-                        vehicles=list(VEHICLES),
-                    )
-                ),
-            )
-        seq += 1
-        stop.wait(1.0 / rate_hz)
+
+def slider(page: Any, label: str) -> Any:
+    return page.get_by_text(label, exact=True).locator(
+        "xpath=following::*[@role='slider'][1]"
+    )
 
 
-# A fake REST API ---------------------------------------------------------------
+def assert_ui_holds_no_token(system: System, processes: Any) -> None:
+    (web,) = [proc for name, proc in processes.children if name == "web"]
+    for part in ("cmdline", "environ"):
+        assert TOKEN.encode() not in Path(f"/proc/{web.pid}/{part}").read_bytes()
 
 
-@dataclass
-class FakeApi:
-    server: ThreadingHTTPServer
-    requests: list[tuple[str, str, dict[str, Any] | None]] = field(default_factory=list)
-
-    @property
-    def url(self) -> str:
-        return f"http://127.0.0.1:{self.server.server_address[1]}"
-
-    def posted(self, path: str) -> list[dict[str, Any] | None]:
-        return [
-            body for method, p, body in self.requests if (method, p) == ("POST", path)
-        ]
-
-
-@contextlib.contextmanager
-def fake_api() -> Iterator[FakeApi]:
-    api: FakeApi
-
-    class Handler(BaseHTTPRequestHandler):
-        def _answer(self, status: int, body: Any) -> None:
-            payload = json.dumps(body).encode()
-            self.send_response(status)
-            self.send_header("Content-Type", "application/json")
-            self.send_header("Content-Length", str(len(payload)))
-            self.end_headers()
-            self.wfile.write(payload)
-
-        def do_GET(self) -> None:
-            api.requests.append(("GET", self.path, None))
-            if self.path == "/api/v1/scenarios":
-                self._answer(200, [{"name": "holding", "parameters": {}}])
-            else:
-                self._answer(404, {"title": "Not Found"})
-
-        def do_POST(self) -> None:
-            length = int(self.headers.get("Content-Length") or 0)
-            raw = self.rfile.read(length) if length else b""
-            body = json.loads(raw) if raw else None
-            api.requests.append(("POST", self.path, body))
-            if self.path == "/api/v1/missions":
-                self._answer(201, {"mission_id": "m-test", "phase": "preflight"})
-            elif self.path == "/api/v1/missions/current/stop":
-                self._answer(202, {"mission_id": "m-test", "phase": "landing"})
-            else:
-                self._answer(404, {"title": "Not Found"})
-
-        def log_message(self, format: str, *args: Any) -> None:
-            pass
-
-    api = FakeApi(ThreadingHTTPServer(("127.0.0.1", 0), Handler))
-    thread = threading.Thread(target=api.server.serve_forever, daemon=True)
-    thread.start()
-    try:
-        yield api
-    finally:
-        api.server.shutdown()
-        api.server.server_close()
-        thread.join(timeout=5)
-
-
-# The page process --------------------------------------------------------------
-
-
-def wait_for_http(url: str, process: subprocess.Popen[bytes], timeout_s: float) -> None:
-    import httpx
-
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if process.poll() is not None:
-            raise AssertionError(f"python -m web exited with {process.returncode}")
-        with contextlib.suppress(httpx.HTTPError):
-            if httpx.get(url, timeout=1.0).status_code == 200:
-                return
-        time.sleep(0.2)
-    raise AssertionError(f"{url} did not answer within {timeout_s} s")
-
-
-def stop_process(process: subprocess.Popen[bytes]) -> int:
-    if process.poll() is None:
-        os.kill(process.pid, signal.SIGTERM)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            os.kill(process.pid, signal.SIGKILL)
-            process.wait(timeout=5)
-    return process.returncode
-
-
-@pytest.mark.timeout(120)
-def test_page_shows_the_swarm_and_starts_a_mission() -> None:
-    from playwright.sync_api import Error as PlaywrightError
+# a real system: start-up, two take-offs and landings, software WebGL on 2 cores
+@pytest.mark.timeout(300)
+def test_an_operator_flies_from_the_page_and_a_viewer_cannot(
+    router_locator: str, processes: Any, tmp_path: Path
+) -> None:
     from playwright.sync_api import expect, sync_playwright
 
-    zenoh_port = free_port()
-    router = zenoh_session("router", listen=[f"tcp/127.0.0.1:{zenoh_port}"])
-    publisher = zenoh_session("peer", connect=[f"tcp/127.0.0.1:{zenoh_port}"])
-    stop = threading.Event()
-    swarm = threading.Thread(target=publish_swarm, args=(publisher, stop), daemon=True)
-    swarm.start()
-    web_port = free_port()
-    url = f"http://127.0.0.1:{web_port}/"
-    log_path = ARTIFACTS / "web.log"
-    ARTIFACTS.mkdir(exist_ok=True)
-    process: subprocess.Popen[bytes] | None = None
-    try:
-        with fake_api() as api, log_path.open("wb") as log:
-            process = subprocess.Popen(
-                [
-                    sys.executable,
-                    "-m",
-                    "web",
-                    "--host",
-                    "127.0.0.1",
-                    "--port",
-                    str(web_port),
-                    "--api",
-                    api.url,
-                    "--namespace",
-                    NAMESPACE,
-                    "--mode",
-                    "peer",
-                    "--connect",
-                    f"tcp/127.0.0.1:{zenoh_port}",
-                ],
-                cwd=REPO,
-                stdout=log,
-                stderr=subprocess.STDOUT,
-                start_new_session=True,
+    shots = Shots(tmp_path)
+    system = start_system(processes, router_locator)
+    print(f"system up after {time.monotonic() - shots.started_s:.1f} s")
+    assert_ui_holds_no_token(system, processes)
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(
+            executable_path=CHROMIUM, args=CHROMIUM_ARGS
+        )
+        try:
+            operator = open_page(browser, system)
+            viewer = open_page(browser, system)
+            for page in (operator, viewer):
+                for vehicle_id in system.vehicles:
+                    expect(page.get_by_role("cell", name=vehicle_id)).to_be_visible(
+                        timeout=20_000
+                    )
+            print(f"pages up after {time.monotonic() - shots.started_s:.1f} s")
+
+            # A viewer without login: every control that acts is disabled, a
+            # click forced through anyway is refused, a wrong token is told.
+            start_b = viewer.get_by_role("button", name="Start mission")
+            expect(start_b).to_be_disabled()
+            start_b.click(force=True)
+            token_box(viewer).fill("not-the-token")
+            viewer.get_by_role("button", name="Log in").click()
+            expect(viewer.get_by_text("the API refused this token")).to_be_visible()
+            expect(start_b).to_be_disabled()
+            assert mission(system) is None
+            shots.take(viewer, "viewer-refused")
+            # software WebGL: two live pages on two cores starve the planner
+            viewer.context.close()
+
+            # The operator logs in and starts the holding pattern.
+            token_box(operator).fill(TOKEN)
+            operator.get_by_role("button", name="Log in").click()
+            expect(operator.get_by_text("Logged in.")).to_be_visible()
+            start = operator.get_by_role("button", name="Start mission")
+            expect(start).to_be_enabled()
+            expect(token_box(operator)).to_be_hidden()
+            shots.take(operator, "logged-in")
+            start.click()
+            expect(operator.get_by_text(re.compile(r"missions: 201"))).to_be_visible()
+            wait_until(
+                lambda: (mission(system) or {}).get("phase") == "running",
+                60,
+                "the holding mission running (REST)",
             )
-            wait_for_http(url, process, timeout_s=30)
+            shots.take(operator, "holding-running")
 
-            with sync_playwright() as playwright:
-                browser = playwright.chromium.launch(
-                    executable_path=CHROMIUM, args=CHROMIUM_ARGS
+            # A slider step is a live PATCH of the running mission.
+            vmax = slider(operator, "vmax (m/s)")
+            vmax.focus()
+            vmax.press("ArrowRight")
+            wait_until(
+                lambda: (
+                    (mission(system) or {}).get("parameters", {}).get("vmax_mps")
+                    == pytest.approx(3.2)
+                ),
+                10,
+                "vmax_mps 3.2 through REST after the slider moved",
+            )
+            expect(operator.get_by_text(re.compile(r"PATCH .*: 200"))).to_be_visible()
+            shots.take(operator, "slider-patched")
+
+            # Stop, then the drunken quadrotor: its building and wall appear.
+            operator.get_by_role("button", name="Stop mission").click()
+            wait_until(lambda: mission(system) is None, 60, "the holding mission over")
+            operator.get_by_role("combobox", name="Scenario").click()
+            operator.get_by_role("option", name="drunken").click()
+            expect(slider(operator, "target weight")).to_be_visible()
+            start.click()
+            wait_until(
+                lambda: (mission(system) or {}).get("scenario") == "drunken",
+                10,
+                "the drunken mission started (REST)",
+            )
+            assert mission(system)["vehicles"] == ["uav-01"]  # type: ignore[index]
+            for box in ("obstacle-0", "obstacle-1"):
+                expect(operator.get_by_text(re.compile(f"box {box}"))).to_be_visible(
+                    timeout=10_000
                 )
-                try:
-                    page = browser.new_page(viewport={"width": 1400, "height": 850})
-                    page.goto(url)
-                    page.wait_for_selector("canvas", timeout=30_000)
+            wait_until(
+                lambda: "/world/obstacle/obstacle-1" in processes.log("web"),
+                10,
+                "the web process drawing the building and the wall",
+            )
+            operator.get_by_text("Camera", exact=True).click()
+            operator.get_by_role("button", name="Fit swarm").click()
+            operator.wait_for_timeout(1500)
+            shots.take(operator, "drunken-world")
 
-                    for vehicle_id in VEHICLES:
-                        expect(page.get_by_role("cell", name=vehicle_id)).to_be_visible(
-                            timeout=20_000
-                        )
-                    expect(
-                        page.get_by_role("cell", name="setpoint_stale")
-                    ).to_be_visible()
-                    expect(page.get_by_text(re.compile(r"Tick\s*\d+"))).to_be_visible()
+            # The emergency asks for confirmation, then lands every vehicle.
+            operator.get_by_role("button", name="Emergency: land all").click()
+            confirm = operator.get_by_role(
+                "button", name="Confirm: land every vehicle now"
+            )
+            expect(confirm).to_be_visible()
+            shots.take(operator, "emergency-confirm")
+            confirm.click()
+            wait_until(
+                lambda: set(modes(system).values()) <= LANDED_OR_LANDING,
+                20,
+                "every vehicle landing or landed after the emergency (REST)",
+            )
+            expect(operator.get_by_text(re.compile(r"land-all: 200"))).to_be_visible()
+            shots.take(operator, "emergency-landed")
 
-                    page.get_by_role("button", name="Start mission").click()
-                    deadline = time.monotonic() + 10
-                    while not api.posted("/api/v1/missions"):
-                        assert time.monotonic() < deadline, api.requests
-                        time.sleep(0.1)
-                    assert api.posted("/api/v1/missions")[0] == {
-                        "scenario": "holding",
-                        "parameters": {},
-                    }
-                    expect(
-                        page.get_by_text(re.compile("missions: 201"))
-                    ).to_be_visible()
-
-                    page.get_by_role("button", name="Stop mission").click()
-                    expect(page.get_by_text(re.compile("stop: 202"))).to_be_visible()
-                    assert api.posted("/api/v1/missions/current/stop") == [None]
-
-                    # The software-WebGL notice would hide part of the picture.
-                    with contextlib.suppress(PlaywrightError):
-                        page.locator(".mantine-Notification-closeButton").first.click(
-                            timeout=2_000
-                        )
-                    time.sleep(3.0)  # let the trails grow for the picture
-                    page.screenshot(path=str(ARTIFACTS / "ui.png"))
-                finally:
-                    browser.close()
-            assert stop_process(process) == 0, log_path.read_text()
-    finally:
-        if process is not None:
-            stop_process(process)
-        stop.set()
-        swarm.join(timeout=5)
-        publisher.close()
-        router.close()
+            # A viewer that comes now sees the swarm and still cannot act.
+            viewer = open_page(browser, system)
+            expect(viewer.get_by_role("cell", name="uav-01")).to_be_visible()
+            for name in ("Start mission", "Stop mission", "Emergency: land all"):
+                expect(viewer.get_by_role("button", name=name)).to_be_disabled()
+            shots.take(viewer, "viewer-end")
+        finally:
+            browser.close()
+    actions = [e for e in (system.get("/api/v1/missions") or []) if e.get("scenario")]
+    assert {a["scenario"] for a in actions} >= {"holding", "drunken"}

@@ -1,10 +1,11 @@
-"""Health, the planner's timing and the scenarios: read-only, no token."""
+"""Health, the planner's timing and the scenarios (read-only, no token), and the
+credential check a client makes before it offers its operator the controls."""
 
 import time
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Response
 
-from groundstation.api.deps import Service
+from groundstation.api.deps import AUTH, Service
 from groundstation.api.views import conflict_out
 from groundstation.protocol import MissionPhase
 from groundstation.protocol.rest import Health, PlannerStatsOut, ScenarioOut
@@ -27,6 +28,21 @@ def health(service: Service) -> Health:
         uptime_s=time.time() - service.started_wall_s,
         conflicts=[conflict_out(c, now) for _, c in sorted(conflicts.items())],
     )
+
+
+@router.get(
+    "/auth",
+    status_code=204,
+    response_class=Response,
+    dependencies=AUTH,
+    responses={401: {"description": "the token is missing or wrong"}},
+)
+def auth() -> Response:
+    """204 when the bearer token is the operator's, 401 otherwise; changes nothing.
+
+    The operator page asks this at login, so that a wrong token is told at once
+    rather than at the first command."""
+    return Response(status_code=204)
 
 
 @router.get("/scenarios", response_model=list[ScenarioOut])

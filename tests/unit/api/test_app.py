@@ -236,3 +236,13 @@ def test_the_read_endpoints_can_require_the_token(tmp_path):
             assert_problem(r, 401)
             assert r.headers["www-authenticate"].startswith("Bearer")
             assert c.get(path, headers=AUTH).status_code == 200
+
+
+def test_auth_tells_a_valid_token_from_a_wrong_one(client):
+    assert client.get("/api/v1/auth", headers=AUTH).status_code == 204
+    assert_problem(client.get("/api/v1/auth"), 401)
+    assert_problem(
+        client.get("/api/v1/auth", headers={"Authorization": "Bearer wrong-token"}),
+        401,
+    )
+    assert client.service.control.current() is None

@@ -19,11 +19,9 @@ class Recorder:
         return self._handler(request)
 
 
-def client_with(handler, token: str | None = None) -> tuple[ApiClient, Recorder]:
+def client_with(handler) -> tuple[ApiClient, Recorder]:
     recorder = Recorder(handler)
-    client = ApiClient(
-        "http://gs.test:8000/", token=token, transport=httpx.MockTransport(recorder)
-    )
+    client = ApiClient("http://gs.test:8000/", transport=httpx.MockTransport(recorder))
     return client, recorder
 
 
@@ -39,11 +37,9 @@ MISSION = {
 
 
 def test_start_mission_posts_scenario_and_parameters_with_the_token() -> None:
-    client, recorder = client_with(
-        lambda _: httpx.Response(201, json=MISSION), token="s3cret"
-    )
+    client, recorder = client_with(lambda _: httpx.Response(201, json=MISSION))
 
-    result = client.start_mission("holding", {"radius_m": 7.0})
+    result = client.start_mission("holding", {"radius_m": 7.0}, token="s3cret")
 
     assert result.ok
     assert result.status_code == 201
@@ -193,3 +189,60 @@ def test_scenarios_is_none_when_the_api_does_not_list_them(
     client, _ = client_with(lambda _: response)
 
     assert client.scenarios() is None
+
+
+def test_check_token_asks_the_auth_endpoint_with_that_token() -> None:
+    def answer(request: httpx.Request) -> httpx.Response:
+        good = request.headers.get("Authorization") == "Bearer right-token"
+        return httpx.Response(204) if good else httpx.Response(401, json={})
+
+    client, recorder = client_with(answer)
+
+    assert client.check_token("right-token").ok
+    refused = client.check_token("wrong-token")
+    assert not refused.ok
+    assert refused.message == "the API refused this token"
+    assert [str(r.url) for r in recorder.requests] == [
+        "http://gs.test:8000/api/v1/auth"
+    ] * 2
+
+
+def test_update_mission_patches_the_current_one() -> None:
+    client, recorder = client_with(lambda _: httpx.Response(200, json=MISSION))
+
+    result = client.update_mission({"radius_m": 9.0}, token="t0ken-123")
+
+    assert result.ok
+    (request,) = recorder.requests
+    assert request.method == "PATCH"
+    assert request.url.path == "/api/v1/missions/current"
+    assert request.headers["Authorization"] == "Bearer t0ken-123"
+    assert json.loads(request.content) == {"parameters": {"radius_m": 9.0}}
+
+
+def test_a_vehicle_command_names_its_kind_and_shows_the_agents_answer() -> None:
+    from groundstation.protocol import CommandKind
+
+    reply = {
+        "vehicle_id": "uav-02",
+        "accepted": False,
+        "reason": "landed",
+        "mode": None,
+    }
+    client, recorder = client_with(lambda _: httpx.Response(200, json=reply))
+
+    result = client.vehicle_command("uav-02", CommandKind.RTL, token="t0ken-123")
+
+    assert result.ok
+    assert "uav-02 refused: landed" in result.message
+    (request,) = recorder.requests
+    assert request.url.path == "/api/v1/vehicles/uav-02/commands"
+    assert json.loads(request.content) == {"kind": "rtl"}
+
+
+def test_a_mission_for_some_vehicles_names_them() -> None:
+    client, recorder = client_with(lambda _: httpx.Response(201, json=MISSION))
+
+    client.start_mission("drunken", {}, ["uav-01"], token="t0ken-123")
+
+    assert json.loads(recorder.requests[0].content)["vehicles"] == ["uav-01"]

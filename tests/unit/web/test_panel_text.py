@@ -1,12 +1,10 @@
-"""The panel's texts and parameter parsing, without a Viser server."""
+"""The panel's texts, without a Viser server."""
 
 import math
 
-import pytest
-
 from groundstation.protocol import Failsafe, FlightMode, PlannerStats, VehicleState
-from web.app import markdown_escape, parse_parameters, stats_markdown, vehicles_markdown
 from web.fleet_view import FleetView
+from web.panels import markdown_escape, stats_markdown, vehicles_markdown
 from web.scene import COLOR_FAILSAFE, COLOR_STALE, body_color, polyline_segments
 
 
@@ -26,24 +24,6 @@ def make_state(**overrides: object) -> VehicleState:
     return VehicleState(**fields)  # type: ignore[arg-type]
 
 
-def test_parameters_parse_numbers_only() -> None:
-    assert parse_parameters("") == {}
-    assert parse_parameters(' {"radius_m": 7, "vmax": 3.5} ') == {
-        "radius_m": 7.0,
-        "vmax": 3.5,
-    }
-    with pytest.raises(ValueError, match="not JSON"):
-        parse_parameters("{radius: 7}")
-    with pytest.raises(ValueError, match="object"):
-        parse_parameters("[1, 2]")
-    with pytest.raises(ValueError, match="number"):
-        parse_parameters('{"radius_m": "seven"}')
-    with pytest.raises(ValueError, match="number"):
-        parse_parameters('{"armed": true}')
-    with pytest.raises(ValueError, match="finite"):
-        parse_parameters('{"radius_m": NaN}')
-
-
 def test_vehicle_table_has_a_row_per_vehicle() -> None:
     fleet = FleetView(clock=lambda: 5.0)
     fleet.update_state(make_state())
@@ -53,8 +33,21 @@ def test_vehicle_table_has_a_row_per_vehicle() -> None:
 
     lines = table.splitlines()
     assert len(lines) == 4
-    assert "| uav-01 | tracking | – | 87% | 2.50 | 2.0 | 0.0 |" in lines
-    assert "geofence" in lines[3]
+    assert "| uav-01 | tracking | – | 87% | 2.50 | 2.0 | 0.0 | 0 | 0 |" in lines
+    assert "**⚠ geofence**" in lines[3]
+
+
+def test_the_table_marks_a_low_battery_an_old_link_and_rejections() -> None:
+    now = [0.0]
+    fleet = FleetView(clock=lambda: now[0])
+    fleet.update_state(make_state(battery_fraction=0.2, setpoints_rejected=3))
+    now[0] = 1.5
+
+    row = vehicles_markdown(fleet.snapshot()).splitlines()[2]
+
+    assert "**⚠ 20%**" in row
+    assert "**⚠ 1.5**" in row
+    assert "**⚠ 3**" in row
 
 
 def test_stats_text_shows_tick_replan_and_ess() -> None:
