@@ -206,7 +206,26 @@ class GroundstationBus:
         with self._lock:
             self._subscribers.append(subscriber)
 
+    def watch_liveliness(
+        self, key_expr: str, callback: Callable[[str, bool], None]
+    ) -> None:
+        """Call ``callback(key, present)`` on Zenoh's thread for every liveliness
+        token on ``key_expr``, those already there included (history)."""
+
+        def on_sample(sample: Any) -> None:
+            callback(str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
+
+        subscriber = self._session.liveliness().declare_subscriber(
+            key_expr, on_sample, history=True
+        )
+        with self._lock:
+            self._subscribers.append(subscriber)
+
     # -- outputs -----------------------------------------------------------
+
+    def declare_token(self, key: str) -> Any:
+        """A liveliness token on ``key``; ``.undeclare()`` it (or close the bus)."""
+        return self._session.liveliness().declare_token(key)
 
     def declare_planner_alive(self) -> None:
         """Declare the planner's liveliness token (agents land without it)."""

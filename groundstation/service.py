@@ -3,22 +3,28 @@ archive together.
 
 ``GroundstationService`` is what the REST API's lifespan runs (``groundstation
 serve`` and ``groundstation demo``). It opens the Zenoh session, warms up the
-planner kernels (so the first 15 Hz tick never pays the compile), declares the
-planner's liveliness token and starts the loop thread. Every mission is recorded
-to ``settings.recordings_dir`` as MCAP.
+planner kernels (so the first 15 Hz tick never pays the compile), stands for
+election (``leadership``) and starts the loop thread. The leader declares the
+planner's liveliness token and flies the mission; a standby mirrors the leader's
+mission state and world, and takes the mission over when the leader's token goes.
+Every mission is recorded to ``settings.recordings_dir`` as MCAP.
 """
 
 import logging
+import secrets
+import threading
 import time
 from pathlib import Path
 from typing import Any
 
 from groundstation.bus import GroundstationBus
+from groundstation.leadership import Fence, Leadership
 from groundstation.mission.budget import SampleBudget
 from groundstation.mission.control import MissionControl
 from groundstation.mission.mcap_archive import McapArchive
 from groundstation.mission.planning import planner_factory_for
 from groundstation.mission.runner import PlannerLoop
+from groundstation.protocol import DecodeError, MissionState, World, decode
 from groundstation.recording.catalog import default_recordings_dir
 from groundstation.settings import GroundstationSettings
 
@@ -51,13 +57,23 @@ class GroundstationService:
         self.bus.add_state_listener(self.control.record_state)
         self.loop = PlannerLoop(self.control, rate_hz=settings.rate_hz)
         self.control.loop_counters = self.loop.counters
+        self.instance_id = settings.instance_id or f"gs-{secrets.token_hex(4)}"
+        self.leadership = Leadership(
+            self.bus, self.instance_id, on_lead=self._lead, on_follow=self._follow
+        )
+        self._mirror_lock = threading.Lock()
+        self._mirrored: MissionState | None = None
+        self._mirrored_world: World | None = None
         self._running = False
 
     def start(self) -> None:
         started = time.perf_counter()
         self.control.warm_up()
         _log.info("planner warm-up %.1f s", time.perf_counter() - started)
-        self.bus.declare_planner_alive()
+        self.control.follow(None)
+        self.bus.subscribe(self.bus.keys.mission, self._on_mission)
+        self.bus.subscribe(self.bus.keys.world, self._on_world)
+        self.leadership.start()
         self.loop.start()
         self._running = True
         if self.archive is not None:
@@ -66,6 +82,42 @@ class GroundstationService:
     @property
     def running(self) -> bool:
         return self._running
+
+    # -- leadership (Zenoh's or the election's thread) -----------------------
+
+    def _lead(self, fence: Fence) -> None:
+        with self._mirror_lock:
+            mirrored, world = self._mirrored, self._mirrored_world
+        self.control.lead(
+            fence.epoch, fence.instance_id, mirrored, world, time.monotonic()
+        )
+        self.bus.declare_planner_alive()
+
+    def _follow(self, leader: Fence | None) -> None:
+        self.bus.undeclare_planner_alive()
+        self.control.follow(str(leader) if leader is not None else None)
+
+    def _on_mission(self, sample: Any) -> None:
+        if self.leadership.leading:
+            return  # our own
+        try:
+            state = decode(sample.payload.to_bytes(), MissionState)
+        except DecodeError as exc:
+            _log.warning("ignored a mission state: %s", exc)
+            return
+        with self._mirror_lock:
+            self._mirrored = state
+
+    def _on_world(self, sample: Any) -> None:
+        if self.leadership.leading:
+            return
+        try:
+            world = decode(sample.payload.to_bytes(), World)
+        except DecodeError as exc:
+            _log.warning("ignored a world: %s", exc)
+            return
+        with self._mirror_lock:
+            self._mirrored_world = world
 
     def archive_summaries(self) -> list[dict[str, Any]]:
         """Past missions, newest first: the archive's, else this process's."""
@@ -82,7 +134,7 @@ class GroundstationService:
         return self.archive.recording_path(mission_id)
 
     def close(self) -> None:
-        if self._running:
+        if self._running and self.leadership.leading:
             mission = self.control.current()
             if mission is not None:
                 _log.warning(
@@ -94,6 +146,7 @@ class GroundstationService:
                     time.sleep(0.3)  # let the LAND commands go out
                 except Exception:
                     _log.exception("could not land the vehicles")
+        self.leadership.close()
         self.loop.stop()
         self.control.close()
         self.bus.close()

@@ -45,6 +45,10 @@ class GroundstationSettings(BaseSettings, ZenohSettings):
     """Record every mission to MCAP (``GS_RECORD_MISSIONS=false``: memory only)."""
     planner_seed: int = Field(default=0, ge=0, lt=2**62)
     """Noise seed of the first mission's planner; each next mission takes the next."""
+    instance_id: str | None = Field(default=None, pattern=r"^[A-Za-z0-9_-]{1,64}$")
+    """This instance's name in the leader election (``GS_INSTANCE_ID``); None: a
+    random ``gs-<hex>`` at each start. Two instances on one namespace: one leads,
+    the other is its hot standby (groundstation/leadership.py)."""
 
     def resolved_token(self) -> tuple[str, str]:
         """(token, where it came from): the setting, the token file, or generated

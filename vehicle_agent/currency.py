@@ -10,11 +10,16 @@ A setpoint is current when
 - for a different mission, its stamp is newer than the last setpoint taken (a new
   mission replaces the old one; an older mission's stream never does).
 
+Before all three, the fence: each setpoint carries its ground station's fencing
+token (``leader_epoch``, ``leader_id``). The gate follows the highest token it has
+seen: a lower one is refused (a deposed leader that still sends), a higher one
+starts a new stream (the standby took over: same mission, its own sequence).
+
 A planner that has gone away is caught apart from this: its liveliness token goes
 and the planner-lost failsafe lands the vehicle, whatever setpoints still arrive.
 
-``SetpointGate`` is pure bookkeeping over those three numbers; the agent calls it
-under its lock with its own clock.
+``SetpointGate`` is pure bookkeeping over the fence and those three numbers; the
+agent calls it under its lock with its own clock.
 """
 
 from dataclasses import dataclass
@@ -27,6 +32,8 @@ class SetpointGate:
     """The mission, sequence and stamp of the last current setpoint taken."""
 
     max_clock_skew_s: float
+    fence: tuple[int, str] = (0, "")
+    """The highest (leader epoch, leader id) taken."""
     mission_id: str | None = None
     last_seq: int = -1
     last_stamp_s: float = float("-inf")
@@ -44,7 +51,16 @@ class SetpointGate:
                 f"stamp {skew_s:+.1f} s from the agent's clock "
                 f"(limit {self.max_clock_skew_s:.1f} s)"
             )
-        if setpoint.mission_id == self.mission_id:
+        fence = (setpoint.leader_epoch, setpoint.leader_id)
+        if fence < self.fence:
+            return (
+                f"from a deposed leader: fence {fence[0]}/{fence[1] or '-'} "
+                f"below {self.fence[0]}/{self.fence[1] or '-'}"
+            )
+        if fence > self.fence:
+            self.fence = fence
+            self.last_seq = -1  # the new leader's own sequence
+        elif setpoint.mission_id == self.mission_id:
             if setpoint.seq <= self.last_seq:
                 return f"sequence {setpoint.seq} not above {self.last_seq}"
         elif setpoint.stamp_s <= self.last_stamp_s:

@@ -14,13 +14,15 @@ subject  flow     messages                        key expressions
 =======  =======  ==============================  ===============================
 gs       ingress  put                             vehicle/*/setpoint, planner/plan,
                                                   planner/stats, mission, world
-gs       ingress  liveliness_token                planner/alive
+gs       ingress  liveliness_token                planner/alive, planner/leader/*/*
 gs       ingress  query                           vehicle/*/cmd
-gs       ingress  declare_subscriber              vehicle/*/state, vehicle/*/event
-gs       ingress  declare_liveliness_subscriber,  vehicle/*/alive
-                  liveliness_query
-gs       egress   put                             vehicle/*/state, vehicle/*/event
-gs       egress   liveliness_token                vehicle/*/alive
+gs       ingress  declare_subscriber              vehicle/*/state, vehicle/*/event,
+                                                  mission, world
+gs       ingress  declare_liveliness_subscriber,  vehicle/*/alive,
+                  liveliness_query                planner/leader/*/*
+gs       egress   put                             vehicle/*/state, vehicle/*/event,
+                                                  mission, world
+gs       egress   liveliness_token                vehicle/*/alive, planner/leader/*/*
 gs       egress   reply                           vehicle/*/cmd
 gs       egress   declare_subscriber              vehicle/*/setpoint, planner/plan,
                                                   planner/stats, mission, world
@@ -40,6 +42,11 @@ V        egress   query                           vehicle/V/cmd
 V        egress   liveliness_token                planner/alive
 V        egress   declare_subscriber              vehicle/*/state, vehicle/*/event
 =======  =======  ==============================  ===============================
+
+``gs-standby`` (``deploy init --standby``), the hot standby's ``groundstation
+serve``, has the rules of ``gs`` under its own name: either may lead; the leader's
+token and the mission state and world it mirrors are why ``gs`` reads ``mission``,
+``world`` and ``planner/leader/*/*`` (groundstation/leadership.py).
 
 Egress ``declare_subscriber`` tells a process's declared publishers that someone
 subscribes: without it a client's publisher drops its puts before sending them
@@ -64,7 +71,9 @@ GROUNDSTATION = "gs"
 """Process name (user name, certificate common name) of ``groundstation serve``."""
 WEB = "web"
 """Process name of the operator UI, ``python -m web``."""
-RESERVED_NAMES = frozenset({GROUNDSTATION, WEB, "router"})
+STANDBY = "gs-standby"
+"""Process name of the hot standby's ``groundstation serve`` (``--standby``)."""
+RESERVED_NAMES = frozenset({GROUNDSTATION, STANDBY, WEB, "router"})
 """Names that no vehicle may take."""
 
 SubjectAttribute = Literal["usernames", "cert_common_names"]
@@ -95,9 +104,9 @@ class Rule:
 _WATCH = ("declare_liveliness_subscriber", "liveliness_query")
 
 
-def groundstation_rules(keys: Keys) -> list[Rule]:
-    """Steers the swarm: setpoints, plans, stats, mission, world, commands."""
-    name = GROUNDSTATION
+def groundstation_rules(keys: Keys, name: str = GROUNDSTATION) -> list[Rule]:
+    """Steers the swarm: setpoints, plans, stats, mission, world, commands; stands
+    for leader and mirrors the leader's mission state and world."""
     return [
         Rule(
             f"{name}-put",
@@ -111,18 +120,31 @@ def groundstation_rules(keys: Keys) -> list[Rule]:
                 keys.world,
             ),
         ),
-        Rule(f"{name}-token", "ingress", ("liveliness_token",), (keys.planner_alive,)),
+        Rule(
+            f"{name}-token",
+            "ingress",
+            ("liveliness_token",),
+            (keys.planner_alive, keys.all_leaders),
+        ),
         Rule(f"{name}-query", "ingress", ("query",), (f"{keys.root}/vehicle/*/cmd",)),
         Rule(
             f"{name}-subscribe",
             "ingress",
             ("declare_subscriber",),
-            (keys.all_states, keys.all_events),
+            (keys.all_states, keys.all_events, keys.mission, keys.world),
         ),
-        Rule(f"{name}-watch", "ingress", _WATCH, (keys.all_alive,)),
-        Rule(f"{name}-receive", "egress", ("put",), (keys.all_states, keys.all_events)),
+        Rule(f"{name}-watch", "ingress", _WATCH, (keys.all_alive, keys.all_leaders)),
         Rule(
-            f"{name}-receive-alive", "egress", ("liveliness_token",), (keys.all_alive,)
+            f"{name}-receive",
+            "egress",
+            ("put",),
+            (keys.all_states, keys.all_events, keys.mission, keys.world),
+        ),
+        Rule(
+            f"{name}-receive-alive",
+            "egress",
+            ("liveliness_token",),
+            (keys.all_alive, keys.all_leaders),
         ),
         Rule(
             f"{name}-receive-replies",
@@ -208,20 +230,29 @@ def check_vehicle_ids(vehicle_ids: Sequence[str]) -> list[str]:
     return list(vehicle_ids)
 
 
-def rules_by_process(keys: Keys, vehicle_ids: Sequence[str]) -> dict[str, list[Rule]]:
-    """Process name -> its rules: ``gs``, ``web``, then each vehicle."""
-    processes = {GROUNDSTATION: groundstation_rules(keys), WEB: web_rules(keys)}
+def rules_by_process(
+    keys: Keys, vehicle_ids: Sequence[str], standby: bool = False
+) -> dict[str, list[Rule]]:
+    """Process name -> its rules: ``gs`` (and ``gs-standby``), ``web``, then each
+    vehicle."""
+    processes = {GROUNDSTATION: groundstation_rules(keys)}
+    if standby:
+        processes[STANDBY] = groundstation_rules(keys, STANDBY)
+    processes[WEB] = web_rules(keys)
     for vehicle_id in check_vehicle_ids(vehicle_ids):
         processes[vehicle_id] = vehicle_rules(keys, vehicle_id)
     return processes
 
 
 def access_control(
-    keys: Keys, vehicle_ids: Sequence[str], attribute: SubjectAttribute
+    keys: Keys,
+    vehicle_ids: Sequence[str],
+    attribute: SubjectAttribute,
+    standby: bool = False,
 ) -> dict[str, Any]:
     """The router's ``access_control`` config: deny by default, one subject (named
     by ``attribute``) and one policy per process."""
-    processes = rules_by_process(keys, vehicle_ids)
+    processes = rules_by_process(keys, vehicle_ids, standby)
     return {
         "enabled": True,
         "default_permission": "deny",

@@ -45,6 +45,7 @@ from typing import Any
 
 from groundstation.deploy.acl import (
     GROUNDSTATION,
+    STANDBY,
     WEB,
     SubjectAttribute,
     access_control,
@@ -89,6 +90,8 @@ class DeployOptions:
     install_dir: Path | None = None
     """None: ``SYSTEM_DIR`` with placeholders, else ``directory`` (absolute)."""
     force: bool = False
+    standby: bool = False
+    """Also a second ground station, the hot standby (``gs-standby``)."""
 
     def protocol(self) -> str:
         return "tls" if self.tls else "tcp"
@@ -141,9 +144,14 @@ def agent_config_name(vehicle_id: str) -> str:
     return f"agent-{vehicle_id}.json5"
 
 
-def client_config_names(vehicle_ids: Sequence[str]) -> dict[str, str]:
+def client_config_names(
+    vehicle_ids: Sequence[str], standby: bool = False
+) -> dict[str, str]:
     """Process name -> its client config's file name."""
-    names = {GROUNDSTATION: "groundstation.json5", WEB: "web.json5"}
+    names = {GROUNDSTATION: "groundstation.json5"}
+    if standby:
+        names[STANDBY] = "groundstation-standby.json5"
+    names[WEB] = "web.json5"
     names.update({v: agent_config_name(v) for v in vehicle_ids})
     return names
 
@@ -209,7 +217,7 @@ def _router_config(opts: DeployOptions, attribute: SubjectAttribute) -> dict[str
         "scouting": _scouting(),
         "transport": transport,
         "access_control": access_control(
-            Keys(opts.namespace), opts.vehicle_ids, attribute
+            Keys(opts.namespace), opts.vehicle_ids, attribute, opts.standby
         ),
     }
 
@@ -243,6 +251,7 @@ def _client_config(
 
 _COMMANDS = {
     GROUNDSTATION: "groundstation serve --zenoh-config {file}",
+    STANDBY: "groundstation serve --zenoh-config {file}  (the hot standby)",
     WEB: "python -m web --zenoh-config {file}",
 }
 
@@ -301,7 +310,7 @@ def deployment_files(opts: DeployOptions) -> dict[str, tuple[bytes, int]]:
     opts.client_endpoint()
     opts.listen_endpoint()
     files = _Files()
-    names = client_config_names(opts.vehicle_ids)
+    names = client_config_names(opts.vehicle_ids, opts.standby)
     attribute: SubjectAttribute = "cert_common_names" if opts.tls else "usernames"
     files.add(
         ROUTER_CONFIG,
@@ -453,6 +462,12 @@ def add_init_arguments(parser: argparse.ArgumentParser) -> None:
         help="CHANGE-ME passwords instead of random ones: the repository's "
         f"examples in {EXAMPLES_DIR}",
     )
+    parser.add_argument(
+        "--standby",
+        action="store_true",
+        help="also a second ground station, gs-standby, with the rules of gs: "
+        "either leads, the other is its hot standby",
+    )
     parser.add_argument("--force", action="store_true", help="overwrite existing files")
 
 
@@ -469,6 +484,7 @@ def run_init(args: argparse.Namespace) -> int:
         placeholders=args.placeholders,
         install_dir=args.install_dir,
         force=args.force,
+        standby=args.standby,
     )
     try:
         written = write_deployment(opts)

@@ -30,6 +30,7 @@ from groundstation.mission.journal import (
     phase_data,
 )
 from groundstation.mission.lifecycle import (
+    ENDED,
     Lifecycle,
     Mission,
     MissionError,
@@ -60,8 +61,10 @@ from groundstation.protocol import (
     Keys,
     Message,
     MissionPhase,
+    MissionState,
     Setpoint,
     VehicleState,
+    World,
 )
 from groundstation.protocol.inbox import Received
 from groundstation.scenarios import get_scenario
@@ -157,6 +160,8 @@ class MissionControl:
         self._lock = threading.Lock()
         self._mission: Mission | None = None
         self._last: Mission | None = None
+        self._standby: str | None = None
+        """Set while another instance leads (``follow``): why requests are refused."""
         self._params_version = 0
         self._track: MissionTrack | None = None
         self._pool: concurrent.futures.Executor = (
@@ -220,6 +225,7 @@ class MissionControl:
             ValueError: invalid parameters or unknown vehicles.
             MissionError: a mission is already active, or no vehicle is available.
         """
+        self._refuse_standby()
         scenario = get_scenario(scenario_name)
         alive = self._bus.alive_vehicles()
         if vehicles is None:
@@ -234,50 +240,32 @@ class MissionControl:
         self._refuse_conflicts(chosen)
         scenario.check_vehicle_count(len(chosen))
         params = scenario.parse_parameters(parameters, len(chosen))
-        states = self._bus.latest_states()
         with self._lock:
             if self._mission is not None:
                 raise MissionError(
                     f"mission {self._mission.mission_id} is {self._mission.phase}; "
                     "stop it first"
                 )
-            mission = Mission(
-                mission_id=new_mission_id(),
-                scenario=scenario,
-                params=params,
-                vehicles=chosen,
-                heights_m=dict(
-                    zip(chosen, scenario.heights_m(len(chosen)), strict=True)
-                ),
-                roles=scenario.roles(chosen),
-                seed=self._seed + self._missions_started,
-                phase_since_s=now_s,
-                start_extent_m=max(
-                    (
-                        math.hypot(*states[v].message.position_m[:2])
-                        for v in chosen
-                        if v in states
-                    ),
-                    default=0.0,
-                ),
+            mission = self._record(
+                new_mission_id(),
+                scenario,
+                params,
+                chosen,
+                MissionPhase.PREFLIGHT,
+                now_s,
             )
             self._missions_started += 1
-            self._mission = mission
-            self._params_version += 1
-            self._slot.reset()
-            self._tick_planner.reset()
-            self._open_track(mission)
-            self._loop_at_start = self.loop_counters() if self.loop_counters else None
-            self._clamped_at_start = self.commands_clamped
-            self.recorder.begin(
-                mission.mission_id, [*mission.planned, *mission.scripted]
+            self._begin(
+                mission,
+                PhaseChange(
+                    mission.mission_id,
+                    MissionPhase.PREFLIGHT,
+                    MissionPhase.IDLE,
+                    "",
+                    now_s,
+                ),
+                now_s,
             )
-            start = PhaseChange(
-                mission.mission_id, MissionPhase.PREFLIGHT, MissionPhase.IDLE, "", now_s
-            )
-            mission.history.append(start)
-            self._note_phase(start)
-            self._broadcast(mission, now_s)
         _log.info(
             "mission %s start scenario=%s vehicles=%d",
             mission.mission_id,
@@ -285,6 +273,143 @@ class MissionControl:
             len(chosen),
         )
         return mission
+
+    def _record(
+        self,
+        mission_id: str,
+        scenario: Any,
+        params: Any,
+        vehicles: list[str],
+        phase: MissionPhase,
+        now_s: float,
+    ) -> Mission:
+        """A mission's record for these vehicles (a new one, or one taken over)."""
+        states = self._bus.latest_states()
+        return Mission(
+            mission_id=mission_id,
+            scenario=scenario,
+            params=params,
+            vehicles=vehicles,
+            heights_m=dict(
+                zip(vehicles, scenario.heights_m(len(vehicles)), strict=True)
+            ),
+            roles=scenario.roles(vehicles),
+            seed=self._seed + self._missions_started,
+            phase=phase,
+            phase_since_s=now_s,
+            start_extent_m=max(
+                (
+                    math.hypot(*states[v].message.position_m[:2])
+                    for v in vehicles
+                    if v in states
+                ),
+                default=0.0,
+            ),
+        )
+
+    def _begin(self, mission: Mission, change: PhaseChange, now_s: float) -> None:
+        """Make ``mission`` the current one (under the lock): planner, recording,
+        its first phase change, its first broadcast."""
+        self._mission = mission
+        self._params_version += 1
+        self._slot.reset()
+        self._tick_planner.reset()
+        self._open_track(mission)
+        self._loop_at_start = self.loop_counters() if self.loop_counters else None
+        self._clamped_at_start = self.commands_clamped
+        self.recorder.begin(mission.mission_id, [*mission.planned, *mission.scripted])
+        if mission.phase == MissionPhase.RUNNING:
+            self.recorder.running(now_s)
+        mission.history.append(change)
+        self._note_phase(change)
+        self._broadcast(mission, now_s)
+
+    # -- leadership (the service's election; DESIGN §5) ----------------------
+
+    @property
+    def standby(self) -> str | None:
+        """Why this instance does not lead (its requests are refused), or None."""
+        return self._standby
+
+    def follow(self, leader: str | None) -> None:
+        """Stop leading: plan nothing, send nothing, refuse requests. A mission
+        this instance flew is let go without landing: the new leader flies it."""
+        with self._lock:
+            self._standby = (
+                f"this ground station is a standby: {leader} leads; send requests "
+                "to the leader"
+                if leader is not None
+                else "this ground station is a standby: no leader elected yet"
+            )
+            mission = self._mission
+            if mission is not None:
+                mission.reason = f"handed over to {leader}"
+                _log.warning("mission %s handed over to %s", mission.mission_id, leader)
+                self._end(mission)
+
+    def lead(
+        self,
+        epoch: int,
+        leader_id: str,
+        mirrored: MissionState | None,
+        world: World | None,
+        now_s: float,
+    ) -> Mission | None:
+        """Lead with fence (``epoch``, ``leader_id``); take over ``mirrored``, the
+        last mission state the previous leader sent, if it has not ended.
+
+        The mission keeps its id, scenario, parameters, vehicles and phase; its
+        phase's timeout counts from now; the planner starts cold (u = 0). Returns
+        the mission taken over, or None.
+        """
+        with self._lock:
+            self._standby = None
+            self._outbox.fence = (epoch, leader_id)
+            if self._mission is not None or mirrored is None:
+                return self._mission
+            if mirrored.phase in (MissionPhase.IDLE, *ENDED):
+                return None
+            try:
+                scenario = get_scenario(mirrored.scenario)
+                params = scenario.parse_parameters(
+                    mirrored.parameters, len(mirrored.vehicles)
+                )
+            except (KeyError, ValueError) as exc:
+                _log.error("mission %s not taken over: %s", mirrored.mission_id, exc)
+                return None
+            mission = self._record(
+                mirrored.mission_id,
+                scenario,
+                params,
+                list(mirrored.vehicles),
+                mirrored.phase,
+                now_s,
+            )
+            mission.reason = mirrored.reason
+            if world is not None and world.mission_id == mission.mission_id:
+                mission.geofence = world.geofence
+            self._begin(
+                mission,
+                PhaseChange(
+                    mission.mission_id,
+                    mission.phase,
+                    mission.phase,
+                    f"taken over by {leader_id} (epoch {epoch})",
+                    now_s,
+                ),
+                now_s,
+            )
+            if mission.phase == MissionPhase.RUNNING:
+                self._prebuild(mission, from_states=True)
+        _log.warning(
+            "mission %s taken over in phase %s", mission.mission_id, mission.phase
+        )
+        return mission
+
+    def _refuse_standby(self) -> None:
+        standby = self._standby
+        if standby is not None:
+            raise MissionError(standby)
 
     def _refuse_conflicts(self, vehicles: list[str]) -> None:
         """Raise MissionError naming every vehicle claimed by several agents."""
@@ -296,8 +421,9 @@ class MissionControl:
         """Land every vehicle of the current mission.
 
         Raises:
-            MissionError: no mission is active.
+            MissionError: no mission is active, or this instance is a standby.
         """
+        self._refuse_standby()
         with self._lock:
             mission = self._mission
             if mission is None:
@@ -309,9 +435,10 @@ class MissionControl:
         """Change the running scenario's parameters; effective at the next tick.
 
         Raises:
-            MissionError: no mission is active.
+            MissionError: no mission is active, or this instance is a standby.
             ValueError: invalid parameters.
         """
+        self._refuse_standby()
         with self._lock:
             mission = self._mission
             if mission is None:
@@ -503,11 +630,17 @@ class MissionControl:
         if mission.ended:
             self._end(mission)
 
-    def _prebuild(self, mission: Mission) -> None:
-        """Start building the first planner while the vehicles climb."""
+    def _prebuild(self, mission: Mission, from_states: bool = False) -> None:
+        """Start building the first planner while the vehicles climb (at the
+        scenario's layout), or (``from_states``) where they are now."""
         members = mission.planned
         layout = mission.scenario.layout_m(len(mission.vehicles))
         positions = np.asarray(layout[: len(members)], dtype=np.float64)
+        if from_states:
+            states = self._bus.latest_states()
+            for i, v in enumerate(members):
+                if v in states:
+                    positions[i] = states[v].message.position_m[:2]
         version = self._params_version
         self._slot.acquire(
             members, version, lambda: self._build_planner(mission, members, positions)

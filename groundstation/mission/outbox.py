@@ -43,6 +43,8 @@ class Outbox:
         self._seq = itertools.count(1)
         self.sink: Put | None = None
         """Where every sent message is also handed (the mission's recording)."""
+        self.fence: tuple[int, str] = (0, "")
+        """The leader's (epoch, instance id) that every setpoint carries."""
 
     def next_seq(self) -> int:
         return next(self._seq)
@@ -73,6 +75,8 @@ class Outbox:
                     velocity_mps=(float(command[0]), float(command[1])),
                     height_m=mission.heights_m[vehicle_id],
                     ttl_s=self._ttl_s,
+                    leader_epoch=self.fence[0],
+                    leader_id=self.fence[1],
                 ),
             )
 

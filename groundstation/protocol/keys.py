@@ -95,6 +95,26 @@ class Keys:
         return f"{self.root}/planner/alive"
 
     @property
+    def all_leaders(self) -> str:
+        """Liveliness of the ground station that leads: one token,
+        ``planner/leader/<epoch>/<instance>`` (``groundstation.leadership``)."""
+        return f"{self.root}/planner/leader/*/*"
+
+    def leader(self, epoch: int, instance_id: str) -> str:
+        instance = validate_vehicle_id(instance_id)
+        return f"{self.root}/planner/leader/{int(epoch)}/{instance}"
+
+    def leader_of(self, key: str) -> tuple[int, str] | None:
+        """(epoch, instance id) of a leader token's key, or None if it is not one."""
+        prefix = f"{self.root}/planner/leader/"
+        if not key.startswith(prefix):
+            return None
+        epoch, _, instance_id = key[len(prefix) :].partition("/")
+        if not epoch.isdigit() or not instance_id or "/" in instance_id:
+            return None
+        return int(epoch), instance_id
+
+    @property
     def planner_stats(self) -> str:
         return f"{self.root}/planner/stats"
 

@@ -184,6 +184,12 @@ class Setpoint(_Message, frozen=True, kw_only=True, tag="setpoint"):
     heading_rad: Angle_rad | None = None
     ttl_s: Duration_s = 0.5
     """After this long without a newer setpoint the agent holds position."""
+    leader_epoch: Count = 0
+    """The fencing token of the ground station that leads (``leadership``): its
+    epoch, with ``leader_id`` to break a tie. An agent follows the highest
+    (epoch, id) it has seen and refuses setpoints of a lower one, so a deposed
+    leader that still sends is never flown."""
+    leader_id: Name = ""
 
 
 COMMAND_REPLY_TIMEOUT_S = 10.0

@@ -74,14 +74,23 @@ class MissionCatalog:
     ) -> MissionRecording:
         """Create the directory if needed and start recording ``mission_id``.
 
+        A mission recorded here already (a standby that took it over, sharing
+        this directory with the leader it replaced) goes on in a part of its own,
+        ``<mission id>.2.mcap``, ``.3``, ...; the catalog lists the first part.
+
         Raises:
             ValueError: an invalid mission id or namespace.
-            FileExistsError: this mission was recorded already.
             OSError: the directory or file cannot be created.
         """
         path = self.path_for(mission_id)
         self.directory.mkdir(parents=True, exist_ok=True, mode=0o750)
-        return MissionRecording(path, mission_id, namespace, metadata)
+        part = 1
+        while True:
+            try:
+                return MissionRecording(path, mission_id, namespace, metadata)
+            except FileExistsError:
+                part += 1
+                path = self.directory / f"{mission_id}.{part}{RECORDING_SUFFIX}"
 
     def recording_path(self, mission_id: str) -> Path:
         """The recording of ``mission_id``.

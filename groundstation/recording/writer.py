@@ -295,7 +295,8 @@ class MissionRecording:
                 outcome=outcome,
             )
         if result.complete:
-            write_sidecar(self.path.parent / f"{self.mission_id}.json", result)
+            # beside its own file: a later part (``<id>.2.mcap``) keeps the first's
+            write_sidecar(self.path.with_suffix(".json"), result)
         with self._lock:
             self._summary = result
         return result

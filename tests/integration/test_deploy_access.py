@@ -52,6 +52,7 @@ def deploy_init(directory: Path, port: int, *extra: str) -> Path:
             endpoint,
             "--listen",
             endpoint,
+            "--standby",
             *extra,
         ],
         capture_output=True,
@@ -107,9 +108,11 @@ class Deployment:
     sessions: list[Any] = field(default_factory=list)
 
     def config(self, process: str) -> Any:
-        name = {"gs": "groundstation.json5", "web": "web.json5"}.get(
-            process, f"agent-{process}.json5"
-        )
+        name = {
+            "gs": "groundstation.json5",
+            "gs-standby": "groundstation-standby.json5",
+            "web": "web.json5",
+        }.get(process, f"agent-{process}.json5")
         return zenoh.Config.from_file(str(self.directory / name))
 
     def open(self, process: str, config: Any = None) -> Any:
@@ -183,6 +186,7 @@ def test_the_generated_files_are_what_deploy_init_promises(net: Deployment) -> N
     attribute = "cert_common_names" if net.tls else "usernames"
     assert {s["id"]: s[attribute] for s in acl["subjects"]} == {
         "gs": ["gs"],
+        "gs-standby": ["gs-standby"],
         "web": ["web"],
         "uav-01": ["uav-01"],
         "uav-02": ["uav-02"],
@@ -195,7 +199,7 @@ def test_the_generated_files_are_what_deploy_init_promises(net: Deployment) -> N
         credentials = net.directory / "credentials.txt"
         assert credentials.stat().st_mode & 0o777 == 0o600
         users = [line.split(":")[0] for line in credentials.read_text().splitlines()]
-        assert users == ["gs", "web", "uav-01", "uav-02"]
+        assert users == ["gs", "gs-standby", "web", "uav-01", "uav-02"]
 
 
 def _intruders(net: Deployment, tmp_path: Path) -> dict[str, Any]:
@@ -388,6 +392,49 @@ def test_liveliness_tokens_only_on_the_own_key(net: Deployment) -> None:
     tokens.append(gs.liveliness().declare_token(planner))
     assert _wait(lambda: alive(uav2, planner) == [planner])
     del tokens
+
+
+def test_either_ground_station_may_lead_and_mirrors_the_other(
+    net: Deployment,
+) -> None:
+    gs = net.open("gs")
+    standby = net.open("gs-standby")
+    uav1 = net.open("uav-01")
+    leaders = f"{ROOT}/planner/leader/*/*"
+    tokens = [
+        uav1.liveliness().declare_token(f"{ROOT}/planner/leader/9/uav-01"),
+        standby.liveliness().declare_token(f"{ROOT}/planner/leader/5/gs-standby"),
+    ]
+
+    def claims(session: Any) -> list[str]:
+        return sorted(  # a session's own token may answer twice: count keys once
+            {
+                str(r.ok.key_expr)
+                for r in session.liveliness().get(leaders, timeout=1.0)
+                if r.ok is not None
+            }
+        )
+
+    # the standby's claim reaches gs; the vehicle's forged one reaches nobody
+    assert _wait(lambda: claims(gs) == [f"{ROOT}/planner/leader/5/gs-standby"])
+    tokens.append(gs.liveliness().declare_token(f"{ROOT}/planner/leader/6/gs"))
+    assert _wait(
+        lambda: (
+            claims(standby)
+            == [f"{ROOT}/planner/leader/5/gs-standby", f"{ROOT}/planner/leader/6/gs"]
+        )
+    )
+    # the standby mirrors the leader's mission state and world
+    mirrored = Inbox()
+    subscribers = [
+        standby.declare_subscriber(f"{ROOT}/mission", mirrored),
+        standby.declare_subscriber(f"{ROOT}/world", mirrored),
+    ]
+    for key in (f"{ROOT}/mission", f"{ROOT}/world"):
+        _until(
+            lambda k=key: gs.put(k, b"state"), lambda k=key: bool(mirrored.payloads(k))
+        )
+    del tokens, subscribers
 
 
 def test_the_ui_reads_states_and_puts_nothing(net: Deployment) -> None:

@@ -70,3 +70,15 @@ def test_decoding_the_golden_bytes_gives_the_fixed_message(tag: str) -> None:
 def test_golden_payload_is_tagged_with_its_type_and_schema(tag: str) -> None:
     payload = _read_golden(tag)
     assert payload.startswith(b'{"type":"' + tag.encode() + b'","schema":1,')
+
+
+def test_a_setpoint_from_before_the_fence_decodes_with_no_leader() -> None:
+    from groundstation.protocol import Setpoint
+
+    older = (
+        b'{"type":"setpoint","schema":1,"seq":7,"stamp_s":1700000000.125,'
+        b'"vehicle_id":"uav-01","mission_id":"m-1","velocity_mps":[1.25,-0.75],'
+        b'"height_m":2.5,"ttl_s":0.25}'
+    )
+    setpoint = decode(older, Setpoint)
+    assert (setpoint.leader_epoch, setpoint.leader_id) == (0, "")

@@ -116,3 +116,17 @@ def test_default_recordings_dir(monkeypatch, tmp_path):
     assert default_recordings_dir() == tmp_path / ".local/state/pi-swarm/missions"
     monkeypatch.delenv("XDG_STATE_HOME")
     assert default_recordings_dir() == tmp_path / ".local/state/pi-swarm/missions"
+
+
+def test_a_mission_recorded_again_goes_on_in_a_part_of_its_own(tmp_path):
+    """A standby taking a mission over, sharing the directory with the leader."""
+    catalog = MissionCatalog(tmp_path)
+    first = record(catalog, "m-00000000ab")
+    second = record(catalog, "m-00000000ab")
+    assert first.path.name == "m-00000000ab.mcap"
+    assert second.path.name == "m-00000000ab.2.mcap"
+    assert (tmp_path / "m-00000000ab.json").exists()
+    assert (tmp_path / "m-00000000ab.2.json").exists()
+    [summary] = catalog.summaries()  # the first part is the mission's entry
+    assert summary.mission_id == "m-00000000ab"
+    assert catalog.recording_path("m-00000000ab") == first.path

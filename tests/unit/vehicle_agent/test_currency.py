@@ -53,3 +53,36 @@ def test_a_refused_setpoint_changes_nothing():
     assert gate.refusal(_sp(5), NOW) is None
     assert gate.refusal(_sp(9, NOW - 10.0), NOW) is not None
     assert gate.refusal(_sp(6), NOW) is None  # 9 was never taken
+
+
+def _led(seq: int, epoch: int, leader: str, stamp_s: float = NOW):
+    return msgspec.structs.replace(
+        _sp(seq, stamp_s), leader_epoch=epoch, leader_id=leader
+    )
+
+
+def test_a_new_leaders_stream_is_taken_with_its_own_sequence():
+    gate = SetpointGate(max_clock_skew_s=2.0)
+    assert gate.refusal(_led(900, 10, "gs-a"), NOW) is None
+    # the standby took over the same mission: its sequence starts low
+    assert gate.refusal(_led(3, 11, "gs-b", NOW + 0.1), NOW + 0.1) is None
+    assert gate.refusal(_led(4, 11, "gs-b", NOW + 0.2), NOW + 0.2) is None
+    assert gate.fence == (11, "gs-b")
+
+
+def test_a_deposed_leader_is_refused_whatever_its_sequence():
+    gate = SetpointGate(max_clock_skew_s=2.0)
+    assert gate.refusal(_led(1, 11, "gs-b"), NOW) is None
+    reason = gate.refusal(_led(10_000, 10, "gs-a", NOW + 0.1), NOW + 0.1)
+    assert reason is not None
+    assert "deposed leader" in reason
+    # a tie in epoch is broken by the id
+    assert gate.refusal(_led(10_001, 11, "gs-a", NOW + 0.2), NOW + 0.2) is not None
+    assert gate.refusal(_led(2, 11, "gs-b", NOW + 0.3), NOW + 0.3) is None
+
+
+def test_an_unfenced_stream_is_refused_once_a_fenced_one_was_taken():
+    gate = SetpointGate(max_clock_skew_s=2.0)
+    assert gate.refusal(_sp(1), NOW) is None  # (0, "") before any leader
+    assert gate.refusal(_led(2, 5, "gs-a"), NOW) is None
+    assert gate.refusal(_sp(3), NOW) is not None

@@ -1,0 +1,197 @@
+"""A hot standby over a real router: the leader killed mid-flight, no vehicle holds.
+
+Two ``groundstation serve`` processes on one namespace (``GS_INSTANCE_ID`` gs-a,
+then gs-b) and three simulated agents in one ``vehicle_agent --swarm 3`` process.
+gs-a leads; gs-b refuses missions while it stands by. A holding mission is started
+on gs-a; while every vehicle tracks, gs-a is killed (SIGKILL). gs-b takes the
+mission over: the test's own Zenoh session sees the first setpoint with gs-b's
+fence within the setpoints' time-to-live of gs-a's last one, no agent enters
+HOLD, and gs-b's API shows the same mission running and lands it when stopped.
+"""
+
+import threading
+import time
+
+import httpx
+import pytest
+import zenoh
+
+from groundstation.protocol import FlightMode, Keys, Setpoint, VehicleState, decode
+from groundstation.scenarios.holding import takeoff_layout_m
+from tests.conftest import Processes, free_port, wait_for
+
+pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.timeout(240)]
+
+TOKEN = "standby-token"
+IDS = ("uav-01", "uav-02", "uav-03")
+AUTH = {"Authorization": f"Bearer {TOKEN}"}
+TTL_S = 0.5
+"""The ground station's setpoint time-to-live (default settings) [s]."""
+
+
+class Watcher:
+    """The test's own session: every setpoint's fence and every state's mode."""
+
+    def __init__(self, locator: str) -> None:
+        conf = zenoh.Config()
+        conf.insert_json5("mode", '"client"')
+        conf.insert_json5("connect/endpoints", f'["{locator}"]')
+        self.session = zenoh.open(conf)
+        self.lock = threading.Lock()
+        self.setpoints: list[tuple[float, str, int]] = []
+        self.modes: list[tuple[float, str, FlightMode]] = []
+        keys = Keys()
+        self.subs = [
+            self.session.declare_subscriber(keys.all_setpoints, self._on_setpoint),
+            self.session.declare_subscriber(keys.all_states, self._on_state),
+        ]
+
+    def _on_setpoint(self, sample: zenoh.Sample) -> None:
+        sp = decode(sample.payload.to_bytes(), Setpoint)
+        with self.lock:
+            self.setpoints.append((time.monotonic(), sp.leader_id, sp.leader_epoch))
+
+    def _on_state(self, sample: zenoh.Sample) -> None:
+        s = decode(sample.payload.to_bytes(), VehicleState)
+        with self.lock:
+            self.modes.append((time.monotonic(), s.vehicle_id, s.mode))
+
+    def latest_modes(self) -> dict[str, FlightMode]:
+        with self.lock:
+            return {v: m for _, v, m in self.modes}
+
+    def close(self) -> None:
+        for sub in self.subs:
+            sub.undeclare()
+        self.session.close()
+
+
+def _serve(processes: Processes, name: str, locator: str, port: int) -> object:
+    return processes.start(
+        name,
+        "-m",
+        "groundstation",
+        "serve",
+        "--connect",
+        locator,
+        "--port",
+        str(port),
+        "--api-token",
+        TOKEN,
+        env={"GS_INSTANCE_ID": name},
+    )
+
+
+def _health(client: httpx.Client) -> dict[str, object] | None:
+    try:
+        r = client.get("/api/v1/health")
+    except httpx.HTTPError:
+        return None
+    return r.json() if r.status_code == 200 else None
+
+
+def test_the_standby_takes_over_a_killed_leader_with_no_vehicle_holding(
+    router_locator: str, processes: Processes
+) -> None:
+    layout = takeoff_layout_m(len(IDS))
+    processes.start(
+        "agents",
+        "-m",
+        "vehicle_agent",
+        "--swarm",
+        str(len(IDS)),
+        "--backend",
+        "sim",
+        "--sim-world",
+        "ideal",
+        "--connect",
+        router_locator,
+        *[f"--start-enu={e:.2f},{n:.2f}" for e, n in layout],
+        "--seed",
+        "0",
+    )
+    port_a, port_b = free_port(), free_port()
+    leader = _serve(processes, "gs-a", router_locator, port_a)
+    a = httpx.Client(base_url=f"http://127.0.0.1:{port_a}", timeout=5.0)
+    b = httpx.Client(base_url=f"http://127.0.0.1:{port_b}", timeout=5.0)
+    watcher = Watcher(router_locator)
+    try:
+        wait_for(
+            lambda: (h := _health(a)) is not None and h["vehicles_alive"] == 3,
+            120,
+            "gs-a's API and three live vehicles",
+            0.5,
+        )
+        _serve(processes, "gs-b", router_locator, port_b)
+        wait_for(lambda: _health(b) is not None, 120, "gs-b's API", 0.5)
+
+        refused = b.post("/api/v1/missions", json={"scenario": "holding"}, headers=AUTH)
+        assert refused.status_code == 409, refused.text
+        assert "standby" in refused.text
+
+        r = a.post("/api/v1/missions", json={"scenario": "holding"}, headers=AUTH)
+        assert r.status_code == 201, r.text
+        mission_id = r.json()["mission_id"]
+        wait_for(
+            lambda: (
+                (m := watcher.latest_modes()).keys() == set(IDS)
+                and all(v == FlightMode.TRACKING for v in m.values())
+            ),
+            90,
+            "every vehicle tracking gs-a's setpoints",
+            0.2,
+        )
+        time.sleep(5.0)  # gs-b mirrors at least one periodic mission state
+
+        processes.kill(leader)  # type: ignore[arg-type]
+        killed_s = time.monotonic()
+
+        def gs_b_sends() -> bool:
+            with watcher.lock:
+                return any(who == "gs-b" for _, who, _ in watcher.setpoints)
+
+        wait_for(gs_b_sends, 10, "setpoints from gs-b")
+        time.sleep(8.0)  # the vehicles fly on under gs-b
+
+        with watcher.lock:
+            setpoints = list(watcher.setpoints)
+            modes = list(watcher.modes)
+        last_a = max(t for t, who, _ in setpoints if who == "gs-a")
+        first_b = min(t for t, who, _ in setpoints if who == "gs-b")
+        epoch_a = max(e for _, who, e in setpoints if who == "gs-a")
+        epoch_b = min(e for _, who, e in setpoints if who == "gs-b")
+        gap_s = first_b - last_a
+        print(
+            f"takeover: {first_b - killed_s:.3f} s after the kill, "
+            f"{gap_s:.3f} s between the leaders' setpoints"
+        )
+        assert epoch_b > epoch_a
+        assert gap_s < TTL_S, f"setpoint gap {gap_s:.3f} s at the takeover"
+        held = {
+            (v, m) for t, v, m in modes if t >= killed_s and m != FlightMode.TRACKING
+        }
+        assert not held, f"vehicles left tracking after the kill: {held}"
+        assert not [
+            t for t, who, _ in setpoints if who == "gs-a" and t > killed_s + 0.2
+        ]
+
+        current = b.get("/api/v1/missions/current")
+        assert current.status_code == 200, current.text
+        assert current.json()["mission_id"] == mission_id
+        assert current.json()["phase"] == "running"
+
+        stop = b.post("/api/v1/missions/current/stop", headers=AUTH)
+        assert stop.status_code == 202, stop.text
+        wait_for(
+            lambda: all(
+                m in (FlightMode.LANDED, FlightMode.DISARMED)
+                for m in watcher.latest_modes().values()
+            ),
+            40,
+            "every vehicle landed by gs-b",
+            0.5,
+        )
+    finally:
+        watcher.close()
+        a.close()
+        b.close()
