@@ -186,12 +186,12 @@ class Leadership:
         """Decide and act on a change (the caller holds the lock)."""
         if self._stop.is_set():
             return
+        was_leading = self.leading
         leader = self._election.decide(self._wall_clock(), self._may_claim)
         if self._decided and leader == self._leader:
             return
         if leader is None and not self._may_claim:
             return  # still listening for a leader at start
-        was_leading = self.leading
         self._leader = leader
         self._decided = True
         if leader is not None and leader == self._election.mine:

@@ -67,6 +67,15 @@ PASSWORD_BYTES = 24
 JSON5_WIDTH = 80
 """Lists and objects that fit in this many columns are written on one line."""
 
+SESSION_LEASE_MS = 2000
+"""The Zenoh session lease of the router and the ground stations [ms] (Zenoh's
+default is 10 s), with a keep-alive every quarter of it: the router drops a
+process that went silent after this long. A leader whose host is cut off loses
+its token then and its standby takes over, well before the agents' link-lost
+failsafe would land the vehicles (5 s without setpoints); they hold meanwhile.
+(The router's own lease decides: with only the clients' shortened, a cut leader
+was dropped after 4.8 s, with the router's too after 2.7 s.)"""
+
 SECRET_MODE = 0o600
 PUBLIC_MODE = 0o644
 
@@ -211,6 +220,10 @@ def _router_config(opts: DeployOptions, attribute: SubjectAttribute) -> dict[str
         }
     else:
         transport = {"auth": {"usrpwd": {"dictionary_file": str(where / CREDENTIALS)}}}
+    transport.setdefault("link", {})["tx"] = {
+        "lease": SESSION_LEASE_MS,
+        "keep_alive": 4,
+    }
     return {
         "mode": "router",
         "listen": {"endpoints": [opts.listen_endpoint()]},
@@ -241,6 +254,9 @@ def _client_config(
         }
     else:
         transport = {"auth": {"usrpwd": {"user": name, "password": password}}}
+    if name in (GROUNDSTATION, STANDBY):
+        link = transport.setdefault("link", {})
+        link["tx"] = {"lease": SESSION_LEASE_MS, "keep_alive": 4}
     return {
         "mode": "client",
         "connect": {"endpoints": [opts.client_endpoint()]},

@@ -127,6 +127,12 @@ def test_two_instances_one_leads_and_the_other_takes_over_when_it_goes() -> None
         assert b.leader is not None
         assert b.leader > first
         assert log[-1] == ("gs-b", "lead", "gs-b")
+        # gs-a comes back with its old claim: it is below gs-b's and stays out
+        c = runner("gs-c")
+        c.start()
+        assert c.leader == b.leader
+        assert b.leading
+        c.close()
     finally:
         a.close()
         b.close()

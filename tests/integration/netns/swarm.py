@@ -36,7 +36,8 @@ ZENOH_PORT = 7447
 API_PORT = 8000
 IDS = ("uav-01", "uav-02", "uav-03")
 SOLO = "uav-03"
-HOSTS = ("gs", "agents", "solo")
+HOSTS = ("gs", "agents", "solo", "gs2")
+"""``gs2`` holds the hot standby's ground station when a test starts one."""
 
 _LINE = re.compile(
     r"^(?P<stamp>\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3}) \w+ [\w.]+: "
@@ -131,6 +132,7 @@ class Swarm:
                 PYTHON, "-m", "groundstation", "deploy", "init", str(self.site),
                 "--vehicles", ",".join(IDS),
                 "--router-endpoint", self.locator, "--listen", self.locator,
+                "--standby",
             ],
             check=True,
             capture_output=True,
@@ -150,19 +152,26 @@ class Swarm:
             "--zenoh-config", str(self.site / "router.json5"),
         )  # fmt: skip
 
-    def start_gs(self, *, token_file: bool = False) -> Any:
+    def start_gs(self, *, token_file: bool = False, standby: bool = False) -> Any:
         """``serve`` with the token in ``GS_API_TOKEN``, or (``token_file``) kept in
-        ``GS_API_TOKEN_FILE``: read from it, or generated and written there once."""
+        ``GS_API_TOKEN_FILE``: read from it, or generated and written there once.
+
+        ``standby``: the second ground station, in ``gs2`` with the standby's
+        config and instance id ``gs-standby`` (the first is ``gs-main``)."""
         env: dict[str, str | None] = {"GS_API_TOKEN_FILE": None, "GS_API_TOKEN": None}
         if token_file:
             env["GS_API_TOKEN_FILE"] = str(self.token_file)
         else:
             env["GS_API_TOKEN"] = self.env_token
+        host, config = (
+            ("gs2", "groundstation-standby") if standby else ("gs", "groundstation")
+        )
+        env["GS_INSTANCE_ID"] = "gs-standby" if standby else "gs-main"
         return self.topo.start(
-            "gs",
-            "gs",
+            host,
+            host,
             PYTHON, "-m", "groundstation", "serve",
-            "--zenoh-config", str(self.site / "groundstation.json5"),
+            "--zenoh-config", str(self.site / f"{config}.json5"),
             "--port", str(API_PORT),
             env=env,
         )  # fmt: skip
@@ -198,12 +207,14 @@ class Swarm:
             return self.token_file.read_text().strip()
         return self.env_token
 
-    def get(self, path: str) -> Response:
-        return self.topo.http("gs", "GET", self.api + path)
+    def get(self, path: str, host: str = "gs") -> Response:
+        return self.topo.http(host, "GET", self.api + path)
 
-    def post(self, path: str, body: Any = None, token: str | None = None) -> Response:
+    def post(
+        self, path: str, body: Any = None, token: str | None = None, host: str = "gs"
+    ) -> Response:
         return self.topo.http(
-            "gs",
+            host,
             "POST",
             self.api + path,
             token=self.token if token is None else token,
@@ -238,8 +249,8 @@ class Swarm:
             for v in ids
         )
 
-    def mission_phase(self) -> str | None:
-        r = self.get("/api/v1/missions/current")
+    def mission_phase(self, host: str = "gs") -> str | None:
+        r = self.get("/api/v1/missions/current", host)
         if r.status != 200 or not isinstance(r.body, dict):
             return None
         phase = r.body.get("phase")
