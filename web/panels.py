@@ -232,6 +232,9 @@ class Panels:
         history: planner stats over time (shared).
         plot_period_s: the plots are redrawn at most this often: each redraw sends
             the whole window to every page.
+        text_period_s: the texts (stats, table) at most this often: a table whose
+            link ages change at 15 Hz would re-render every page 15 times a
+            second for digits nobody reads that fast.
     """
 
     def __init__(
@@ -240,8 +243,11 @@ class Panels:
         events: EventLog,
         history: PlotHistory,
         plot_period_s: float = 1.0,
+        text_period_s: float = 0.25,
         order: float = 100.0,
     ) -> None:
+        self._text_period_s = text_period_s
+        self._last_text_s = -math.inf
         self._events = events
         self._history = history
         self._plot_period_s = plot_period_s
@@ -270,9 +276,13 @@ class Panels:
             self.log = gui.add_markdown(events.markdown())
 
     def refresh(self, snapshot: FleetSnapshot) -> None:
-        """Redraw the texts that changed; the plots at ``plot_period_s``."""
-        set_content(self.stats, stats_markdown(snapshot))
-        set_content(self.vehicles, vehicles_markdown(snapshot))
+        """Redraw the texts that changed (at ``text_period_s``), the plots at
+        ``plot_period_s``."""
+        now = time.monotonic()
+        if now - self._last_text_s >= self._text_period_s:
+            self._last_text_s = now
+            set_content(self.stats, stats_markdown(snapshot))
+            set_content(self.vehicles, vehicles_markdown(snapshot))
         world = snapshot.world
         if world is not None and world.version != self._world_version:
             self._world_version = world.version
@@ -280,7 +290,6 @@ class Panels:
         if self._events.version != self._events_version:
             self._events_version = self._events.version
             set_content(self.log, self._events.markdown())
-        now = time.monotonic()
         if now - self._last_plot_s >= self._plot_period_s and len(self._history):
             self._last_plot_s = now
             columns = self._history.columns()

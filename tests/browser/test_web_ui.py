@@ -29,7 +29,7 @@ from tests.browser.system import (
 
 REPO = Path(__file__).resolve().parents[2]
 ARTIFACTS = REPO / "artifacts" / "ui"
-VIEWPORT = {"width": 1280, "height": 800}
+VIEWPORT = {"width": 1000, "height": 680}
 LANDED_OR_LANDING = {"landing", "landed", "disarmed"}
 
 pytestmark = [
@@ -96,24 +96,33 @@ def test_an_operator_flies_from_the_page_and_a_viewer_cannot(
 
     shots = Shots(tmp_path)
     system = start_system(processes, router_locator)
-    print(f"system up after {time.monotonic() - shots.started_s:.1f} s")
     assert_ui_holds_no_token(system, processes)
     with sync_playwright() as playwright:
         browser = playwright.chromium.launch(
             executable_path=CHROMIUM, args=CHROMIUM_ARGS
         )
         try:
+            # The operator logs in.
             operator = open_page(browser, system)
-            viewer = open_page(browser, system)
-            for page in (operator, viewer):
-                for vehicle_id in system.vehicles:
-                    expect(page.get_by_role("cell", name=vehicle_id)).to_be_visible(
-                        timeout=20_000
-                    )
-            print(f"pages up after {time.monotonic() - shots.started_s:.1f} s")
+            for vehicle_id in system.vehicles:
+                expect(operator.get_by_role("cell", name=vehicle_id)).to_be_visible(
+                    timeout=20_000
+                )
+            token_box(operator).fill(TOKEN)
+            operator.get_by_role("button", name="Log in").click()
+            expect(operator.get_by_text("Logged in.")).to_be_visible()
+            start = operator.get_by_role("button", name="Start mission")
+            expect(start).to_be_enabled()
+            expect(token_box(operator)).to_be_hidden()
+            shots.take(operator, "logged-in")
 
-            # A viewer without login: every control that acts is disabled, a
-            # click forced through anyway is refused, a wrong token is told.
+            # Meanwhile a second browser, without login: it sees the swarm, every
+            # control that acts is disabled, a click forced through is refused
+            # by its session, and a wrong token is told as such.
+            viewer = open_page(browser, system)
+            expect(viewer.get_by_role("cell", name="uav-01")).to_be_visible(
+                timeout=20_000
+            )
             start_b = viewer.get_by_role("button", name="Start mission")
             expect(start_b).to_be_disabled()
             start_b.click(force=True)
@@ -126,14 +135,7 @@ def test_an_operator_flies_from_the_page_and_a_viewer_cannot(
             # software WebGL: two live pages on two cores starve the planner
             viewer.context.close()
 
-            # The operator logs in and starts the holding pattern.
-            token_box(operator).fill(TOKEN)
-            operator.get_by_role("button", name="Log in").click()
-            expect(operator.get_by_text("Logged in.")).to_be_visible()
-            start = operator.get_by_role("button", name="Start mission")
-            expect(start).to_be_enabled()
-            expect(token_box(operator)).to_be_hidden()
-            shots.take(operator, "logged-in")
+            # The operator starts the holding pattern.
             start.click()
             expect(operator.get_by_text(re.compile(r"missions: 201"))).to_be_visible()
             wait_until(
