@@ -50,10 +50,12 @@ from groundstation.scenarios.drunken import DRUNKEN_CONTROL_COST, drunken_config
 ROUTES = ("gap", "around", "stalled", "crashed")
 ILQG_HORIZON_S = 10.0
 """iLQG's finite horizon for the whole flight [s]."""
-ILQG_CONTROL_WEIGHT = 1.0
-"""iLQG's R. With the PI planner's R = 50 the plan from u = 0 stays at the
-building's face (the homotopy does not leave it either): iLQG needs no ESS,
-the reason the paper set R high for PI, so it gets the R that reaches the target."""
+ILQG_CONTROL_WEIGHT = 3.0
+"""iLQG's R: the largest that reaches the target through the gap from u = 0 (with
+the PI planner's R = 50, or 5, the plan stays at the building's face, homotopy
+or not), and small enough that the plan's top speed, 4.1 m/s, is under the 4.5
+m/s cut every closed loop here applies (at R = 1 the plan flew 5.4 m/s and its
+controls, flown open loop, lagged it into the building's corner)."""
 
 
 @dataclass(frozen=True)
