@@ -13,6 +13,10 @@ highest fence they have seen (``vehicle_agent.currency``), so a deposed leader
 that still sends is ignored, and step down: a leader that sees a higher claim
 than its own follows it.
 
+Every instance also holds a candidate's token, ``planner/leader/0/<instance>``
+(epoch 0 is never a claim): a leader shut down on purpose hands over, rather than
+landing the swarm, when it sees a standby's.
+
 An epoch is ``max(highest epoch seen + 1, wall clock in ms)``: it grows within a
 cluster by the rule and across restarts by the clock, which agents require to
 agree with theirs anyway (their stamp check). ``Election`` holds the rules and no
@@ -59,12 +63,20 @@ class Election:
     def __init__(self, instance_id: str) -> None:
         self.instance_id = validate_vehicle_id(instance_id)
         self.claims: set[Fence] = set()
+        self.candidates: set[str] = set()
+        """Instances standing for election (epoch-0 tokens), this one included."""
         self.highest_epoch = 0
         self.mine: Fence | None = None
         """This instance's claim while it leads."""
 
     def seen(self, fence: Fence, present: bool) -> None:
-        """A claim's token appeared or went."""
+        """A claim's (or, at epoch 0, a candidate's) token appeared or went."""
+        if fence.epoch == 0:
+            if present:
+                self.candidates.add(fence.instance_id)
+            else:
+                self.candidates.discard(fence.instance_id)
+            return
         if present:
             self.claims.add(fence)
             self.highest_epoch = max(self.highest_epoch, fence.epoch)
@@ -127,6 +139,7 @@ class Leadership:
         self._leader: Fence | None = None
         self._decided = False
         self._token: Any = None
+        self._candidate_token: Any = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.took_over_at_s: float | None = None
@@ -141,6 +154,12 @@ class Leadership:
         with self._lock:
             return self._leader
 
+    def standbys(self) -> list[str]:
+        """The other instances standing for election now, sorted."""
+        with self._lock:
+            me = self._election.instance_id
+            return sorted(c for c in self._election.candidates if c != me)
+
     @property
     def leading(self) -> bool:
         with self._lock:
@@ -150,6 +169,9 @@ class Leadership:
         """Listen for claims, wait ``startup_wait_s``, then decide (returns after the
         first decision: leading, or following the leader found)."""
         self._bus.watch_liveliness(self._keys.all_leaders, self._on_token)
+        self._candidate_token = self._bus.declare_token(
+            self._keys.leader(0, self.instance_id)
+        )
         self._stop.wait(self._startup_wait_s)
         with self._lock:
             self._may_claim = True
@@ -165,6 +187,9 @@ class Leadership:
             self._thread.join(timeout=2.0)
         with self._lock:
             self._release_token()
+            if self._candidate_token is not None:
+                self._candidate_token.undeclare()
+                self._candidate_token = None
 
     # -- internals ------------------------------------------------------------
 

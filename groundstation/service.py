@@ -134,9 +134,17 @@ class GroundstationService:
         return self.archive.recording_path(mission_id)
 
     def close(self) -> None:
+        standbys = self.leadership.standbys()
         if self._running and self.leadership.leading:
             mission = self.control.current()
-            if mission is not None:
+            if mission is not None and standbys:
+                _log.warning(
+                    "shutting down with mission %s active: handing it over to the "
+                    "standby (%s)",
+                    mission.mission_id,
+                    ", ".join(standbys),
+                )
+            elif mission is not None:
                 _log.warning(
                     "shutting down with mission %s active: landing all",
                     mission.mission_id,
@@ -146,8 +154,8 @@ class GroundstationService:
                     time.sleep(0.3)  # let the LAND commands go out
                 except Exception:
                     _log.exception("could not land the vehicles")
-        self.leadership.close()
         self.loop.stop()
+        self.leadership.close()  # the leader's token goes: a standby takes over
         self.control.close()
         self.bus.close()
         self._running = False

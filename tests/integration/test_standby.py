@@ -6,9 +6,13 @@ gs-a leads; gs-b refuses missions while it stands by. A holding mission is start
 on gs-a; while every vehicle tracks, gs-a is killed (SIGKILL). gs-b takes the
 mission over: the test's own Zenoh session sees the first setpoint with gs-b's
 fence within the setpoints' time-to-live of gs-a's last one, no agent enters
-HOLD, and gs-b's API shows the same mission running and lands it when stopped.
+HOLD, and gs-b's API shows the same mission running. gs-a is started again, now
+gs-b's standby; gs-b is stopped on purpose (SIGTERM): it hands the mission over to
+gs-a rather than landing it, and again no vehicle leaves tracking. gs-a lands it
+when stopped.
 """
 
+import signal
 import threading
 import time
 
@@ -180,7 +184,32 @@ def test_the_standby_takes_over_a_killed_leader_with_no_vehicle_holding(
         assert current.json()["mission_id"] == mission_id
         assert current.json()["phase"] == "running"
 
-        stop = b.post("/api/v1/missions/current/stop", headers=AUTH)
+        # gs-a again, as gs-b's standby; gs-b stopped on purpose hands over
+        _serve(processes, "gs-a", router_locator, port_a)
+        wait_for(lambda: _health(a) is not None, 120, "gs-a's API again", 0.5)
+        again = a.post("/api/v1/missions", json={"scenario": "holding"}, headers=AUTH)
+        assert again.status_code == 409, again.text
+        assert "gs-b" in again.text
+        time.sleep(2.0)
+        second = next(p for name, p in processes.children if name == "gs-b")
+        processes.kill(second, signal.SIGTERM)
+        stopped_s = time.monotonic()
+        wait_for(
+            lambda: (
+                (c := a.get("/api/v1/missions/current")).status_code == 200
+                and c.json()["mission_id"] == mission_id
+            ),
+            10,
+            "gs-a flying the mission again",
+            0.2,
+        )
+        time.sleep(5.0)
+        with watcher.lock:
+            after = [(v, m) for t, v, m in watcher.modes if t >= stopped_s]
+        assert {m for _, m in after} == {FlightMode.TRACKING}, set(after)
+        assert "handing it over to the standby (gs-a)" in processes.log("gs-b")
+
+        stop = a.post("/api/v1/missions/current/stop", headers=AUTH)
         assert stop.status_code == 202, stop.text
         wait_for(
             lambda: all(
@@ -188,7 +217,7 @@ def test_the_standby_takes_over_a_killed_leader_with_no_vehicle_holding(
                 for m in watcher.latest_modes().values()
             ),
             40,
-            "every vehicle landed by gs-b",
+            "every vehicle landed by gs-a",
             0.5,
         )
     finally:

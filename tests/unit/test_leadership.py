@@ -45,6 +45,15 @@ def test_a_leader_steps_down_for_a_higher_claim_and_keeps_a_lower_one_out() -> N
     assert e.mine is None
 
 
+def test_candidates_at_epoch_0_are_never_claims() -> None:
+    e = Election("gs-a")
+    e.seen(Fence(0, "gs-b"), True)
+    assert e.candidates == {"gs-b"}
+    assert e.decide(NOW_S, may_claim=True) == Fence(int(NOW_S * 1000), "gs-a")
+    e.seen(Fence(0, "gs-b"), False)
+    assert e.candidates == set()
+
+
 def test_epochs_grow_by_the_rule_when_the_clock_is_behind() -> None:
     assert next_epoch(10, 0.001) == 11
     assert next_epoch(10, 1.0) == 1000
@@ -120,6 +129,8 @@ def test_two_instances_one_leads_and_the_other_takes_over_when_it_goes() -> None
         assert not b.leading
         assert b.leader == a.leader
         assert log == [("gs-a", "lead", "gs-a"), ("gs-b", "follow", "gs-a")]
+        assert a.standbys() == ["gs-b"]
+        assert b.standbys() == ["gs-a"]
         first = a.leader
         assert first is not None
         a.close()  # its token goes, as when its process dies
