@@ -260,6 +260,12 @@ class Panels:
             self.vehicles = gui.add_markdown("_No vehicles heard yet._")
         with gui.add_folder("Plots", order=order + 2, expand_by_default=False):
             columns = history.columns()
+            if len(columns["t"]) < 2:
+                # uPlot keeps the broken scales of a plot made with no data: start
+                # with two points of zeros, the stats' rows replace them
+                now_s = time.time()
+                columns = {name: np.zeros(2) for name in columns}
+                columns["t"] = np.array([now_s - 1.0, now_s])
             self.plots = [
                 gui.add_uplot(
                     _plot_data(spec, columns),
@@ -290,7 +296,7 @@ class Panels:
         if self._events.version != self._events_version:
             self._events_version = self._events.version
             set_content(self.log, self._events.markdown())
-        if now - self._last_plot_s >= self._plot_period_s and len(self._history):
+        if now - self._last_plot_s >= self._plot_period_s and len(self._history) >= 2:
             self._last_plot_s = now
             columns = self._history.columns()
             for spec, plot in zip(PLOTS, self.plots, strict=True):

@@ -161,16 +161,25 @@ class FleetScene:
         self._colors_used = 0
         self._versions = _SceneVersions()
         scene.set_up_direction("+z")
-        scene.add_grid(
+        self._ground_size_m = 0.0
+        self._add_ground(ground_size_m)
+        # East and north axes at the origin, so the ENU frame reads at a glance.
+        scene.add_frame("/enu", axes_length=1.0, axes_radius=0.03)
+
+    def _add_ground(self, size_m: float) -> None:
+        """The ground grid, ``size_m`` wide: 1 m cells up to 100 m, 10 m beyond."""
+        if size_m <= self._ground_size_m:
+            return
+        self._ground_size_m = size_m
+        large = size_m > 100.0
+        self._scene.add_grid(
             "/ground",
-            width=ground_size_m,
-            height=ground_size_m,
-            cell_size=1.0,
-            section_size=5.0,
+            width=size_m,
+            height=size_m,
+            cell_size=10.0 if large else 1.0,
+            section_size=50.0 if large else 5.0,
             plane="xy",
         )
-        # East and north axes at the origin, so the ENU frame reads at a glance.
-        scene.add_frame("/ground/enu", axes_length=1.0, axes_radius=0.03)
 
     @property
     def vehicle_ids(self) -> list[str]:
@@ -410,6 +419,8 @@ class FleetScene:
                 )
             )
         if world.geofence is not None:
+            # the ground grows to the fence (a 100-vehicle ring flies at 100 m)
+            self._add_ground(10.0 * math.ceil(world.geofence.radius_m / 5.0))
             nodes.append(
                 self._scene.add_line_segments(
                     "/world/geofence",

@@ -44,7 +44,8 @@ pytestmark = [
 class Shots:
     """Numbered screenshots under the test's tmp dir, copied to artifacts/ui/."""
 
-    def __init__(self, tmp_path: Path) -> None:
+    def __init__(self, tmp_path: Path, prefix: str) -> None:
+        self.prefix = prefix
         self.dir = tmp_path / "screenshots"
         self.dir.mkdir()
         ARTIFACTS.mkdir(parents=True, exist_ok=True)
@@ -55,7 +56,7 @@ class Shots:
     def take(self, page: Any, name: str) -> None:
         print(f"{time.monotonic() - self.started_s:6.1f} s  {name}", flush=True)
         self.count += 1
-        path = self.dir / f"{self.count:02d}-{name}.png"
+        path = self.dir / f"{self.prefix}-{self.count:02d}-{name}.png"
         page.screenshot(path=str(path))
         shutil.copy(path, ARTIFACTS / path.name)
 
@@ -94,7 +95,7 @@ def test_an_operator_flies_from_the_page_and_a_viewer_cannot(
 ) -> None:
     from playwright.sync_api import expect, sync_playwright
 
-    shots = Shots(tmp_path)
+    shots = Shots(tmp_path, "operator")
     system = start_system(processes, router_locator)
     assert_ui_holds_no_token(system, processes)
     with sync_playwright() as playwright:
@@ -160,6 +161,17 @@ def test_an_operator_flies_from_the_page_and_a_viewer_cannot(
             expect(operator.get_by_text(re.compile(r"PATCH .*: 200"))).to_be_visible()
             shots.take(operator, "slider-patched")
 
+            # The event log has the mission's phases from the API's stream, and
+            # the plots draw the planner's stats.
+            expect(
+                operator.get_by_text(re.compile(r"mission m-\w+: running"))
+            ).to_be_visible()
+            operator.get_by_text("Plots", exact=True).click()
+            expect(operator.locator(".uplot").first).to_be_visible()
+            operator.locator(".uplot").nth(1).scroll_into_view_if_needed()
+            shots.take(operator, "plots-and-log")
+            operator.get_by_text("Plots", exact=True).click()  # fold them again
+
             # Stop, then the drunken quadrotor: its building and wall appear.
             operator.get_by_role("button", name="Stop mission").click()
             wait_until(lambda: mission(system) is None, 60, "the holding mission over")
@@ -213,3 +225,37 @@ def test_an_operator_flies_from_the_page_and_a_viewer_cannot(
             browser.close()
     actions = [e for e in (system.get("/api/v1/missions") or []) if e.get("scenario")]
     assert {a["scenario"] for a in actions} >= {"holding", "drunken"}
+
+
+@pytest.mark.timeout(180)
+def test_viewing_can_require_a_login(
+    router_locator: str, processes: Any, tmp_path: Path
+) -> None:
+    """With ``--view-requires-login`` a browser sees the swarm only after login."""
+    from playwright.sync_api import expect, sync_playwright
+
+    shots = Shots(tmp_path, "login-to-view")
+    system = start_system(
+        processes, router_locator, vehicles=1, web_args=("--view-requires-login",)
+    )
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(
+            executable_path=CHROMIUM, args=CHROMIUM_ARGS
+        )
+        try:
+            page = open_page(browser, system)
+            expect(page.get_by_role("button", name="Log in")).to_be_visible()
+            expect(
+                page.get_by_text("This page shows the swarm after login.")
+            ).to_be_visible()
+            page.wait_for_timeout(2000)  # a state or two would have arrived by now
+            expect(page.get_by_role("cell", name="uav-01")).to_have_count(0)
+            shots.take(page, "login-required")
+            token_box(page).fill(TOKEN)
+            page.get_by_role("button", name="Log in").click()
+            expect(page.get_by_role("cell", name="uav-01")).to_be_visible(
+                timeout=20_000
+            )
+            shots.take(page, "login-required-after")
+        finally:
+            browser.close()

@@ -4,7 +4,12 @@ import math
 
 from groundstation.protocol import Failsafe, FlightMode, PlannerStats, VehicleState
 from web.fleet_view import FleetView
-from web.panels import markdown_escape, stats_markdown, vehicles_markdown
+from web.panels import (
+    PlotHistory,
+    markdown_escape,
+    stats_markdown,
+    vehicles_markdown,
+)
 from web.scene import COLOR_FAILSAFE, COLOR_STALE, body_color, polyline_segments
 
 
@@ -98,3 +103,34 @@ def test_polyline_segments_shapes() -> None:
     segments = polyline_segments([(0, 0, 0), (1, 0, 0), (1, 1, 0)])
     assert segments.shape == (2, 2, 3)
     assert math.isclose(float(segments[1, 1, 1]), 1.0)
+
+
+def _stats(tick: int, replan_ms: float) -> PlannerStats:
+    return PlannerStats(
+        seq=tick,
+        stamp_s=1.0e9,
+        tick=tick,
+        mission_id="m-1",
+        scenario="holding",
+        vehicles=3,
+        replan_ms=replan_ms,
+        tick_interval_ms=66.7,
+        ess=100.0,
+        state_cost=1.0,
+        num_samples=10_000,
+        horizon_steps=15,
+        deadline_misses=tick // 10,
+        jitter_ms=0.1,
+    )
+
+
+def test_the_plot_history_keeps_its_window_and_one_row_per_version() -> None:
+    history = PlotHistory(window_s=10.0)
+    for tick in range(30):
+        assert history.add(_stats(tick, 2.0 + tick), version=tick, wall_s=float(tick))
+    assert not history.add(_stats(29, 99.0), version=29, wall_s=29.0)
+    columns = history.columns()
+    assert columns["t"].tolist() == [float(t) for t in range(19, 30)]
+    assert columns["replan_ms"][-1] == 31.0
+    assert set(columns["deadline_ms"].tolist()) == {1000.0 / 15.0}
+    assert columns["deadline_misses"][-1] == 2.0
