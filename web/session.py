@@ -128,6 +128,7 @@ class OperatorSession:
         self._on_logout = on_logout
         self._token: str | None = None
         self._lock = threading.Lock()
+        self._form_lock = threading.RLock()
         self._form: ParameterForm | None = None
         self._catalog_version = -1
         self._vehicle_ids: list[str] = []
@@ -334,20 +335,22 @@ class OperatorSession:
         self._build_form()
 
     def _build_form(self) -> None:
-        if self._form is not None:
-            self._form.remove()
-            self._form = None
-        scenario = self._catalog.get(self.controls.scenario.value)
-        if scenario is None:
-            return
-        with self._params_folder:
-            self._form = ParameterForm(
-                self.client.gui,
-                field_specs(scenario.parameters),
-                self._parameter_changed,
-                lambda reason: self.show(f"**Refused**: {markdown_escape(reason)}"),
-                disabled=not self.logged_in,
-            )
+        # the render loop (a new catalog) and a callback (a new choice) may race
+        with self._form_lock:
+            if self._form is not None:
+                self._form.remove()
+                self._form = None
+            scenario = self._catalog.get(self.controls.scenario.value)
+            if scenario is None:
+                return
+            with self._params_folder:
+                self._form = ParameterForm(
+                    self.client.gui,
+                    field_specs(scenario.parameters),
+                    self._parameter_changed,
+                    lambda reason: self.show(f"**Refused**: {markdown_escape(reason)}"),
+                    disabled=not self.logged_in,
+                )
 
     def _parameter_changed(self, spec: FieldSpec, value: ParameterValue) -> None:
         token = self._authorised()
