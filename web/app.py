@@ -90,6 +90,7 @@ class OperatorUi:
     def _logged_in(self, session: OperatorSession) -> None:
         if not self.view_requires_login:
             return
+        session.show("_Logged in: the swarm is shown._")
         viewer = Viewer(
             session.client.scene, session.client.gui, self.events, self.history
         )

@@ -26,7 +26,7 @@ ELEVATION_RAD = math.radians(35.0)
 """How far above the horizon the fitted camera looks down."""
 AZIMUTH_RAD = math.radians(-90.0)
 """Where the fitted camera stands, seen from the centre: south (ENU angle)."""
-MARGIN = 1.15
+MARGIN = 1.25
 """The framed sphere's radius is grown by this much, so nothing touches the edge."""
 
 
@@ -38,12 +38,18 @@ class CameraPose:
 
 def points_of_interest(snapshot: FleetSnapshot) -> npt.NDArray[np.float64]:
     """(N, 3) ENU points to frame: every vehicle (and its ground point, so that its
-    height reads), the world's boxes' corners and the target; the origin if none."""
+    height reads), the mission's ring, the world's boxes' corners and the target;
+    the origin if none."""
     points: list[Point3_m] = []
     for view in snapshot.vehicles.values():
         east, north, up = view.state.position_m
         points.append((east, north, up))
         points.append((east, north, 0.0))
+    if snapshot.mission is not None and snapshot.vehicles:
+        radius = snapshot.mission.message.parameters.get("radius_m")
+        if isinstance(radius, int | float) and not isinstance(radius, bool):
+            r = float(radius)
+            points += [(r, 0.0, 0.0), (-r, 0.0, 0.0), (0.0, r, 0.0), (0.0, -r, 0.0)]
     if snapshot.world is not None:
         world = snapshot.world.message
         for box in world.obstacles:

@@ -104,3 +104,38 @@ def test_auto_frame_waits_for_a_real_change() -> None:
     assert moved_enough(None, pose)
     assert not moved_enough(pose, fit_view(ring(7.0, 10, 3.1)))
     assert moved_enough(pose, fit_view(ring(30.0, 10, 3.0)))
+
+
+def test_the_missions_ring_is_framed_not_only_the_vehicles_on_it() -> None:
+    from groundstation.protocol import MissionPhase, MissionState
+
+    fleet = FleetView(clock=lambda: 0.0)
+    fleet.update_state(
+        VehicleState(
+            vehicle_id="uav-01",
+            seq=1,
+            stamp_s=1.0,
+            position_m=(100.0, 0.0, 5.0),
+            velocity_mps=(0.0, 0.0, 0.0),
+            yaw_rad=0.0,
+            armed=True,
+            mode=FlightMode.TRACKING,
+        )
+    )
+    fleet.update_mission(
+        MissionState(
+            seq=1,
+            stamp_s=1.0,
+            mission_id="m-1",
+            scenario="holding",
+            phase=MissionPhase.RUNNING,
+            parameters={"radius_m": 100.0},
+            vehicles=["uav-01"],
+        )
+    )
+    points = points_of_interest(fleet.snapshot())
+    assert [-100.0, 0.0, 0.0] in points.tolist()
+    pose = fit_view(points)
+    assert in_view(
+        ring(100.0, 100, 5.0), pose.position_m, pose.look_at_m, DEFAULT_FOV_RAD
+    )
