@@ -48,8 +48,10 @@ from groundstation.planner.mppi import PathIntegralPlanner, PlannerConfig
 from groundstation.scenarios.drunken import DRUNKEN_CONTROL_COST, drunken_config
 
 ROUTES = ("gap", "around", "stalled", "crashed")
-ILQG_HORIZON_S = 10.0
-"""iLQG's finite horizon for the whole flight [s]."""
+ILQG_HORIZON_S = 45.0
+"""iLQG's finite horizon [s]: longer than every flight (40 s), so that the
+reference, at the target after about 7 s, holds it there with iLQG's feedback
+for the rest of the flight (past the horizon nothing would)."""
 ILQG_CONTROL_WEIGHT = 3.0
 """iLQG's R: the largest that reaches the target through the gap from u = 0 (with
 the PI planner's R = 50, or 5, the plan stays at the building's face, homotopy
