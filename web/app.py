@@ -41,7 +41,7 @@ class Viewer:
         events: EventLog,
         history: PlotHistory,
     ) -> None:
-        self.scene = FleetScene(scene)
+        self.scene = FleetScene(scene, plan_period_s=0.2)
         self.panels = Panels(gui, events, history)
 
     def refresh(self, snapshot: FleetSnapshot) -> None:

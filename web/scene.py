@@ -5,7 +5,7 @@ prefix (STYLE §4), so a node can be traced to its key:
 
 - ``/vehicle/{id}/body`` (a small quadrotor and its label) and
   ``/vehicle/{id}/trail`` from ``vehicle/{id}/state``;
-- ``/planner/plan/{id}`` from ``planner/plan``;
+- ``/planner/plan`` (every vehicle's path, one node) from ``planner/plan``;
 - ``/mission/ring`` from ``mission`` (when it has a ``radius_m`` parameter);
 - ``/world/obstacle/{name}`` (or its index), ``/world/target``,
   ``/world/geofence`` from ``world``.
@@ -125,6 +125,7 @@ class _VehicleNodes:
     label_text: str
     drop_height_m: float
     position_m: Point3_m
+    yaw_rad: float = 0.0
     state_version: int = -1
     trail_version: int = -1
 
@@ -135,7 +136,9 @@ class _SceneVersions:
     mission: int = -1
     world: int = -1
     world_drawn: tuple[object, ...] | None = None
-    plans: dict[str, viser.LineSegmentsHandle] = field(default_factory=dict)
+    plan_node: viser.LineSegmentsHandle | None = None
+    plan_key: tuple[tuple[str, int], ...] = ()
+    plan_drawn_s: float = -math.inf
     world_nodes: list[viser.SceneNodeHandle] = field(default_factory=list)
     ring: viser.LineSegmentsHandle | None = None
 
@@ -147,6 +150,8 @@ class FleetScene:
         scene: the server's scene API (shared by every connected browser).
         stale_after_s: a vehicle silent for longer is drawn grey (link age).
         ground_size_m: side of the ground grid, centred on the origin.
+        plan_period_s: plans are redrawn at most this often (the planner sends
+            one per tick; the eye needs fewer).
     """
 
     def __init__(
@@ -154,8 +159,10 @@ class FleetScene:
         scene: viser.SceneApi,
         stale_after_s: float = 2.0,
         ground_size_m: float = 40.0,
+        plan_period_s: float = 0.0,
     ) -> None:
         self._scene = scene
+        self._plan_period_s = plan_period_s
         self._stale_after_s = stale_after_s
         self._vehicles: dict[str, _VehicleNodes] = {}
         self._colors_used = 0
@@ -192,8 +199,13 @@ class FleetScene:
         mouse_id = snapshot.world.message.mouse_id if snapshot.world else None
         for vehicle_id, view in snapshot.vehicles.items():
             self._render_vehicle(view, snapshot.age_s(vehicle_id), mouse_id)
-        if snapshot.plan is not None and snapshot.plan.version != self._versions.plan:
+        if (
+            snapshot.plan is not None
+            and snapshot.plan.version != self._versions.plan
+            and snapshot.now_s - self._versions.plan_drawn_s >= self._plan_period_s
+        ):
             self._versions.plan = snapshot.plan.version
+            self._versions.plan_drawn_s = snapshot.now_s
             self._render_plan(snapshot.plan.message)
         if (
             snapshot.mission is not None
@@ -221,7 +233,10 @@ class FleetScene:
             nodes.state_version = view.state_version
             nodes.body.position = state.position_m
             nodes.position_m = state.position_m
-            nodes.body.wxyz = yaw_wxyz(state.yaw_rad)
+            # a heading change under a degree is not worth a message per vehicle
+            if abs(_wrap(state.yaw_rad - nodes.yaw_rad)) > math.radians(1.0):
+                nodes.yaw_rad = state.yaw_rad
+                nodes.body.wxyz = yaw_wxyz(state.yaw_rad)
             height_m = state.position_m[2]
             if abs(height_m - nodes.drop_height_m) > 0.05:
                 nodes.drop_height_m = height_m
@@ -314,44 +329,58 @@ class FleetScene:
             label_text=label_text,
             drop_height_m=height_m,
             position_m=state.position_m,
+            yaw_rad=state.yaw_rad,
         )
 
     def _remove_vehicle(self, vehicle_id: str) -> None:
         nodes = self._vehicles.pop(vehicle_id)
         nodes.trail.remove()
         nodes.body.remove()
-        plan = self._versions.plans.pop(vehicle_id, None)
-        if plan is not None:
-            plan.remove()
 
     # Planner, mission, world --------------------------------------------------
 
     def _render_plan(self, plan: Plan) -> None:
-        plans = self._versions.plans
-        seen: set[str] = set()
+        """Every vehicle's planned mean path as one node: one message per plan,
+        whatever the swarm's size."""
+        segments: list[npt.NDArray[np.float32]] = []
+        colors: list[npt.NDArray[np.uint8]] = []
+        key: list[tuple[str, int]] = []
         for path in plan.paths:
             if not path.positions_m:
                 continue
-            seen.add(path.vehicle_id)
             points = [(e, n, path.height_m) for e, n in path.positions_m]
             nodes = self._vehicles.get(path.vehicle_id)
             if nodes is not None:
                 points.insert(0, nodes.position_m)
-            segments = polyline_segments(points)
-            handle = plans.get(path.vehicle_id)
-            if handle is None:
-                color = nodes.palette_color if nodes is not None else COLOR_FRAME
-                plans[path.vehicle_id] = self._scene.add_line_segments(
-                    f"/planner/plan/{path.vehicle_id}",
-                    segments,
-                    _lighter(color),
-                    thickness=4.0,
-                    thickness_units="screen",
-                )
-            else:
-                handle.points = segments
-        for vehicle_id in [v for v in plans if v not in seen]:
-            plans.pop(vehicle_id).remove()
+            part = polyline_segments(points)
+            color = _lighter(nodes.palette_color if nodes is not None else COLOR_FRAME)
+            segments.append(part)
+            colors.append(
+                np.broadcast_to(np.array(color, dtype=np.uint8), part.shape).copy()
+            )
+            key.append((path.vehicle_id, len(part)))
+        versions = self._versions
+        if not segments:
+            if versions.plan_node is not None:
+                versions.plan_node.remove()
+                versions.plan_node = None
+                versions.plan_key = ()
+            return
+        all_points = np.concatenate(segments)
+        if versions.plan_node is not None and tuple(key) == versions.plan_key:
+            versions.plan_node.points = all_points
+            return
+        # another set of vehicles or path lengths: the colours change with it
+        if versions.plan_node is not None:
+            versions.plan_node.remove()
+        versions.plan_node = self._scene.add_line_segments(
+            "/planner/plan",
+            all_points,
+            np.concatenate(colors),
+            thickness=4.0,
+            thickness_units="screen",
+        )
+        versions.plan_key = tuple(key)
 
     def _render_mission(self, mission: MissionState) -> None:
         value = mission.parameters.get("radius_m")
@@ -441,6 +470,10 @@ class FleetScene:
     def world_node_names(self) -> list[str]:
         """The scene paths of the world's nodes, as drawn last."""
         return [node.name for node in self._versions.world_nodes]
+
+
+def _wrap(angle_rad: float) -> float:
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def _label(vehicle_id: str, mouse_id: str | None) -> str:

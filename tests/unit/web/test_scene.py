@@ -154,7 +154,7 @@ def test_plan_ring_and_world_nodes() -> None:
     )
     scene.render(fleet.snapshot())
 
-    assert "/planner/plan/uav-01" in scene_api.nodes
+    assert "/planner/plan" in scene_api.nodes
     assert "/mission/ring" in scene_api.nodes
     assert "/world/obstacle/0" in scene_api.nodes
     assert "/world/target" in scene_api.nodes
@@ -163,4 +163,4 @@ def test_plan_ring_and_world_nodes() -> None:
         Plan(seq=2, stamp_s=1.0e9, tick=2, mission_id="m", dt_s=0.066, paths=[])
     )
     scene.render(fleet.snapshot())
-    assert "/planner/plan/uav-01" in scene_api.removed
+    assert "/planner/plan" in scene_api.removed
