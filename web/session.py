@@ -133,6 +133,7 @@ class OperatorSession:
         self._catalog_version = -1
         self._vehicle_ids: list[str] = []
         self._camera_pose: CameraPose | None = None
+        self._shown_mission = False
         gui = client.gui
 
         with gui.add_folder("Operator", order=0):
@@ -467,6 +468,8 @@ class OperatorSession:
     def refresh(self, snapshot: FleetSnapshot) -> None:
         """Vehicle choices, scenarios and the camera, from a fresh snapshot."""
         self._apply_catalog()
+        if not self._shown_mission:
+            self._show_mission(snapshot)
         ids = list(snapshot.vehicles)
         if ids != self._vehicle_ids:
             self._vehicle_ids = ids
@@ -482,6 +485,26 @@ class OperatorSession:
             self.apply_camera("follow", snapshot)
         elif self.auto_frame.value:
             self.apply_camera("auto", snapshot)
+
+    def _show_mission(self, snapshot: FleetSnapshot) -> None:
+        """Once, when the browser arrives: the flying mission's scenario and
+        values in the form, so that the page shows what flies."""
+        mission = snapshot.mission
+        if mission is None or not self._catalog.names():
+            return
+        self._shown_mission = True
+        state = mission.message
+        if (
+            state.phase not in ACTIVE_PHASES
+            or state.scenario not in self._catalog.names()
+        ):
+            return
+        if self.controls.scenario.value != state.scenario:
+            set_value(self.controls.scenario, state.scenario)
+            self._build_form()
+        with self._form_lock:
+            if self._form is not None:
+                self._form.set_values(state.parameters)
 
     def apply_camera(self, preset: str, snapshot: FleetSnapshot | None = None) -> None:
         """Point this browser's camera: ``fit``, ``top``, ``follow`` or ``auto``

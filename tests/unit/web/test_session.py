@@ -203,3 +203,27 @@ def test_a_revoked_token_logs_the_session_out(server: viser.ViserServer) -> None
     assert not session.logged_in
     assert "no longer takes this token" in session.login_status.content
     assert all(handle.disabled for handle in session.controls.all())
+
+
+def test_a_browser_that_arrives_sees_the_flying_missions_scenario(
+    server: viser.ViserServer,
+) -> None:
+    from groundstation.protocol import MissionPhase, MissionState
+
+    session, _ = session_on(server)
+    fleet = session._fleet
+    fleet.update_mission(
+        MissionState(
+            seq=1,
+            stamp_s=1.0,
+            mission_id="m-1",
+            scenario="drunken",
+            phase=MissionPhase.RUNNING,
+            parameters={"target_weight": 2.0},
+            vehicles=["uav-01"],
+        )
+    )
+    session.refresh(fleet.snapshot())
+    assert session.controls.scenario.value == "drunken"
+    assert session._form is not None
+    assert session._form.values()["target_weight"] == 2.0
