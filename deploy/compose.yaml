@@ -78,12 +78,11 @@ services:
     build: { context: .., dockerfile: deploy/Dockerfile, args: { EXTRAS: web } }
     image: pi-swarm-web
     user: "${PI_SWARM_UID:-10001}"
-    # read-only on Zenoh (its ACL subject `web`); its controls call the API
+    # read-only on Zenoh (its ACL subject `web`); its controls call the API with
+    # each operator's own token, entered in the page: the UI holds none
     command: >-
       python -m web --host 0.0.0.0 --api http://groundstation:8000
       --zenoh-config /etc/pi-swarm/zenoh/web.json5
-    environment:
-      WEB_API_TOKEN: ${PI_SWARM_API_TOKEN:?export PI_SWARM_API_TOKEN (see deploy/README.md)}
     depends_on: [router, groundstation]
     ports: ["8080:8080"]
     restart: unless-stopped

@@ -191,7 +191,7 @@ def _parser() -> argparse.ArgumentParser:
     )
 
     bench = sub.add_parser("bench", help="benchmarks")
-    bench.add_argument("what", choices=["planner", "flight", "scenarios", "soak"])
+    bench.add_argument("what", choices=["planner", "flight", "scenarios", "soak", "ui"])
     bench.add_argument("rest", nargs=argparse.REMAINDER)
 
     reproduce = sub.add_parser(
@@ -388,6 +388,7 @@ def _run_bench(args: argparse.Namespace) -> int:
         "flight": "groundstation.benchmarks.flight_bench",
         "scenarios": "groundstation.benchmarks.scenarios_bench",
         "soak": "groundstation.benchmarks.soak",
+        "ui": "groundstation.benchmarks.ui_load",
     }[args.what]
     bench = importlib.import_module(module)
     return int(bench.main(args.rest) or 0)

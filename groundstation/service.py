@@ -15,7 +15,7 @@ import secrets
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from groundstation.bus import GroundstationBus
 from groundstation.leadership import Fence, Leadership
@@ -82,6 +82,15 @@ class GroundstationService:
     @property
     def running(self) -> bool:
         return self._running
+
+    def role(self) -> tuple[Literal["leader", "standby"], str, str | None]:
+        """(leader or standby, this instance's id, who leads or None)."""
+        leader = self.leadership.leader
+        return (
+            "leader" if self.leadership.leading else "standby",
+            self.instance_id,
+            str(leader) if leader is not None else None,
+        )
 
     # -- leadership (Zenoh's or the election's thread) -----------------------
 

@@ -169,7 +169,8 @@ def run_once(
         str(log_dir / f"missions-{tabs}-tabs"),
     ]
     if swarm_process:
-        argv.append("--swarm-process")
+        # a large swarm: the agents in one process, the planner's swarm mode
+        argv += ["--swarm-process", "--mode", "swarm"]
     print(f"run with {tabs} tab(s): {' '.join(argv[1:])}", flush=True)
     with (log_dir / f"demo-{tabs}-tabs.log").open("wb") as log:
         demo = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT)
@@ -230,7 +231,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--swarm-process",
         action=argparse.BooleanOptionalAction,
         default=None,
-        help="all agents in one process (default: beyond 20 vehicles)",
+        help="all agents in one process and the planner's swarm mode (default: "
+        "beyond 20 vehicles)",
     )
     args = parser.parse_args(argv)
     if shutil.which("chromium") is None:

@@ -63,6 +63,15 @@ class Health(BaseModel):
     conflicts: list[ConflictOut] = Field(
         default_factory=list, description="Vehicle ids claimed by several agents."
     )
+    role: Literal["leader", "standby"] = Field(
+        default="leader",
+        description="Whether this ground station flies (leader) or is a hot "
+        "standby that refuses mission requests.",
+    )
+    instance_id: str = Field(default="", description="This instance's election name.")
+    leader: str | None = Field(
+        default=None, description="Who leads, with its epoch; None before a leader."
+    )
 
 
 class VehicleOut(BaseModel):

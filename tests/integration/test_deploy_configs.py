@@ -179,7 +179,7 @@ def test_compose_services_run_the_programs_with_their_own_config_only() -> None:
     web = _parse_command(shlex.split(services["web"]["command"]))
     assert web.host == "0.0.0.0"
     assert web.api_url == "http://groundstation:8000"
-    assert "WEB_API_TOKEN" in services["web"]["environment"]
+    assert "environment" not in services["web"], "the UI holds no token"
     serve = _parse_command(shlex.split(services["groundstation"]["command"]))
     assert serve.api_host == "0.0.0.0"
 

@@ -129,6 +129,10 @@ def test_the_standby_takes_over_a_killed_leader_with_no_vehicle_holding(
         _serve(processes, "gs-b", router_locator, port_b)
         wait_for(lambda: _health(b) is not None, 120, "gs-b's API", 0.5)
 
+        health_b = _health(b)
+        assert health_b is not None
+        assert health_b["role"] == "standby"
+        assert str(health_b["leader"]).startswith("gs-a ")
         refused = b.post("/api/v1/missions", json={"scenario": "holding"}, headers=AUTH)
         assert refused.status_code == 409, refused.text
         assert "standby" in refused.text
@@ -179,6 +183,9 @@ def test_the_standby_takes_over_a_killed_leader_with_no_vehicle_holding(
             t for t, who, _ in setpoints if who == "gs-a" and t > killed_s + 0.2
         ]
 
+        health_b = _health(b)
+        assert health_b is not None
+        assert health_b["role"] == "leader"
         current = b.get("/api/v1/missions/current")
         assert current.status_code == 200, current.text
         assert current.json()["mission_id"] == mission_id

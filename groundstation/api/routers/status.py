@@ -20,6 +20,7 @@ def health(service: Service) -> Health:
     registry = service.bus.registry
     now = registry.now_s()
     conflicts = registry.conflicts(now)
+    role, instance_id, leader = service.role()
     return Health(
         status="ok" if service.running else "starting",
         planner_running=service.running,
@@ -27,6 +28,9 @@ def health(service: Service) -> Health:
         mission_phase=mission.phase if mission else MissionPhase.IDLE,
         uptime_s=time.time() - service.started_wall_s,
         conflicts=[conflict_out(c, now) for _, c in sorted(conflicts.items())],
+        role=role,
+        instance_id=instance_id,
+        leader=leader,
     )
 
 

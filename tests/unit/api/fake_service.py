@@ -38,6 +38,9 @@ class FakeService:
         self.running = False
         self.closed = False
 
+    def role(self) -> tuple[str, str, str | None]:
+        return ("leader", "gs-test", "gs-test (epoch 1)")
+
     def start(self) -> None:
         self.running = True
 

@@ -40,6 +40,7 @@ def test_health_vehicles_scenarios(client):
     assert health["status"] == "ok"
     assert health["vehicles_alive"] == 2
     assert health["mission_phase"] == "idle"
+    assert (health["role"], health["instance_id"]) == ("leader", "gs-test")
     vehicles = client.get("/api/v1/vehicles").json()
     assert [v["vehicle_id"] for v in vehicles] == ["uav-01", "uav-02"]
     assert vehicles[0]["mode"] == "landed"
