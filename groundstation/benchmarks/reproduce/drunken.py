@@ -53,11 +53,10 @@ ILQG_HORIZON_S = 45.0
 reference, at the target after about 7 s, holds it there with iLQG's feedback
 for the rest of the flight (past the horizon nothing would)."""
 ILQG_CONTROL_WEIGHT = 3.0
-"""iLQG's R: the largest that reaches the target through the gap from u = 0 (with
-the PI planner's R = 50, or 5, the plan stays at the building's face, homotopy
-or not), and small enough that the plan's top speed, 4.1 m/s, is under the 4.5
-m/s cut every closed loop here applies (at R = 1 the plan flew 5.4 m/s and its
-controls, flown open loop, lagged it into the building's corner)."""
+"""iLQG's R. The PI planner's R = 50 leaves iLQG's plan from u = 0 at the
+building's face; R = 3 reaches the target through the gap, with a top speed
+under the 4.5 m/s cut of the closed loops (docs/reproduction.md). iLQG needs no
+effective sample size, the reason the paper set PI's R high."""
 
 
 @dataclass(frozen=True)
