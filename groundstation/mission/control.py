@@ -67,7 +67,7 @@ from groundstation.protocol import (
     World,
 )
 from groundstation.protocol.inbox import Received
-from groundstation.scenarios import get_scenario
+from groundstation.scenarios import Scenario, get_scenario
 
 __all__ = [
     "Mission",
@@ -277,7 +277,7 @@ class MissionControl:
     def _record(
         self,
         mission_id: str,
-        scenario: Any,
+        scenario: Scenario[Any],
         params: Any,
         vehicles: list[str],
         phase: MissionPhase,
