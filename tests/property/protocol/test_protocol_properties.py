@@ -13,7 +13,7 @@ from collections.abc import Iterator
 
 import msgspec
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from groundstation.protocol import (
@@ -353,6 +353,15 @@ MUTATIONS: dict[str, tuple[str, DecodeFailure]] = {
 }
 
 
+SCALAR_CHOICES = {"string", "bool"}
+"""Mutations that a field of ``bool | number | text`` accepts: a scenario's
+parameters in ``MissionState`` (numbers, and choices such as a formation)."""
+
+
+def _admits_any_scalar(message: object, path: Path) -> bool:
+    return isinstance(message, MissionState) and path[:1] == ("parameters",)
+
+
 @PROPERTY_SETTINGS
 @given(data=st.data(), mutation=st.sampled_from(sorted(MUTATIONS)))
 def test_a_mutated_number_is_rejected_with_its_reason(
@@ -360,7 +369,12 @@ def test_a_mutated_number_is_rejected_with_its_reason(
 ) -> None:
     message = data.draw(any_message)
     document = json.loads(encode(message))
-    paths = list(_number_paths(document))
+    paths = [
+        p
+        for p in _number_paths(document)
+        if not (mutation in SCALAR_CHOICES and _admits_any_scalar(message, p))
+    ]
+    assume(paths)
     path = data.draw(st.sampled_from(paths))
     _set(document, path, PLACEHOLDER)
     replacement, expected = MUTATIONS[mutation]
@@ -368,3 +382,23 @@ def test_a_mutated_number_is_rejected_with_its_reason(
     with pytest.raises(DecodeError) as info:
         decode(payload.encode(), type(message))
     assert info.value.failure is expected, (path, info.value.detail)
+
+
+def test_a_parameter_may_be_a_number_a_switch_or_a_choice() -> None:
+    """The case the property once drew: a scenario parameter turned to ``true``
+    is still a valid MissionState (bool | number | text); elsewhere it is not."""
+    message = MissionState(
+        seq=0,
+        stamp_s=0.0,
+        mission_id="",
+        scenario="",
+        phase=MissionPhase.IDLE,
+        parameters={"x": 0.0},
+        vehicles=[],
+    )
+    document = json.loads(encode(message))
+    document["parameters"]["x"] = True
+    assert decode(json.dumps(document).encode(), MissionState).parameters == {"x": True}
+    document["stamp_s"] = True
+    with pytest.raises(DecodeError):
+        decode(json.dumps(document).encode(), MissionState)
