@@ -76,9 +76,10 @@ bench: compile browser-deps
 	$(BIN)/groundstation --log-level WARNING bench flight --vehicles 10 --seeds 0,1,2 --duration 90 --json artifacts/bench-flight.json
 	$(BIN)/simulator bench --vehicles 100 --rate 200 --duration 10 --json artifacts/bench-simulator.json
 	$(BIN)/groundstation --log-level WARNING bench scenarios --json artifacts/bench-scenarios.json
-	@# what open operator pages cost the planner (Debian's chromium, as root: make browser-deps)
-	$(BIN)/groundstation bench ui --vehicles 10 --tabs 3 --duration 60 --json artifacts/bench-ui.json
-	$(BIN)/groundstation bench ui --vehicles 100 --tabs 1 --duration 60 --json artifacts/bench-ui-100.json
+	@# what open operator pages cost the planner; needs Debian's chromium (browser-deps
+	@# installs it as root), else it says so and the other figures still stand
+	-$(BIN)/groundstation bench ui --vehicles 10 --tabs 3 --duration 60 --json artifacts/bench-ui.json
+	-$(BIN)/groundstation bench ui --vehicles 100 --tabs 1 --duration 60 --json artifacts/bench-ui-100.json
 
 # The paper's experiments at full size (docs/reproduction.md: about half an hour
 # on 2 cores); not part of `make test` or `make bench`.
