@@ -15,7 +15,7 @@ import secrets
 import threading
 import time
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, TypeVar
 
 from groundstation.bus import GroundstationBus
 from groundstation.leadership import Fence, Leadership
@@ -29,6 +29,8 @@ from groundstation.recording.catalog import default_recordings_dir
 from groundstation.settings import GroundstationSettings
 
 _log = logging.getLogger(__name__)
+
+_Mirrored = TypeVar("_Mirrored", MissionState, World)
 
 
 class GroundstationService:
@@ -107,26 +109,27 @@ class GroundstationService:
         self.control.follow(str(leader) if leader is not None else None)
 
     def _on_mission(self, sample: Any) -> None:
-        if self.leadership.leading:
-            return  # our own
-        try:
-            state = decode(sample.payload.to_bytes(), MissionState)
-        except DecodeError as exc:
-            _log.warning("ignored a mission state: %s", exc)
-            return
-        with self._mirror_lock:
-            self._mirrored = state
+        state = self._mirrored_message(sample, MissionState)
+        if state is not None:
+            with self._mirror_lock:
+                self._mirrored = state
 
     def _on_world(self, sample: Any) -> None:
+        world = self._mirrored_message(sample, World)
+        if world is not None:
+            with self._mirror_lock:
+                self._mirrored_world = world
+
+    def _mirrored_message(self, sample: Any, kind: type[_Mirrored]) -> _Mirrored | None:
+        """The leader's message in ``sample`` for a standby to keep; None while
+        this instance leads (its own) or when it does not decode."""
         if self.leadership.leading:
-            return
+            return None
         try:
-            world = decode(sample.payload.to_bytes(), World)
+            return decode(sample.payload.to_bytes(), kind)
         except DecodeError as exc:
-            _log.warning("ignored a world: %s", exc)
-            return
-        with self._mirror_lock:
-            self._mirrored_world = world
+            _log.warning("ignored a %s: %s", kind.__name__, exc)
+            return None
 
     def archive_summaries(self) -> list[dict[str, Any]]:
         """Past missions, newest first: the archive's, else this process's."""

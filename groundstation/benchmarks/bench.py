@@ -26,13 +26,13 @@ import time
 import tracemalloc
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
 
 from groundstation.benchmarks.baseline import NumpyPathIntegral
+from groundstation.benchmarks.machine import cpu_model
 from groundstation.planner import kernels
 from groundstation.planner.costs import HoldingPatternParams
 from groundstation.planner.mppi import PathIntegralPlanner, PlannerConfig
@@ -436,16 +436,6 @@ HEADER = (
 )
 
 
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text(encoding="utf-8").splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
 def _version(dist: str) -> str | None:
     try:
         return importlib.metadata.version(dist)
@@ -458,7 +448,7 @@ def environment() -> dict[str, Any]:
     torch = sys.modules.get("torch")
     torch_threads = int(torch.get_num_threads()) if torch is not None else None
     return {
-        "cpu_model": _cpu_model(),
+        "cpu_model": cpu_model(),
         "cpu_count": os.cpu_count(),
         "python": platform.python_version(),
         "versions": {

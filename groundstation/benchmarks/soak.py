@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from groundstation.benchmarks.machine import cpu_model
 from groundstation.bus import GroundstationBus
 from groundstation.protocol import Setpoint, VehicleState
 from groundstation.protocol.transport import ZenohEndpoints
@@ -308,7 +309,7 @@ def _summary(
         "duration_s": duration_s,
         "planner_mode": mode,
         "completed": completed,
-        "cpu": _cpu_name(),
+        "cpu": cpu_model(),
         "deadline_misses": final.get("deadline_misses"),
         "ticks": final.get("ticks"),
         "latency_ms_p50": float(np.percentile(latencies_ms, 50))
@@ -321,16 +322,6 @@ def _summary(
         "rss_growth_mb": growth,
         "samples": samples,
     }
-
-
-def _cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return "unknown"
 
 
 def _print(result: dict[str, Any]) -> None:

@@ -31,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from groundstation.benchmarks.machine import cpu_model
+
 CHROMIUM_ARGS = (
     "--no-sandbox",
     "--use-gl=swiftshader",
@@ -273,7 +275,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "tabs": args.tabs,
             "duration_s": args.duration,
             "swarm_process": swarm_process,
-            "cpu": _cpu_name(),
+            "cpu": cpu_model(),
             "runs": [
                 {
                     **{k: v for k, v in asdict(r).items() if k != "frame_ms"},
@@ -293,14 +295,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _fmt(value: float | None, spec: str) -> str:
     return "–" if value is None else format(value, spec)
-
-
-def _cpu_name() -> str:
-    with contextlib.suppress(OSError):
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    return "unknown"
 
 
 if __name__ == "__main__":

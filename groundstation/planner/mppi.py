@@ -392,17 +392,7 @@ class PathIntegralPlanner:
         kernels.velocity_command(self._v0, self._ustar[0], self._lead_s, self._command)
         self._last_command[:] = self._command
         kernels.shift_control(self._ustar, self._shift, self._repeat_last, self._u)
-        r_now = kernels.state_cost32(
-            self._kind,
-            self._params,
-            self._p0,
-            self._v0,
-            self._world,
-            self._all_pairs[: self._n_all_pairs],
-            self._r_state,
-            self._r_world,
-            self._r_out,
-        )
+        r_now = self._state_cost_now()
         tick = self._tick
         self._tick += 1
         return PlanOutput(
@@ -416,6 +406,22 @@ class PathIntegralPlanner:
             horizon_steps=cfg.horizon_steps,
             tick=tick,
             compute_time_s=time.perf_counter() - started,
+        )
+
+    def _state_cost_now(self) -> float:
+        """The state cost r of the state in the input buffers (every pair)."""
+        return float(
+            kernels.state_cost32(
+                self._kind,
+                self._params,
+                self._p0,
+                self._v0,
+                self._world,
+                self._all_pairs[: self._n_all_pairs],
+                self._r_state,
+                self._r_world,
+                self._r_out,
+            )
         )
 
     def _sample(self, costs: FloatArray) -> None:

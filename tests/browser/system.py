@@ -15,19 +15,13 @@ from typing import Any
 
 import httpx
 
+from groundstation.benchmarks.ui_load import CHROMIUM_ARGS as UI_LOAD_CHROMIUM_ARGS
 from groundstation.scenarios.holding import takeoff_layout_m
 from tests.conftest import Processes, free_port, wait_for
 
 CHROMIUM = shutil.which("chromium")
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--use-gl=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
+CHROMIUM_ARGS = list(UI_LOAD_CHROMIUM_ARGS)
+"""Headless Debian Chromium with software WebGL, as the UI load bench runs it."""
 TOKEN = "browser-test-token"
 
 

@@ -35,7 +35,6 @@ from groundstation.benchmarks.ilqg import (
     ilqg_homotopy,
     ilqg_mpc_step,
 )
-from groundstation.planner import kernels
 from groundstation.planner.costs import CostParams
 from groundstation.planner.mppi import PathIntegralPlanner, PlannerConfig, PlanOutput
 
@@ -133,19 +132,7 @@ class IlqgPlanner(PathIntegralPlanner):
     def _exact_state_cost(self, p: FloatArray, v: FloatArray) -> float:
         np.copyto(self._p0, p)
         np.copyto(self._v0, v)
-        return float(
-            kernels.state_cost32(
-                self._kind,
-                self._params,
-                self._p0,
-                self._v0,
-                self._world,
-                self._all_pairs[: self._n_all_pairs],
-                self._r_state,
-                self._r_world,
-                self._r_out,
-            )
-        )
+        return self._state_cost_now()
 
     def _control(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(u_0 (2 M,), planned states (T + 1, nx)) for the current state."""

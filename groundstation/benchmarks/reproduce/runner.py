@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import json
-import platform
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from groundstation.benchmarks.machine import cpu_model
 from groundstation.benchmarks.reproduce import catmouse, drunken, holding
 from groundstation.benchmarks.reproduce.common import (
     ExperimentResult,
@@ -25,17 +25,6 @@ EXPERIMENTS: dict[str, Callable[[SizeName, int, Progress], ExperimentResult]] = 
 }
 """Each experiment, in the order ``all`` runs them."""
 SUMMARY_FILE = "reproduce.json"
-
-
-def cpu_model() -> str:
-    """The CPU's model name (lscpu's), or the platform's processor string."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def summary_table(results: Sequence[ExperimentResult]) -> str:
