@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from groundstation.benchmarks.ilqg import (
+    MPC_CONFIG,
     Array,
     IlqgConfig,
     IlqgProblem,
@@ -207,20 +208,19 @@ def test_holding_cost_is_the_planners_within_the_smoothing() -> None:
     assert SmoothHoldingCost(3).value(x) == pytest.approx(r, rel=1e-3)
 
 
-def test_mpc_step_fits_the_replan_period() -> None:
-    """Warm-started and bounded, a replan of the drunken quadrotor's 3 s plan
-    takes well under the 15 Hz period."""
-    import time
-
+def test_mpc_step_is_bounded_and_keeps_the_plan_finite() -> None:
+    """Warm-started, a replan of the drunken quadrotor's 3 s plan does at most
+    MPC_CONFIG's iterations and never lets the cost grow over its warm start (its
+    time per replan is the reproduce bench's business, not a unit test's)."""
     dt = 1.0 / 15.0
     problems = drunken_problems(45, dt)
     plan = ilqg_homotopy(problems, np.zeros(4)).controls
     a, b = point_mass_matrices(1, dt)
     x = np.zeros(4)
-    times = []
     for _ in range(15):
-        started = time.perf_counter()
-        plan = ilqg_mpc_step(x, plan, problems[-1]).controls
-        times.append(time.perf_counter() - started)
+        result = ilqg_mpc_step(x, plan, problems[-1])
+        assert result.iterations <= MPC_CONFIG.max_iterations
+        assert np.isfinite(result.controls).all()
+        assert result.costs[-1] <= result.costs[0] + 1e-9
+        plan = result.controls
         x = a @ x + b @ plan[0]
-    assert float(np.median(times)) < dt
