@@ -90,6 +90,29 @@ def _parser() -> argparse.ArgumentParser:
         "that a restart reads again ($GS_API_TOKEN_FILE)",
     )
 
+    serve.add_argument(
+        "--planner-shards",
+        action="store_true",
+        help="plan in the planner-shard processes found on the network, and "
+        "here only while there is none ($GS_PLANNER_SHARDS)",
+    )
+
+    shard = sub.add_parser(
+        "planner-shard",
+        help="one planner shard: plans the vehicles the leader assigns it",
+        description="Plans its part of the swarm at each tick of the ground "
+        "station that leads (serve --planner-shards), against the other shards' "
+        "plans. Flags override the SHARD_* environment variables when given.",
+        argument_default=argparse.SUPPRESS,
+    )
+    shard.add_argument(
+        "--shard",
+        required=True,
+        metavar="NAME",
+        help="this shard's name: 1-64 letters, digits, '-' or '_'",
+    )
+    _add_zenoh_args(shard)
+
     demo = sub.add_parser("demo", help="the whole system on this machine")
     demo.add_argument("--vehicles", type=int, default=10)
     demo.add_argument("--scenario", default="holding")
@@ -365,6 +388,29 @@ def _run_demo(args: argparse.Namespace) -> int:
     return run_demo(opts)
 
 
+def _run_planner_shard(args: argparse.Namespace) -> int:
+    from pydantic import ValidationError
+    from pydantic_settings import SettingsError
+
+    from groundstation.protocol import validate_vehicle_id
+    from groundstation.protocol.settings import given_flags
+    from groundstation.sharding.settings import ShardSettings
+
+    try:
+        validate_vehicle_id(args.shard)
+        settings = ShardSettings(**given_flags(args, ShardSettings))
+    except ValueError as exc:  # pydantic's ValidationError is a ValueError
+        what = exc if isinstance(exc, ValidationError) else exc.args[0]
+        print(f"groundstation planner-shard: {what}", file=sys.stderr)
+        return 2
+    except SettingsError as exc:
+        print(f"groundstation planner-shard: invalid settings: {exc}", file=sys.stderr)
+        return 2
+    from groundstation.sharding.service import run_shard
+
+    return run_shard(args.shard, settings.endpoints(), settings.keys())
+
+
 def _run_replay(args: argparse.Namespace) -> int:
     from groundstation.protocol.settings import ZenohSettings, given_flags
     from groundstation.recording.replay import run_replay
@@ -443,6 +489,7 @@ def main(argv: list[str] | None = None) -> int:
     handlers = {
         "router": _run_router,
         "serve": _run_serve,
+        "planner-shard": _run_planner_shard,
         "demo": _run_demo,
         "replay": _run_replay,
         "bench": _run_bench,

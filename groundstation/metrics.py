@@ -66,18 +66,36 @@ def angular_gap_cv(positions_m: npt.ArrayLike) -> float:
     return float(np.mean(cv))
 
 
-def min_separation_m(positions_m: npt.ArrayLike) -> float:
+def min_separation_m(
+    positions_m: npt.ArrayLike, groups: npt.ArrayLike | None = None
+) -> float:
     """Smallest horizontal distance between any two vehicles at any time sample [m].
 
-    ``min_{t, i<j} |p_i(t) - p_j(t)|``; ``inf`` for a single vehicle.
+    ``min_{t, i<j} |p_i(t) - p_j(t)|``; ``inf`` for a single vehicle. groups: (M,)
+    a label per vehicle (a planner shard); only pairs of different labels count
+    (the separation across shard borders). Computed a few time samples at a
+    time, so a thousand vehicles need tens of MB, not the whole (T, M^2) array.
     """
     arr = _as_series(positions_m)
     m = arr.shape[1]
-    if m == 1:
-        return float("inf")
     i, j = np.triu_indices(m, k=1)
-    diff = arr[:, i, :] - arr[:, j, :]
-    return float(np.min(np.hypot(diff[..., 0], diff[..., 1])))
+    if groups is not None:
+        labels = np.asarray(groups)
+        apart = labels[i] != labels[j]
+        i, j = i[apart], j[apart]
+    if i.size == 0:
+        return float("inf")
+    step = max(1, _PAIR_BLOCK // i.size)
+    best = float("inf")
+    for t0 in range(0, arr.shape[0], step):
+        block = arr[t0 : t0 + step]
+        diff = block[:, i, :] - block[:, j, :]
+        best = min(best, float(np.min(np.hypot(diff[..., 0], diff[..., 1]))))
+    return best
+
+
+_PAIR_BLOCK = 2_000_000
+"""Pair distances computed at once by min_separation_m (32 MB of differences)."""
 
 
 def ring_metrics(

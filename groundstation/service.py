@@ -22,15 +22,20 @@ from groundstation.leadership import Fence, Leadership
 from groundstation.mission.budget import SampleBudget
 from groundstation.mission.control import MissionControl
 from groundstation.mission.mcap_archive import McapArchive
-from groundstation.mission.planning import planner_factory_for
+from groundstation.mission.planning import PlannerFactory, planner_factory_for
 from groundstation.mission.runner import PlannerLoop
 from groundstation.protocol import DecodeError, MissionState, World, decode
 from groundstation.recording.catalog import default_recordings_dir
 from groundstation.settings import GroundstationSettings
+from groundstation.sharding.planner import ShardedFactory
+from groundstation.sharding.remote import RemoteShards
 
 _log = logging.getLogger(__name__)
 
 _Mirrored = TypeVar("_Mirrored", MissionState, World)
+
+SHARD_DEADLINE_FRACTION = 0.6
+"""With planner shards, a tick waits this part of its period for their plans."""
 
 
 class GroundstationService:
@@ -43,11 +48,23 @@ class GroundstationService:
             else None
         )
         self.bus = GroundstationBus(settings.endpoints(), settings.keys())
+        self.shards: RemoteShards | None = None
+        factory: PlannerFactory = planner_factory_for(settings.planner_mode)
+        if settings.planner_shards:
+            self.shards = RemoteShards(
+                self.bus, deadline_s=SHARD_DEADLINE_FRACTION / settings.rate_hz
+            )
+            factory = ShardedFactory(
+                self.shards,
+                mission_id=self._mission_id,
+                fence=lambda: self.control.fence,
+                mode=settings.planner_mode,
+            )
         self.control = MissionControl(
             self.bus,
             period_s=1.0 / settings.rate_hz,
             setpoint_ttl_s=settings.setpoint_ttl_s,
-            planner_factory=planner_factory_for(settings.planner_mode),
+            planner_factory=factory,
             sample_budget=(
                 SampleBudget(1.0 / settings.rate_hz)
                 if settings.adaptive_samples
@@ -68,6 +85,10 @@ class GroundstationService:
         self._mirrored_world: World | None = None
         self._running = False
 
+    def _mission_id(self) -> str:
+        mission = self.control.current()
+        return mission.mission_id if mission is not None else ""
+
     def start(self) -> None:
         started = time.perf_counter()
         self.control.warm_up()
@@ -84,6 +105,10 @@ class GroundstationService:
     @property
     def running(self) -> bool:
         return self._running
+
+    def planner_shards(self) -> list[str] | None:
+        """The planner shards alive (empty: this process plans); None: unsharded."""
+        return None if self.shards is None else self.shards.remote_shards()
 
     def role(self) -> tuple[Literal["leader", "standby"], str, str | None]:
         """(leader or standby, this instance's id, who leads or None)."""

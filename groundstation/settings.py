@@ -35,6 +35,10 @@ class GroundstationSettings(BaseSettings, ZenohSettings):
     setpoint_ttl_s: float = Field(default=0.5, gt=0.0, le=10.0)
     planner_mode: Literal["exact", "swarm"] = "exact"
     """``swarm``: per-vehicle weights with a neighbour cut-off, for large M."""
+    planner_shards: bool = False
+    """``GS_PLANNER_SHARDS=true``: plan in the ``groundstation planner-shard``
+    processes on the network (each its part of the swarm, against the others'
+    plans), and in this process only while none is alive."""
     adaptive_samples: bool = True
     """Cut a replan's N below the configured one when ticks get too slow for the
     rate (groundstation/mission/budget.py); False: always the configured N."""

@@ -9,10 +9,13 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
-from groundstation.benchmarks.virtual_flight import fly
+from groundstation.benchmarks.machine import cpu_model
+from groundstation.benchmarks.virtual_flight import FlightResult, fly
+from groundstation.mission.planning import planner_factory_for
 
 _COLUMNS = (
     ("seed", "{:>4d}"),
@@ -43,8 +46,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--seeds", default="0,1,2", help="comma-separated")
     parser.add_argument("--world", choices=["realistic", "ideal"], default="realistic")
+    parser.add_argument(
+        "--shards",
+        default="0",
+        help="comma-separated planner shard counts to fly side by side (0: the "
+        "centralized planner; N: N shards in this process, each against the "
+        "others' plans)",
+    )
+    parser.add_argument("--mode", choices=["exact", "swarm"], default=None)
+    parser.add_argument(
+        "--samples", type=int, default=None, help="N per planner (shard)"
+    )
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args(argv)
+    shard_counts = [int(s) for s in args.shards.split(",") if s.strip()]
+    if any(n < 0 for n in shard_counts) or not shard_counts:
+        parser.error("--shards: counts >= 0")
+    if shard_counts != [0]:
+        return _sharded(args, shard_counts)
     seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
     print(
         f"{args.scenario}, {args.vehicles} vehicles, {args.duration:.0f} s, "
@@ -59,6 +78,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             seed=seed,
             realistic=args.world == "realistic",
             scenario=args.scenario,
+            planner_factory=planner_factory_for(args.mode or "exact"),
+            num_samples=args.samples,
         )
         row = result.summary()
         rows.append(row)
@@ -82,6 +103,79 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.json.write_text(json.dumps({"runs": rows}, indent=2))
         print(f"wrote {args.json}")
     return 0
+
+
+_SHARD_COLUMNS = (
+    ("shards", "{:>6d}"),
+    ("seed", "{:>4d}"),
+    ("radius_mean_m", "{:>8.2f}"),
+    ("angular_gap_cv", "{:>8.3f}"),
+    ("min_separation_m", "{:>8.2f}"),
+    ("border_min_separation_m", "{:>8.2f}"),
+    ("crashed", "{:>6d}"),
+    ("ess_median", "{:>8.0f}"),
+    ("replan_ms_p50", "{:>8.1f}"),
+    ("shard_replan_ms_p50_max", "{:>8.1f}"),
+    ("cpu_ms_per_vehicle_tick", "{:>8.3f}"),
+    ("wire_kB_per_s", "{:>8.1f}"),
+    ("wall_s", "{:>7.1f}"),
+)
+
+
+def _sharded(args: argparse.Namespace, shard_counts: list[int]) -> int:
+    """Fly the same scenario and seeds with each shard count, side by side."""
+    seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
+    mode: Literal["exact", "swarm"] = args.mode or (
+        "swarm" if args.vehicles > 10 else "exact"
+    )
+    print(
+        f"{args.scenario}, {args.vehicles} vehicles, {args.duration:.0f} s, "
+        f"{args.world} world, {mode} mode, N = {args.samples or 'default'} per "
+        f"planner; ring metrics over the last 20 s; CPU: {cpu_model()}"
+    )
+    print(" ".join(f"{name[:8]:>8}" for name, _ in _SHARD_COLUMNS))
+    rows = []
+    for count in shard_counts:
+        for seed in seeds:
+            result = fly(
+                num_vehicles=args.vehicles,
+                duration_s=args.duration,
+                seed=seed,
+                realistic=args.world == "realistic",
+                scenario=args.scenario,
+                planner_factory=planner_factory_for(mode),
+                shards=count,
+                planner_mode=mode,
+                num_samples=args.samples,
+            )
+            row = result.summary()
+            row.setdefault("shards", 0)
+            row.setdefault("border_min_separation_m", float("nan"))
+            row.setdefault("shard_replan_ms_p50_max", row["replan_ms_p50"])
+            row.setdefault("wire_bytes_per_s", 0.0)
+            row["wire_kB_per_s"] = row["wire_bytes_per_s"] / 1e3
+            row["cpu_ms_per_vehicle_tick"] = _cpu_ms_per_vehicle_tick(result, count)
+            rows.append(row)
+            print(
+                " ".join(fmt.format(row[name]) for name, fmt in _SHARD_COLUMNS),
+                flush=True,
+            )
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(
+            json.dumps({"cpu": cpu_model(), "mode": mode, "runs": rows}, indent=2)
+        )
+        print(f"wrote {args.json}")
+    return 0
+
+
+def _cpu_ms_per_vehicle_tick(result: FlightResult, shards: int) -> float:
+    """Planner time per vehicle per tick [ms]: every shard's replan time summed
+    (one after another in this process, on all its cores), over the vehicles."""
+    if shards == 0:
+        return result.replan_ms_p50 / result.num_vehicles
+    total = result.shards.get("shard_replan_ms_p50", {})
+    return float(sum(total.values())) / result.num_vehicles
 
 
 if __name__ == "__main__":

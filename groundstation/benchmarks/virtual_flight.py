@@ -10,11 +10,12 @@ controller settings are compared on the real vehicles, and what ``groundstation
 bench flight`` reports.
 """
 
+import dataclasses
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -23,6 +24,8 @@ from groundstation.mission.control import MissionControl, PlannerFactory
 from groundstation.mission.control import default_planner_factory as _default
 from groundstation.mission.planning import InlineExecutor
 from groundstation.mission.registry import VehicleRegistry
+from groundstation.planner.costs import CostParams
+from groundstation.planner.mppi import PathIntegralPlanner, PlannerConfig
 from groundstation.protocol import (
     Command,
     CommandReply,
@@ -38,6 +41,7 @@ from groundstation.protocol import (
 )
 from groundstation.protocol.inbox import Received
 from groundstation.scenarios import get_scenario
+from groundstation.sharding.planner import LocalShards, ShardedFactory, ShardedPlanner
 from vehicle_agent.agent import VehicleAgent
 from vehicle_agent.backends.sim import SimWorld
 from vehicle_agent.control import PidGains
@@ -145,6 +149,10 @@ class FlightResult:
     wall_s: float
     positions_m: np.ndarray = field(repr=False)
     """(T, M, 2) positions at each planner tick while running."""
+    crashed: int = 0
+    """Vehicles the simulator saw crash (a collision, an obstacle, the ground)."""
+    shards: dict[str, Any] = field(default_factory=dict)
+    """With planner shards: ``_shard_summary``."""
 
     def summary(self) -> dict[str, Any]:
         return {
@@ -157,6 +165,8 @@ class FlightResult:
             "ess_median": self.ess_median,
             "failsafe_events": self.failsafe_events,
             "wall_s": self.wall_s,
+            "crashed": self.crashed,
+            **self.shards,
         }
 
 
@@ -171,6 +181,9 @@ def fly(
     window_s: float = 20.0,
     gains: PidGains | None = None,
     wind_speed_mps: float | None = None,
+    shards: int = 0,
+    planner_mode: Literal["exact", "swarm"] = "exact",
+    num_samples: int | None = None,
 ) -> FlightResult:
     """Take off, run ``scenario`` for ``duration_s`` of virtual time, report.
 
@@ -183,6 +196,10 @@ def fly(
         gains: the agents' PID gains (their defaults when None).
         wind_speed_mps: the realistic world's mean wind at 6 m [m/s]; None: the
             simulator's default.
+        shards: 0: plan with ``planner_factory``; else this many planner shards
+            in this process (``sharding.LocalShards``), each planning its part
+            against the others' plans, in ``planner_mode`` with N = num_samples
+            (None: the scenario's).
     """
     started = time.perf_counter()
     vclock = _VirtualClock()
@@ -204,6 +221,18 @@ def fly(
         bus.agents[vehicle_id] = VehicleAgent(
             vehicle_id, world.backend(i), link, vclock, gains=gains
         )
+    sharded: ShardedFactory | None = None
+    if shards > 0:
+        sharded = ShardedFactory(
+            LocalShards([str(s) for s in range(shards)]),
+            mission_id=lambda: _mission_id(control),
+            clock_s=vclock.wall_s,
+            mode=planner_mode,
+            keep_history=True,
+        )
+        planner_factory = sharded
+    if num_samples is not None:
+        planner_factory = _with_samples(planner_factory, num_samples)
     control = MissionControl(
         bus,
         1.0 / PLANNER_RATE_HZ,
@@ -257,6 +286,13 @@ def fly(
         ring["not_tracking_at_end"] = float(
             sum(a.mode != FlightMode.TRACKING for a in bus.agents.values())
         )
+    shard_summary = (
+        _shard_summary(
+            sharded, run.vehicles, run.positions_m, float(np.ptp(run.times_s))
+        )
+        if sharded is not None
+        else {}
+    )
     return FlightResult(
         num_vehicles=num_vehicles,
         seed=seed,
@@ -268,4 +304,72 @@ def fly(
         failsafe_events=len(failsafes),
         wall_s=time.perf_counter() - started,
         positions_m=run.positions_m,
+        crashed=world.crashed_count(),
+        shards=shard_summary,
     )
+
+
+def _mission_id(control: MissionControl) -> str:
+    mission = control.current()
+    return mission.mission_id if mission is not None else ""
+
+
+def _with_samples(factory: PlannerFactory, num_samples: int) -> PlannerFactory:
+    """The factory, with every planner's N set to num_samples."""
+
+    def replaced(config: PlannerConfig) -> PlannerConfig:
+        return dataclasses.replace(config, num_samples=num_samples)
+
+    by_ids = getattr(factory, "by_vehicle_ids", None)
+    if isinstance(factory, ShardedFactory) and by_ids is not None:
+        return ShardedSamples(factory, replaced)
+    return lambda config, m, cost: factory(replaced(config), m, cost)
+
+
+class ShardedSamples:
+    """A ShardedFactory with the planner settings changed (by vehicle ids too)."""
+
+    def __init__(
+        self, factory: ShardedFactory, change: Callable[[PlannerConfig], PlannerConfig]
+    ) -> None:
+        self._factory = factory
+        self._change = change
+
+    def by_vehicle_ids(
+        self, config: PlannerConfig, vehicle_ids: Sequence[str], cost: CostParams
+    ) -> ShardedPlanner | PathIntegralPlanner:
+        return self._factory.by_vehicle_ids(self._change(config), vehicle_ids, cost)
+
+    def __call__(
+        self, config: PlannerConfig, num_vehicles: int, cost: CostParams
+    ) -> ShardedPlanner | PathIntegralPlanner:
+        return self._factory(self._change(config), num_vehicles, cost)
+
+
+def _shard_summary(
+    factory: ShardedFactory,
+    vehicles: Sequence[str],
+    positions_m: np.ndarray,
+    running_s: float,
+) -> dict[str, Any]:
+    """Per-shard replan time and ESS, border separation and bytes per second."""
+    history = factory.history
+    of = factory.assignment.of
+    shard_of = [of.get(v, "") for v in vehicles]
+    border_min = metrics.min_separation_m(positions_m, shard_of)
+    names = sorted({s for stats in history for s in stats.replan_ms})
+    replan = {s: [h.replan_ms[s] for h in history if s in h.replan_ms] for s in names}
+    ess = {s: [h.ess[s] for h in history if s in h.ess] for s in names}
+    backend = factory.backend
+    sent = getattr(backend, "bytes_sent", 0)
+    return {
+        "shards": len(names),
+        "shard_replan_ms_p50": {s: float(np.median(v)) for s, v in replan.items()},
+        "shard_replan_ms_p50_max": max(
+            (float(np.median(v)) for v in replan.values()), default=math.nan
+        ),
+        "shard_ess_median": {s: float(np.median(v)) for s, v in ess.items()},
+        "border_min_separation_m": border_min,
+        "ticks_with_missing_shard": sum(1 for h in history if h.missing),
+        "wire_bytes_per_s": sent / running_s if running_s > 0 else math.nan,
+    }

@@ -42,8 +42,10 @@ from groundstation.mission.lifecycle import (
 )
 from groundstation.mission.outbox import Outbox
 from groundstation.mission.planning import (
+    Planner,
     PlannerFactory,
     PlannerSlot,
+    build_planner,
     default_planner_factory,
     planner_factory_for,
     warm_up_planners,
@@ -52,7 +54,6 @@ from groundstation.mission.recorder import MissionRecorder
 from groundstation.mission.registry import VehicleRegistry, conflict_refusal
 from groundstation.mission.report import LoopCounters, mission_summary
 from groundstation.mission.tick import Observed, PlanTick, TickOutput, TickReport
-from groundstation.planner.mppi import PathIntegralPlanner
 from groundstation.protocol import (
     Command,
     CommandKind,
@@ -450,6 +451,11 @@ class MissionControl:
             self._last_broadcast_s = -math.inf
             return mission
 
+    @property
+    def fence(self) -> tuple[int, str]:
+        """The fencing token of this ground station's setpoints (epoch, id)."""
+        return self._outbox.fence
+
     def current(self) -> Mission | None:
         with self._lock:
             return self._mission
@@ -648,11 +654,12 @@ class MissionControl:
 
     def _build_planner(
         self, mission: Mission, members: tuple[str, ...], positions_m: np.ndarray
-    ) -> PathIntegralPlanner:
+    ) -> Planner:
         scenario = mission.scenario
-        return self._planner_factory(
+        return build_planner(
+            self._planner_factory,
             scenario.planner_config(mission.seed),
-            len(members),
+            members,
             scenario.cost(mission.params, len(members), positions_m),
         )
 

@@ -14,17 +14,43 @@ import dataclasses
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, Protocol
 
 import numpy as np
+import numpy.typing as npt
 
 from groundstation.planner.costs import CostParams
-from groundstation.planner.mppi import PathIntegralPlanner, PlannerConfig
+from groundstation.planner.mppi import PathIntegralPlanner, PlannerConfig, PlanOutput
 from groundstation.scenarios import get_scenario, scenario_names
 
 _log = logging.getLogger(__name__)
 
-PlannerFactory = Callable[[PlannerConfig, int, CostParams], PathIntegralPlanner]
+
+class Planner(Protocol):
+    """What a mission flies with: a PathIntegralPlanner, or the sharded planner
+    (``groundstation.sharding``) with the same interface."""
+
+    @property
+    def config(self) -> PlannerConfig: ...
+
+    @property
+    def num_vehicles(self) -> int: ...
+
+    def plan(
+        self,
+        positions_m: npt.ArrayLike,
+        velocities_mps: npt.ArrayLike,
+        num_samples: int | None = None,
+    ) -> PlanOutput: ...
+
+    def set_cost(self, cost: CostParams) -> None: ...
+
+    def set_world_state(self, world: npt.ArrayLike) -> None: ...
+
+    def warm_up(self) -> None: ...
+
+
+PlannerFactory = Callable[[PlannerConfig, int, CostParams], Planner]
 """(the scenario's tuned config, number of vehicles, cost) → an unwarmed planner."""
 
 
@@ -46,6 +72,21 @@ def planner_factory_for(mode: Literal["exact", "swarm"] = "exact") -> PlannerFac
 default_planner_factory = planner_factory_for("exact")
 
 
+def build_planner(
+    factory: PlannerFactory,
+    config: PlannerConfig,
+    members: tuple[str, ...],
+    cost: CostParams,
+) -> Planner:
+    """The factory's planner for these vehicles: with their ids where the factory
+    takes them (``by_vehicle_ids``: the sharded planner keeps state by id), else
+    with their count."""
+    by_ids = getattr(factory, "by_vehicle_ids", None)
+    if by_ids is not None:
+        return by_ids(config, members, cost)  # type: ignore[no-any-return]
+    return factory(config, len(members), cost)
+
+
 def warm_up_planners(factory: PlannerFactory = default_planner_factory) -> None:
     """Compile (or load from numba's cache) the kernels of every scenario's planner.
 
@@ -65,14 +106,14 @@ def warm_up_planners(factory: PlannerFactory = default_planner_factory) -> None:
 
 @dataclass(frozen=True)
 class ActivePlanner:
-    planner: PathIntegralPlanner
+    planner: Planner
     members: tuple[str, ...]
     """The vehicles of its rows, in order."""
     cost_version: int
     """The mission parameters' version its cost was made from."""
 
 
-Build = Callable[[], PathIntegralPlanner]
+Build = Callable[[], Planner]
 
 
 class InlineExecutor(concurrent.futures.Executor):
@@ -103,8 +144,7 @@ class PlannerSlot:
         )
         self._active: ActivePlanner | None = None
         self._pending: (
-            tuple[tuple[str, ...], int, concurrent.futures.Future[PathIntegralPlanner]]
-            | None
+            tuple[tuple[str, ...], int, concurrent.futures.Future[Planner]] | None
         ) = None
         self.swaps = 0
         """Planners swapped in since the last reset."""
@@ -159,7 +199,7 @@ class PlannerSlot:
         self,
         members: tuple[str, ...],
         cost_version: int,
-        future: concurrent.futures.Future[PathIntegralPlanner],
+        future: concurrent.futures.Future[Planner],
     ) -> None:
         try:
             planner = future.result()
@@ -174,16 +214,22 @@ class PlannerSlot:
 
 
 def carry_warm_start(
-    old: PathIntegralPlanner,
+    old: Planner,
     old_members: tuple[str, ...],
-    new: PathIntegralPlanner,
+    new: Planner,
     new_members: tuple[str, ...],
 ) -> int:
     """Copy the importance control of the vehicles in both; returns how many.
 
     Nothing is copied when the horizons differ or no vehicle stays (the new
-    planner then starts from its configured prior).
+    planner then starts from its configured prior), nor between planners that
+    are not PathIntegralPlanners (the sharded planner's shards keep each
+    vehicle's warm start themselves).
     """
+    if not (
+        isinstance(old, PathIntegralPlanner) and isinstance(new, PathIntegralPlanner)
+    ):
+        return 0
     u_old = old.importance_control
     u_new = new.importance_control
     if u_old.shape[0] != u_new.shape[0]:

@@ -17,8 +17,7 @@ import numpy.typing as npt
 
 from groundstation.mission.budget import SampleBudget
 from groundstation.mission.lifecycle import FLYING, Mission
-from groundstation.mission.planning import PlannerSlot
-from groundstation.planner.mppi import PathIntegralPlanner
+from groundstation.mission.planning import Planner, PlannerSlot
 from groundstation.protocol import VehicleState
 
 FloatArray = npt.NDArray[np.float64]
@@ -80,7 +79,7 @@ class PlanTick:
     def __init__(
         self,
         slot: PlannerSlot,
-        build: Callable[[Mission, tuple[str, ...], FloatArray], PathIntegralPlanner],
+        build: Callable[[Mission, tuple[str, ...], FloatArray], Planner],
         cost_of: Callable[[Mission, int, FloatArray], Any],
         max_command_speed_mps: float,
         budget: SampleBudget | None = None,

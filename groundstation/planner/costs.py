@@ -7,8 +7,10 @@ nothing heavier than numpy.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Literal
 
@@ -493,3 +495,53 @@ CostParams = (
     | DrunkenQuadrotorParams
     | FormationTransitParams
 )
+
+
+SHARDABLE_COSTS: dict[
+    str, type[HoldingPatternParams | QuadraticCostParams | CatMouseParams]
+] = {
+    "holding": HoldingPatternParams,
+    "quadratic": QuadraticCostParams,
+    "cat_mouse": CatMouseParams,
+}
+"""The costs whose every term is the same function of each vehicle (and of pairs),
+so that a subset of the vehicles can be planned with them: planner shards. The
+formation's slots and the drunken quadrotor's route are per vehicle."""
+
+
+def cost_to_wire(
+    cost: CostParams,
+) -> tuple[str, dict[str, bool | int | float | str | None]]:
+    """(kind name, fields) of a shardable cost, for a ShardTick.
+
+    Raises:
+        ValueError: the cost is not one of SHARDABLE_COSTS.
+    """
+    for name, cls in SHARDABLE_COSTS.items():
+        if type(cost) is cls:
+            return name, {
+                f.name: getattr(cost, f.name) for f in dataclasses.fields(cost)
+            }
+    raise ValueError(
+        f"{type(cost).__name__} cannot be planned in shards: its terms are per "
+        f"vehicle (shardable: {', '.join(SHARDABLE_COSTS)})"
+    )
+
+
+def cost_from_wire(kind: str, fields: Mapping[str, object]) -> CostParams:
+    """The cost of ``cost_to_wire``'s output; ValueError on an unknown kind or field,
+    a wrong type or a value the cost refuses."""
+    cls = SHARDABLE_COSTS.get(kind)
+    if cls is None:
+        raise ValueError(f"unknown shardable cost {kind!r}")
+    known = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = set(fields) - set(known)
+    if unknown:
+        raise ValueError(f"{kind} cost: unknown fields {sorted(unknown)}")
+    for name, value in fields.items():
+        wants_bool = known[name].type in (bool, "bool")
+        if isinstance(value, bool) != wants_bool or not isinstance(value, int | float):
+            raise ValueError(
+                f"{kind} cost: {name} must be a {'bool' if wants_bool else 'number'}"
+            )
+    return cls(**fields)  # type: ignore[arg-type]

@@ -1038,6 +1038,32 @@ def _weigh_lanes(
             acc[t, m, 1] += a1
 
 
+@njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
+def _ghost_block(
+    t: int,
+    ghost_paths: np.ndarray,
+    ghost_pairs: np.ndarray,
+    n_ghost_pairs: int,
+    c_hit: np.float32,
+    dmin2: np.float32,
+    st: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """Add c_hit / max(|p_m - g|, d_min) of each (own m, ghost g) pair at step t to
+    vehicle m's lanes: the ghost is one fixed point per step, the same for every lane.
+    """
+    for q in range(n_ghost_pairs):
+        m = ghost_pairs[q, 0]
+        g = ghost_pairs[q, 1]
+        gx = np.float32(ghost_paths[t, g, 0])
+        gy = np.float32(ghost_paths[t, g, 1])
+        for ln in range(LANES):
+            dx = st[0, m, ln] - gx
+            dy = st[1, m, ln] - gy
+            d2 = max(dx * dx + dy * dy, dmin2)
+            out[m, ln] += c_hit * rsqrt32(d2)
+
+
 @njit(cache=True, nogil=True, parallel=True, fastmath=True, error_model="numpy")
 def sample_and_weigh(
     p0: np.ndarray,
@@ -1050,6 +1076,11 @@ def sample_and_weigh(
     n_pairs: int,
     per_vehicle: bool,
     far_field: np.ndarray,
+    ghost_paths: np.ndarray,
+    ghost_pairs: np.ndarray,
+    n_ghost_pairs: int,
+    ghost_c_hit: float,
+    ghost_min_distance: float,
     dt: float,
     noise_variance: float,
     lam: float,
@@ -1085,6 +1116,11 @@ def sample_and_weigh(
     far_field: (M, 2) gradient of each vehicle's pair terms left out of the pair
     list, at the start positions (far_field_gradient; zeros: none), added as the
     linear cost g_m . p_m at every step (swarm mode's far pairs);
+    ghost_paths: (T, G, 2) positions of G vehicles planned elsewhere (a planner
+    shard's neighbours, by their published plans) at steps 1 .. T [m] (f64);
+    ghost_pairs: (Q, 2) int64 pairs (own vehicle m, ghost g), the first
+    n_ghost_pairs used: each adds ghost_c_hit / max(|p_m - g_t|, ghost_min_distance)
+    to vehicle m at every step, the pair cost against a path that is not sampled;
     dt: step [s]; noise_variance: sigma_u^2 [m^2/s^3]; lam: temperature lambda;
     gamma: weight of the importance-sampling term; seed, tick: select the noise;
     antithetic: draw samples in pairs (dxi, -dxi) within each block (see _noise_block).
@@ -1108,6 +1144,8 @@ def sample_and_weigh(
     r_gain = lam / noise_variance
     cross = gamma * r_gain
     both = np.float32(1.0) if per_vehicle else np.float32(0.0)
+    ghost_c32 = np.float32(ghost_c_hit)
+    ghost_dmin2 = np.float32(ghost_min_distance * ghost_min_distance)
     with_cross = cross != 0.0  # gamma = 0: the u'R dxi term is skipped
     k0, k1, k2, k3 = key_words(seed, tick)
     stride = np.uint32(n_steps * n_veh)
@@ -1166,6 +1204,17 @@ def sample_and_weigh(
                         gy = np.float32(far_field[m, 1])
                         for ln in range(LANES):
                             lane[0, m, ln] += gx * st[0, m, ln] + gy * st[1, m, ln]
+                if n_ghost_pairs > 0:
+                    _ghost_block(
+                        t,
+                        ghost_paths,
+                        ghost_pairs,
+                        n_ghost_pairs,
+                        ghost_c32,
+                        ghost_dmin2,
+                        st,
+                        lane[0],
+                    )
             # the lanes summed r and u'dxi over the steps in float32 (T terms of
             # similar size: relative error ~T * 6e-8); the path cost is float64
             if per_vehicle:
@@ -1295,6 +1344,50 @@ def neighbour_pairs(p: np.ndarray, radius: float, out_pairs: np.ndarray) -> int:
                 out_pairs[q, 1] = j
                 q += 1
     return q
+
+
+@njit(cache=True, nogil=True)
+def ghost_pairs_within(
+    p: np.ndarray, ghosts: np.ndarray, radius: float, out_pairs: np.ndarray
+) -> int:
+    """Pairs (own m, ghost g) closer than radius now [m] (inf: every pair); return
+    their count. p: (M, 2); ghosts: (G, 2); out_pairs: (M G, 2) int64."""
+    q = 0
+    r2 = radius * radius
+    for m in range(p.shape[0]):
+        for g in range(ghosts.shape[0]):
+            dx = p[m, 0] - ghosts[g, 0]
+            dy = p[m, 1] - ghosts[g, 1]
+            if dx * dx + dy * dy < r2:
+                out_pairs[q, 0] = m
+                out_pairs[q, 1] = g
+                q += 1
+    return q
+
+
+@njit(cache=True, nogil=True)
+def add_far_field_of_ghosts(
+    p: np.ndarray,
+    ghosts: np.ndarray,
+    near_radius: float,
+    c_hit: float,
+    min_distance: float,
+    out_g: np.ndarray,
+) -> None:
+    """Add to out_g (M, 2) the gradient of each own vehicle's pair terms with the
+    ghosts (G, 2) at least near_radius away: far_field_gradient's far push, from
+    vehicles planned elsewhere."""
+    r2 = near_radius * near_radius
+    for i in range(p.shape[0]):
+        for j in range(ghosts.shape[0]):
+            dx = p[i, 0] - ghosts[j, 0]
+            dy = p[i, 1] - ghosts[j, 1]
+            d2 = dx * dx + dy * dy
+            if d2 < r2:
+                continue
+            d = max(math.sqrt(d2), min_distance)
+            out_g[i, 0] -= c_hit * dx / (d * d * d)
+            out_g[i, 1] -= c_hit * dy / (d * d * d)
 
 
 @njit(cache=True, nogil=True)

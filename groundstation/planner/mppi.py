@@ -254,6 +254,10 @@ class PathIntegralPlanner:
         self._pairs = self._all_pairs.copy()
         self._n_pairs = self._n_all_pairs
         self._far = np.zeros((m, 2))
+        self._ghost_now = np.zeros((0, 2))
+        self._ghost_steps = np.zeros((t, 1, 2))
+        self._ghost_pairs = np.zeros((1, 2), dtype=np.int64)
+        self._n_ghost_pairs = 0
         self._r_state = aligned_zeros((4, m, lanes), np.float32)
         self._r_world = aligned_zeros((w, lanes), np.float32)
         self._r_out = aligned_zeros((m, lanes), np.float32)
@@ -320,6 +324,43 @@ class PathIntegralPlanner:
             raise ValueError(f"world state: at most {self._world.size} finite numbers")
         self._world[:] = 0.0
         self._world[: arr.size] = arr
+
+    def set_neighbours(self, paths_m: npt.ArrayLike | None) -> None:
+        """Vehicles planned elsewhere, by their planned paths, from the next plan on.
+
+        paths_m: (G, T + 1, 2) each neighbour's east, north positions [m] at the
+        plan's start (index 0, the time the commands apply) and at each of its T
+        steps; None or G = 0: none. Each own vehicle pays the cost's pair term
+        against each neighbour's path (exact mode: every neighbour; swarm mode:
+        those within neighbour_radius_m now, the rest in the far field), as against
+        a vehicle whose rollouts are not sampled: a planner shard's vehicles against
+        the neighbouring shards' latest plans. No effect on a cost without pairs.
+        """
+        t = self._config.horizon_steps
+        if paths_m is None:
+            arr = np.zeros((0, t + 1, 2))
+        else:
+            arr = np.asarray(paths_m, dtype=np.float64)
+        if arr.ndim != 3 or arr.shape[1:] != (t + 1, 2) or not np.isfinite(arr).all():
+            raise ValueError(f"neighbour paths must be finite, shape (G, {t + 1}, 2)")
+        g = arr.shape[0]
+        self._ghost_now = np.ascontiguousarray(arr[:, 0])
+        self._ghost_steps = np.ascontiguousarray(
+            arr[:, 1:].transpose(1, 0, 2) if g else np.zeros((t, 1, 2))
+        )
+        if self._ghost_pairs.shape[0] < self._m * g:
+            self._ghost_pairs = np.zeros((self._m * g, 2), dtype=np.int64)
+        self._n_ghost_pairs = 0
+
+    @property
+    def num_neighbours(self) -> int:
+        """Neighbours set by set_neighbours (G)."""
+        return int(self._ghost_now.shape[0])
+
+    @property
+    def num_neighbour_pairs(self) -> int:
+        """(own, neighbour) pair terms the last replan evaluated."""
+        return int(self._n_ghost_pairs)
 
     def set_num_vehicles(self, num_vehicles: int) -> None:
         """Re-allocate for a new vehicle count; clears the importance control."""
@@ -428,17 +469,28 @@ class PathIntegralPlanner:
         """Sample len(costs) sequences, cost them into costs, weigh them (swarm:
         per-vehicle weights, neighbour cut-off)."""
         cfg = self._config
+        pair_terms = self._pair_terms()
         if self._per_vehicle:
             self._n_pairs = kernels.neighbour_pairs(
                 self._p0, cfg.neighbour_radius_m, self._pairs
             )
-            pair_terms = self._pair_terms()
             if pair_terms is None:
                 self._far[:] = 0.0
             else:
                 kernels.far_field_gradient(
                     self._p0, cfg.neighbour_radius_m, *pair_terms, self._far
                 )
+        self._n_ghost_pairs = 0
+        if pair_terms is not None and self._ghost_now.shape[0] > 0:
+            radius = cfg.neighbour_radius_m if self._per_vehicle else math.inf
+            self._n_ghost_pairs = kernels.ghost_pairs_within(
+                self._p0, self._ghost_now, radius, self._ghost_pairs
+            )
+            if self._per_vehicle:
+                kernels.add_far_field_of_ghosts(
+                    self._p0, self._ghost_now, radius, *pair_terms, self._far
+                )
+        c_hit, min_distance = pair_terms if pair_terms is not None else (0.0, 1.0)
         kernels.sample_and_weigh(
             self._p0,
             self._v0,
@@ -450,6 +502,11 @@ class PathIntegralPlanner:
             self._n_pairs,
             self._per_vehicle,
             self._far,
+            self._ghost_steps,
+            self._ghost_pairs,
+            self._n_ghost_pairs,
+            c_hit,
+            min_distance,
             cfg.dt_s,
             cfg.noise_variance,
             cfg.temperature,

@@ -123,6 +123,37 @@ class Keys:
         return f"{self.root}/planner/plan"
 
     @property
+    def shard_tick(self) -> str:
+        """ShardTick, put by the leading ground station once a tick."""
+        return f"{self.root}/planner/shard/tick"
+
+    def shard_plan(self, shard: str) -> str:
+        """ShardPlan of one planner shard."""
+        return f"{self.root}/planner/shard/{validate_vehicle_id(shard)}/plan"
+
+    @property
+    def all_shard_plans(self) -> str:
+        return f"{self.root}/planner/shard/*/plan"
+
+    def shard_alive(self, shard: str) -> str:
+        """Liveliness token of a planner shard."""
+        return f"{self.root}/planner/shard/{validate_vehicle_id(shard)}/alive"
+
+    @property
+    def all_shards_alive(self) -> str:
+        return f"{self.root}/planner/shard/*/alive"
+
+    def shard_of(self, key: str) -> str | None:
+        """The shard in a ``{root}/planner/shard/{shard}/...`` key, or None."""
+        prefix = f"{self.root}/planner/shard/"
+        if not key.startswith(prefix):
+            return None
+        rest = key[len(prefix) :].split("/", 1)
+        if len(rest) != 2 or not _CHUNK.fullmatch(rest[0]):
+            return None
+        return rest[0]
+
+    @property
     def mission(self) -> str:
         return f"{self.root}/mission"
 

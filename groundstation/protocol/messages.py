@@ -302,6 +302,73 @@ class World(_Message, frozen=True, kw_only=True, tag="world"):
     mouse_id: VehicleId | None = None
 
 
+class ShardVehicle(msgspec.Struct, frozen=True, kw_only=True):
+    """One vehicle of a ShardTick: where it is and which shard plans it."""
+
+    vehicle_id: VehicleId
+    shard: Name
+    """The planner shard that plans it ("" for none: a neighbour only)."""
+    position_m: Vec2_m
+    """East, north, compensated for the state's age."""
+    velocity_mps: Vec2_mps
+
+
+PlannerSetting = (
+    bool | Annotated[int, msgspec.Meta(ge=-(2**63), le=2**63 - 1)] | Real | Name | None
+)
+"""A PlannerConfig field or a cost parameter on the wire."""
+
+
+class ShardTick(_Message, frozen=True, kw_only=True, tag="shard_tick"):
+    """Put by the leading ground station on ``Keys.shard_tick`` once a tick: every
+    planner shard plans its vehicles of this tick (``groundstation.sharding``)."""
+
+    tick: Count
+    mission_id: Name
+    leader_epoch: Count = 0
+    """The fencing token of the sender (as in Setpoint): a shard plans only for
+    the highest (epoch, id) it has seen."""
+    leader_id: Name = ""
+    shards: Annotated[list[Name], msgspec.Meta(max_length=256)]
+    """The shards of this tick's assignment, in order (a shard's index seeds its
+    noise)."""
+    num_samples: Count
+    config: Annotated[dict[Name, PlannerSetting], msgspec.Meta(max_length=64)]
+    """The planner's settings (``PlannerConfig`` fields)."""
+    cost_kind: Name
+    cost: Annotated[dict[Name, PlannerSetting], msgspec.Meta(max_length=64)]
+    """The state cost's parameters (``costs.cost_to_wire``)."""
+    world: Annotated[list[Real], msgspec.Meta(max_length=64)] = []
+    """The scenario's moving world (the mouse), as ``set_world_state`` takes it."""
+    vehicles: Annotated[list[ShardVehicle], msgspec.Meta(max_length=1024)]
+
+
+class ShardPlanned(msgspec.Struct, frozen=True, kw_only=True):
+    vehicle_id: VehicleId
+    command_mps: Vec2_mps
+    path_m: Annotated[list[Vec2_m], msgspec.Meta(max_length=1024)]
+    """The planned mean path at the plan's start and each of its steps."""
+
+
+class ShardPlan(_Message, frozen=True, kw_only=True, tag="shard_plan"):
+    """A shard's plan of one ShardTick, put on ``Keys.shard_plan(shard)``; its
+    stamp is the tick's. The other shards plan against its paths."""
+
+    tick: Count
+    mission_id: Name
+    shard: Name
+    dt_s: Duration_s
+    vehicles: Annotated[list[ShardPlanned], msgspec.Meta(max_length=1024)]
+    replan_ms: Annotated[float, msgspec.Meta(ge=0.0, le=1.0e6)]
+    ess: Annotated[float, msgspec.Meta(ge=0.0, le=1.0e9)]
+    state_cost: Real
+    num_samples: Count
+    neighbours: Count
+    """Vehicles of other shards it planned against."""
+    neighbour_pairs: Count
+    """(own, neighbour) pair terms it evaluated."""
+
+
 Message = (
     VehicleState
     | Setpoint
@@ -312,4 +379,6 @@ Message = (
     | Plan
     | MissionState
     | World
+    | ShardTick
+    | ShardPlan
 )

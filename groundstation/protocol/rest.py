@@ -72,6 +72,11 @@ class Health(BaseModel):
     leader: str | None = Field(
         default=None, description="Who leads, with its epoch; None before a leader."
     )
+    planner_shards: list[str] | None = Field(
+        default=None,
+        description="The planner-shard processes alive (serve --planner-shards; "
+        "empty: this ground station plans itself); None: no sharding.",
+    )
 
 
 class VehicleOut(BaseModel):

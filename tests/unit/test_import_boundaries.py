@@ -19,6 +19,7 @@ ALLOWED = {
     "zenoh": [
         "groundstation/bus.py",
         "groundstation/recording/bus.py",
+        "groundstation/sharding/bus.py",
         "vehicle_agent/bus.py",
         "web/bus.py",
         # the one zenoh.Config builder the three programs share

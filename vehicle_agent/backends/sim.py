@@ -148,6 +148,11 @@ class SimWorld:
         with self._lock:
             return self._swarm.time_s
 
+    def crashed_count(self) -> int:
+        """Vehicles that crashed (into another, an obstacle or the ground)."""
+        with self._lock:
+            return int(self._swarm.crashed().sum())
+
     def advance(self, loop_dt_s: float) -> None:
         """Apply the commands sent since the last step, then step the swarm by
         ``loop_dt_s * time_scale`` simulated seconds."""

@@ -31,6 +31,7 @@ def health(service: Service) -> Health:
         role=role,
         instance_id=instance_id,
         leader=leader,
+        planner_shards=service.planner_shards(),
     )
 
 

@@ -34,6 +34,10 @@ from groundstation.protocol import (
     PlannedPath,
     PlannerStats,
     Setpoint,
+    ShardPlan,
+    ShardPlanned,
+    ShardTick,
+    ShardVehicle,
     VehicleState,
     World,
     decode,
@@ -192,6 +196,51 @@ world = st.builds(
     mouse_id=st.none() | vehicle_id,
 )
 
+setting = st.booleans() | st.integers(-(2**63), 2**63 - 1) | real | name | st.none()
+shard_vehicle = st.builds(
+    ShardVehicle,
+    vehicle_id=vehicle_id,
+    shard=name,
+    position_m=vec2_m,
+    velocity_mps=vec2_mps,
+)
+shard_tick = st.builds(
+    ShardTick,
+    **header,
+    tick=count,
+    mission_id=name,
+    leader_epoch=count,
+    leader_id=name,
+    shards=st.lists(name, max_size=4),
+    num_samples=count,
+    config=st.dictionaries(name, setting, max_size=6),
+    cost_kind=name,
+    cost=st.dictionaries(name, setting, max_size=6),
+    world=st.lists(real, max_size=4),
+    vehicles=st.lists(shard_vehicle, max_size=4),
+)
+shard_planned = st.builds(
+    ShardPlanned,
+    vehicle_id=vehicle_id,
+    command_mps=vec2_mps,
+    path_m=st.lists(vec2_m, max_size=8),
+)
+shard_plan = st.builds(
+    ShardPlan,
+    **header,
+    tick=count,
+    mission_id=name,
+    shard=name,
+    dt_s=duration,
+    vehicles=st.lists(shard_planned, max_size=4),
+    replan_ms=milliseconds,
+    ess=floats(0.0, 1.0e9),
+    state_cost=real,
+    num_samples=count,
+    neighbours=count,
+    neighbour_pairs=count,
+)
+
 STRATEGIES: dict[type, st.SearchStrategy] = {
     VehicleState: vehicle_state,
     Setpoint: setpoint,
@@ -202,6 +251,8 @@ STRATEGIES: dict[type, st.SearchStrategy] = {
     Plan: plan,
     MissionState: mission_state,
     World: world,
+    ShardTick: shard_tick,
+    ShardPlan: shard_plan,
 }
 any_message = st.one_of(*STRATEGIES.values())
 
@@ -355,10 +406,13 @@ MUTATIONS: dict[str, tuple[str, DecodeFailure]] = {
 
 SCALAR_CHOICES = {"string", "bool"}
 """Mutations that a field of ``bool | number | text`` accepts: a scenario's
-parameters in ``MissionState`` (numbers, and choices such as a formation)."""
+parameters in ``MissionState`` (numbers, and choices such as a formation), the
+planner settings and cost of a ``ShardTick``."""
 
 
 def _admits_any_scalar(message: object, path: Path) -> bool:
+    if isinstance(message, ShardTick):  # planner settings: numbers, bools, text
+        return path[:1] in (("config",), ("cost",))
     return isinstance(message, MissionState) and path[:1] == ("parameters",)
 
 

@@ -41,6 +41,9 @@ class FakeService:
     def role(self) -> tuple[str, str, str | None]:
         return ("leader", "gs-test", "gs-test (epoch 1)")
 
+    def planner_shards(self) -> list[str] | None:
+        return None
+
     def start(self) -> None:
         self.running = True
 

@@ -40,3 +40,24 @@ def test_bench_prints_a_row_per_seed_and_writes_json(tmp_path, capsys):
     import json
 
     assert [r["seed"] for r in json.loads(out.read_text())["runs"]] == [0, 1]
+
+
+def test_two_planner_shards_fly_the_ring_with_no_collision():
+    """Ten vehicles in two shards, each against the other's plans: the ring forms
+    and the pairs across the border keep apart (``bench flight --shards``)."""
+    result = fly(
+        num_vehicles=10,
+        duration_s=25.0,
+        seed=0,
+        shards=2,
+        num_samples=1000,
+        window_s=10.0,
+    )
+    summary = result.summary()
+    assert summary["shards"] == 2
+    assert summary["crashed"] == 0
+    assert summary["ticks_with_missing_shard"] == 0
+    assert summary["border_min_separation_m"] > 1.5
+    assert summary["min_separation_m"] > 1.5
+    assert 5.5 < summary["radius_mean_m"] < 9.0
+    assert summary["wire_bytes_per_s"] > 0

@@ -155,6 +155,11 @@ def _sample_args(
         n_pairs,
         swarm,
         np.zeros((n_veh, 2)),
+        np.zeros((n_steps, 1, 2)),
+        np.zeros((1, 2), np.int64),
+        0,
+        20.0,
+        0.01,
         0.1,
         0.1,
         0.2,
@@ -198,7 +203,7 @@ def test_far_field_adds_its_linear_cost_along_every_sample(antithetic):
     kernels.sample_and_weigh(*plain)
     kernels.sample_and_weigh(*far)
     p0, v0, u = plain[0], plain[1], plain[3]
-    dt, variance, seed, tick = plain[10], plain[11], plain[14], plain[15]
+    dt, variance, seed, tick = plain[15], plain[16], plain[19], plain[20]
     stride = n_steps * n_veh
     draws = np.zeros((n_samples * stride, 2), np.float32)
     kernels.gaussian_array(seed, tick, draws)
@@ -317,3 +322,47 @@ def test_capped_ring_term_is_continuous_with_its_slope():
     np.testing.assert_allclose(paper.ring_cost(np.array([5.0, 9.0])), np.exp([-2, 2]))
     with pytest.raises(ValueError, match="ring_exp_up_to_m"):
         HoldingPatternParams(ring_exp_up_to_m=0.0)
+
+
+@pytest.mark.parametrize(("swarm", "antithetic"), [(False, False), (True, True)])
+def test_ghost_pairs_add_the_pair_cost_against_a_fixed_path(swarm, antithetic):
+    """Each (own m, ghost g) pair adds c_hit / max(|p_m - g_t|, d_min) per step,
+    against a float64 rollout of each sample's own noise; ghosts left out of the
+    pair list add nothing."""
+    n_samples, n_steps, n_veh = 200, 4, 3
+    plain = _sample_args(n_samples, n_steps, n_veh, swarm=swarm, antithetic=antithetic)
+    ghost = list(
+        _sample_args(n_samples, n_steps, n_veh, swarm=swarm, antithetic=antithetic)
+    )
+    rng = np.random.default_rng(3)
+    paths = rng.normal(0.0, 2.0, (n_steps, 2, 2))  # (T, G, 2): two ghosts
+    pairs = np.array([[0, 1], [2, 0], [2, 1]], np.int64)  # ghost 0 misses m = 0, 1
+    c_hit, d_min = 7.0, 0.5
+    ghost[10], ghost[11], ghost[12] = paths, pairs, len(pairs)
+    ghost[13], ghost[14] = c_hit, d_min
+    kernels.sample_and_weigh(*plain)
+    kernels.sample_and_weigh(*ghost)
+    p0, v0, u = plain[0], plain[1], plain[3]
+    dt, variance, seed, tick = plain[15], plain[16], plain[19], plain[20]
+    stride = n_steps * n_veh
+    draws = np.zeros((n_samples * stride, 2), np.float32)
+    kernels.gaussian_array(seed, tick, draws)
+    lanes, half = kernels.LANES, kernels.LANES // 2
+    sig = np.float32(np.sqrt(variance * dt))
+    expected = np.zeros(n_samples)
+    for k in range(n_samples):
+        index, sign = k, 1.0
+        if antithetic:
+            b0, ln = k - k % lanes, k % lanes
+            index, sign = b0 // 2 + ln % half, (1.0 if ln < half else -1.0)
+        xi = sign * (sig * draws[index * stride : (index + 1) * stride]).reshape(
+            n_steps, n_veh, 2
+        )
+        p, v = p0.copy(), v0.copy()
+        for t in range(n_steps):
+            v = v + u[t] * dt + xi[t]
+            p = p + v * dt
+            for m, g in pairs:
+                d = max(float(np.hypot(*(p[m] - paths[t, g]))), d_min)
+                expected[k] += dt * c_hit / d
+    np.testing.assert_allclose(ghost[-3] - plain[-3], expected, rtol=1e-4, atol=1e-4)
