@@ -129,6 +129,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=1800.0, help="seconds")
     parser.add_argument("--sample", type=float, default=10.0, help="seconds")
     parser.add_argument("--mode", choices=["exact", "swarm"], default=None)
+    parser.add_argument(
+        "--shards",
+        type=int,
+        default=0,
+        help="plan in this many planner-shard processes (0: in the ground station)",
+    )
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--router-port", type=int, default=7457)
     parser.add_argument("--api-port", type=int, default=8010)
@@ -136,8 +142,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.probe is not None:
         return probe_main(args.probe, args.json)
-    if args.vehicles < 1 or args.duration <= 0 or args.sample <= 0:
-        print("soak: --vehicles >= 1, --duration and --sample > 0", file=sys.stderr)
+    if args.vehicles < 1 or args.duration <= 0 or args.sample <= 0 or args.shards < 0:
+        print(
+            "soak: --vehicles >= 1, --shards >= 0, --duration and --sample > 0",
+            file=sys.stderr,
+        )
         return 2
     result = soak(
         args.vehicles,
@@ -146,6 +155,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.mode or ("swarm" if args.vehicles > 30 else "exact"),
         args.router_port,
         args.api_port,
+        args.shards,
     )
     _print(result)
     if args.json is not None:
@@ -162,6 +172,7 @@ def soak(
     mode: str,
     router_port: int,
     api_port: int,
+    shards: int = 0,
 ) -> dict[str, Any]:
     from groundstation.api.app import create_app
     from groundstation.bus import open_router
@@ -185,10 +196,15 @@ def soak(
     api: Any = None
     app: Any = None
     samples: list[dict[str, Any]] = []
+    samples_used: Any = []
     completed = False
     try:
         for name, argv in agent_commands(opts, locator):
             children.append(spawn(name, argv, log_dir))
+        for k in range(shards):
+            argv = [sys.executable, "-m", "groundstation", "planner-shard"]
+            argv += ["--shard", f"s{k}", "--connect", locator]
+            children.append(spawn(f"shard-s{k}", argv, log_dir))
         settings = GroundstationSettings(
             mode="peer",
             connect=[locator],
@@ -196,6 +212,7 @@ def soak(
             api_token=secrets.token_urlsafe(16),
             planner_mode=mode,  # type: ignore[arg-type]
             record_missions=False,
+            planner_shards=shards > 0,
         )
         app = create_app(settings)
         api = _ApiServer(app, "127.0.0.1", api_port)
@@ -218,9 +235,11 @@ def soak(
             )
         )
         deadline = time.monotonic() + 120.0
-        while len(service.bus.alive_vehicles()) < vehicles:
+        while len(service.bus.alive_vehicles()) < vehicles or (
+            len(service.planner_shards() or []) < shards
+        ):
             if time.monotonic() > deadline:
-                raise RuntimeError("the agents did not come up")
+                raise RuntimeError("the agents or the planner shards did not come up")
             time.sleep(0.2)
         time.sleep(1.0)
         service.control.start("holding", {}, None, time.monotonic())
@@ -261,6 +280,9 @@ def soak(
             service.control.current() is not None
             and service.control.current().phase == MissionPhase.RUNNING
         )
+        run = service.control.recorder.snapshot()
+        flown = run.times_s >= run.times_s[-1] - (time.monotonic() - started)
+        samples_used = run.replan_samples[flown] if len(run.times_s) else []
         probe = next(c for c in children if c.name == "probe")
         probe.process.terminate()  # it writes its latencies and exits
         probe.process.wait(timeout=30.0)
@@ -271,7 +293,12 @@ def soak(
             api.stop()
         stop_all(children)
         router.close()
-    return _summary(vehicles, duration_s, mode, samples, latencies, completed)
+    result = _summary(vehicles, duration_s, mode, samples, latencies, completed)
+    result["shards"] = shards
+    result["num_samples_median"] = (
+        float(np.median(samples_used)) if len(samples_used) else None
+    )
+    return result
 
 
 def _land(service: Any, timeout_s: float = 40.0) -> None:
@@ -327,7 +354,9 @@ def _summary(
 def _print(result: dict[str, Any]) -> None:
     print(
         f"soak: {result['vehicles']} vehicles, {result['planner_mode']} mode, "
-        f"{result['duration_s']:.0f} s on {result['cpu']}"
+        f"{result.get('shards') or 'no'} planner shards, "
+        f"{result['duration_s']:.0f} s on {result['cpu']}; median N "
+        f"{result.get('num_samples_median')}"
     )
     print(
         f"{'t [s]':>7} {'ticks':>7} {'misses':>7} {'p50 ms':>7} {'p99 ms':>7}  RSS MB"

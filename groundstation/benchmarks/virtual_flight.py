@@ -22,6 +22,7 @@ import numpy as np
 from groundstation import metrics
 from groundstation.mission.control import MissionControl, PlannerFactory
 from groundstation.mission.control import default_planner_factory as _default
+from groundstation.mission.geofence import mission_geofence
 from groundstation.mission.planning import InlineExecutor
 from groundstation.mission.registry import VehicleRegistry
 from groundstation.planner.costs import CostParams
@@ -45,6 +46,7 @@ from groundstation.sharding.planner import LocalShards, ShardedFactory, ShardedP
 from vehicle_agent.agent import VehicleAgent
 from vehicle_agent.backends.sim import SimWorld
 from vehicle_agent.control import PidGains
+from vehicle_agent.safety import FailsafeLimits
 
 AGENT_RATE_HZ = 50.0
 PLANNER_RATE_HZ = 15.0
@@ -215,11 +217,18 @@ def fly(
         realistic=realistic,
         wind_speed_mps=wind_speed_mps,
     )
+    # the agents' own fence: 100 m, or the mission's where it is larger (a ring
+    # of d = M metres), as the demo sets it (demo.geofence_radius_m)
+    flown = get_scenario(scenario)
+    fence = mission_geofence(
+        flown, flown.default_params(num_vehicles), flown.heights_m(num_vehicles)
+    )
+    limits = FailsafeLimits(geofence_radius_m=max(100.0, fence.radius_m))
     for i, vehicle_id in enumerate(ids):
         link = _Link(vehicle_id, bus)
         bus.links[vehicle_id] = link
         bus.agents[vehicle_id] = VehicleAgent(
-            vehicle_id, world.backend(i), link, vclock, gains=gains
+            vehicle_id, world.backend(i), link, vclock, gains=gains, limits=limits
         )
     sharded: ShardedFactory | None = None
     if shards > 0:

@@ -77,7 +77,8 @@ def decode(payload: bytes | bytearray | memoryview, message_type: type[T]) -> T:
     if decoder is None:
         decoder = _decoders[message_type] = msgspec.json.Decoder(message_type)
     try:
-        return decoder.decode(payload)  # type: ignore[no-any-return]
+        with messages.decoding_json():
+            return decoder.decode(payload)  # type: ignore[no-any-return]
     except msgspec.ValidationError as exc:
         text = str(exc)
         at_root = " - at `" not in text

@@ -10,8 +10,12 @@ Unknown fields are ignored, so a newer sender may add optional fields within the
 same schema version.
 """
 
+import contextlib
 import enum
+import itertools
 import math
+import threading
+from collections.abc import Iterator
 from typing import Annotated
 
 import msgspec
@@ -127,9 +131,26 @@ class _Message(msgspec.Struct, frozen=True, kw_only=True, tag_field="type"):
     """Sender wall clock, seconds since the Unix epoch."""
 
     def __post_init__(self) -> None:
-        # msgspec range constraints already reject inf; this catches NaN in
-        # nested floats that Meta bounds do not see (NaN compares false).
-        _require_finite(self)
+        # Built in Python, a float may be NaN, which no Meta bound sees (NaN
+        # compares false): caught here. Decoded from JSON it cannot be: JSON has no
+        # NaN and every float on the wire is bounded (1e999 parses to inf, which
+        # fails its bound), so ``codec.decode`` skips the walk (tests/property
+        # mutates every number of every message to hold this).
+        if not getattr(_decoding, "active", False):
+            _require_finite(self)
+
+
+_decoding = threading.local()
+
+
+@contextlib.contextmanager
+def decoding_json() -> Iterator[None]:
+    """Within: messages being built are decoded from JSON (``codec.decode``)."""
+    _decoding.active = True
+    try:
+        yield
+    finally:
+        _decoding.active = False
 
 
 def _require_finite(value: object) -> None:
@@ -137,8 +158,19 @@ def _require_finite(value: object) -> None:
         if not math.isfinite(value):
             raise ValueError("non-finite number")
     elif isinstance(value, (tuple, list)):
-        for item in value:
-            _require_finite(item)
+        try:
+            # numbers only (a position, a path's point): one C call, not one per
+            # item; the sum is not finite exactly when an item is not
+            total = math.fsum(value)
+        except (TypeError, OverflowError):
+            try:  # a list of points (a path): still one call
+                total = math.fsum(itertools.chain.from_iterable(value))
+            except (TypeError, OverflowError):  # nested, mixed, or huge: one by one
+                for item in value:
+                    _require_finite(item)
+                return
+        if not math.isfinite(total):
+            raise ValueError("non-finite number")
     elif isinstance(value, dict):
         for item in value.values():
             _require_finite(item)

@@ -27,6 +27,7 @@ from groundstation.planner.costs import CostParams, cost_to_wire
 from groundstation.planner.mppi import PathIntegralPlanner, PlannerConfig, PlanOutput
 from groundstation.protocol import ShardPlan, ShardTick, ShardVehicle, decode, encode
 from groundstation.sharding.assign import Assignment
+from groundstation.sharding.neighbours import plan_paths_m
 from groundstation.sharding.worker import ShardWorker, config_to_wire
 
 FloatArray = npt.NDArray[np.float64]
@@ -264,8 +265,9 @@ class LocalShards:
             self.bytes_sent += len(out)
             plans[shard] = decode(out, ShardPlan)
         for plan in plans.values():  # every shard subscribes to every plan
+            paths_m = plan_paths_m(plan) if plan.vehicles else None
             for worker in self._workers.values():
-                worker.observe(plan)
+                worker.observe(plan, paths_m)
         return plans
 
     def reset(self) -> None:

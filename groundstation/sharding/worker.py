@@ -12,6 +12,7 @@ import time
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from groundstation.mission.planning import carry_warm_start
 from groundstation.planner.costs import CostParams, cost_from_wire
@@ -58,9 +59,12 @@ class ShardWorker:
     def members(self) -> tuple[str, ...]:
         return self._members
 
-    def observe(self, plan: ShardPlan) -> None:
-        """A shard's plan (any shard's): the neighbours' paths of later ticks."""
-        self.neighbour_plans.observe(plan)
+    def observe(
+        self, plan: ShardPlan, paths_m: npt.NDArray[np.float64] | None = None
+    ) -> None:
+        """A shard's plan (any shard's): the neighbours' paths of later ticks
+        (paths_m: its paths as an array, when the caller has converted them)."""
+        self.neighbour_plans.observe(plan, paths_m)
 
     def reset(self) -> None:
         """Forget the planner and the plans (a new mission)."""
@@ -124,7 +128,7 @@ class ShardWorker:
                 ShardPlanned(
                     vehicle_id=v.vehicle_id,
                     command_mps=(float(commands[i, 0]), float(commands[i, 1])),
-                    path_m=[(float(x), float(y)) for x, y in paths[i]],
+                    path_m=list(map(tuple, paths[i].tolist())),
                 )
                 for i, v in enumerate(members)
             ],
