@@ -13,19 +13,25 @@ Allowed, with keys under ``NS/v1`` (``V``: the vehicle's own id, literally):
 subject  flow     messages                        key expressions
 =======  =======  ==============================  ===============================
 gs       ingress  put                             vehicle/*/setpoint, planner/plan,
-                                                  planner/stats, mission, world
+                                                  planner/stats, mission, world,
+                                                  planner/shard/tick
 gs       ingress  liveliness_token                planner/alive, planner/leader/*/*
 gs       ingress  query                           vehicle/*/cmd
 gs       ingress  declare_subscriber              vehicle/*/state, vehicle/*/event,
-                                                  mission, world
+                                                  mission, world,
+                                                  planner/shard/*/plan
 gs       ingress  declare_liveliness_subscriber,  vehicle/*/alive,
-                  liveliness_query                planner/leader/*/*
+                  liveliness_query                planner/leader/*/*,
+                                                  planner/shard/*/alive
 gs       egress   put                             vehicle/*/state, vehicle/*/event,
-                                                  mission, world
-gs       egress   liveliness_token                vehicle/*/alive, planner/leader/*/*
+                                                  mission, world,
+                                                  planner/shard/*/plan
+gs       egress   liveliness_token                vehicle/*/alive, planner/leader/*/*,
+                                                  planner/shard/*/alive
 gs       egress   reply                           vehicle/*/cmd
 gs       egress   declare_subscriber              vehicle/*/setpoint, planner/plan,
-                                                  planner/stats, mission, world
+                                                  planner/stats, mission, world,
+                                                  planner/shard/tick
 web      ingress  declare_subscriber              vehicle/*/state, planner/stats,
                                                   planner/plan, mission, world
 web      egress   put                             the same five
@@ -41,6 +47,13 @@ V        egress   put                             vehicle/V/setpoint,
 V        egress   query                           vehicle/V/cmd
 V        egress   liveliness_token                planner/alive
 V        egress   declare_subscriber              vehicle/*/state, vehicle/*/event
+shard-S  ingress  put                             planner/shard/S/plan
+shard-S  ingress  liveliness_token                planner/shard/S/alive
+shard-S  ingress  declare_subscriber              planner/shard/tick,
+                                                  planner/shard/*/plan
+shard-S  egress   put                             planner/shard/tick,
+                                                  planner/shard/*/plan
+shard-S  egress   declare_subscriber              planner/shard/*/plan
 =======  =======  ==============================  ===============================
 
 ``gs-standby`` (``deploy init --standby``), the hot standby's ``groundstation
@@ -48,11 +61,22 @@ serve``, has the rules of ``gs`` under its own name: either may lead; the leader
 token and the mission state and world it mirrors are why ``gs`` reads ``mission``,
 ``world`` and ``planner/leader/*/*`` (groundstation/leadership.py).
 
+``shard-S`` (``deploy init --shards S,...``) is ``groundstation planner-shard
+--shard S`` (groundstation/sharding/): it hears the leader's ShardTicks and every
+shard's plans (a shard plans against its neighbours' latest plans), puts only its
+own plan and declares only its own token; it reaches no vehicle key. The ground
+station puts the ticks, hears the plans and watches the shards' tokens (a shard
+whose token goes loses its vehicles to the others).
+
 Egress ``declare_subscriber`` tells a process's declared publishers that someone
 subscribes: without it a client's publisher drops its puts before sending them
 (zenoh's write-side filtering), so the ground station hears of the setpoint, plan,
 stats, mission and world subscriptions, and a vehicle of the state and event ones
 (it learns only that they exist; what it may put is the ingress rules' matter).
+The rule must include the subscription's own key expression: the ground station
+and the shards subscribe to ``planner/shard/*/plan``, which ``planner/shard/S/plan``
+does not include, so a shard hears of subscribers on ``planner/shard/*/plan`` (with
+``S``'s key alone its publisher never sent; tests/integration/test_deploy_access.py).
 
 These are the flows of the programs' buses (``groundstation/bus.py``,
 ``vehicle_agent/bus.py``, ``web/bus.py``): an agent subscribes to its own state
@@ -75,6 +99,14 @@ STANDBY = "gs-standby"
 """Process name of the hot standby's ``groundstation serve`` (``--standby``)."""
 RESERVED_NAMES = frozenset({GROUNDSTATION, STANDBY, WEB, "router"})
 """Names that no vehicle may take."""
+SHARD_PREFIX = "shard-"
+"""Process name of planner shard S: ``shard-S``."""
+
+
+def shard_process(shard: str) -> str:
+    """The process name (user name, certificate CN) of planner shard ``shard``."""
+    return f"{SHARD_PREFIX}{validate_vehicle_id(shard)}"
+
 
 SubjectAttribute = Literal["usernames", "cert_common_names"]
 """How the router names a process: its usrpwd user, or its certificate's CN."""
@@ -106,7 +138,16 @@ _WATCH = ("declare_liveliness_subscriber", "liveliness_query")
 
 def groundstation_rules(keys: Keys, name: str = GROUNDSTATION) -> list[Rule]:
     """Steers the swarm: setpoints, plans, stats, mission, world, commands; stands
-    for leader and mirrors the leader's mission state and world."""
+    for leader and mirrors the leader's mission state and world; ticks the planner
+    shards, hears their plans and watches their tokens."""
+    heard = (
+        keys.all_states,
+        keys.all_events,
+        keys.mission,
+        keys.world,
+        keys.all_shard_plans,
+    )
+    watched = (keys.all_alive, keys.all_leaders, keys.all_shards_alive)
     return [
         Rule(
             f"{name}-put",
@@ -118,6 +159,7 @@ def groundstation_rules(keys: Keys, name: str = GROUNDSTATION) -> list[Rule]:
                 keys.planner_stats,
                 keys.mission,
                 keys.world,
+                keys.shard_tick,
             ),
         ),
         Rule(
@@ -127,25 +169,10 @@ def groundstation_rules(keys: Keys, name: str = GROUNDSTATION) -> list[Rule]:
             (keys.planner_alive, keys.all_leaders),
         ),
         Rule(f"{name}-query", "ingress", ("query",), (f"{keys.root}/vehicle/*/cmd",)),
-        Rule(
-            f"{name}-subscribe",
-            "ingress",
-            ("declare_subscriber",),
-            (keys.all_states, keys.all_events, keys.mission, keys.world),
-        ),
-        Rule(f"{name}-watch", "ingress", _WATCH, (keys.all_alive, keys.all_leaders)),
-        Rule(
-            f"{name}-receive",
-            "egress",
-            ("put",),
-            (keys.all_states, keys.all_events, keys.mission, keys.world),
-        ),
-        Rule(
-            f"{name}-receive-alive",
-            "egress",
-            ("liveliness_token",),
-            (keys.all_alive, keys.all_leaders),
-        ),
+        Rule(f"{name}-subscribe", "ingress", ("declare_subscriber",), heard),
+        Rule(f"{name}-watch", "ingress", _WATCH, watched),
+        Rule(f"{name}-receive", "egress", ("put",), heard),
+        Rule(f"{name}-receive-alive", "egress", ("liveliness_token",), watched),
         Rule(
             f"{name}-receive-replies",
             "egress",
@@ -162,6 +189,7 @@ def groundstation_rules(keys: Keys, name: str = GROUNDSTATION) -> list[Rule]:
                 keys.planner_stats,
                 keys.mission,
                 keys.world,
+                keys.shard_tick,
             ),
         ),
     ]
@@ -211,6 +239,29 @@ def vehicle_rules(keys: Keys, vehicle_id: str) -> list[Rule]:
     ]
 
 
+def shard_rules(keys: Keys, shard: str) -> list[Rule]:
+    """Its own plan and token; hears the ticks and every shard's plans."""
+    name = shard_process(shard)
+    heard = (keys.shard_tick, keys.all_shard_plans)
+    return [
+        Rule(f"{name}-put", "ingress", ("put",), (keys.shard_plan(shard),)),
+        Rule(
+            f"{name}-token",
+            "ingress",
+            ("liveliness_token",),
+            (keys.shard_alive(shard),),
+        ),
+        Rule(f"{name}-subscribe", "ingress", ("declare_subscriber",), heard),
+        Rule(f"{name}-receive", "egress", ("put",), heard),
+        Rule(
+            f"{name}-hear-subscribers",
+            "egress",
+            ("declare_subscriber",),
+            (keys.all_shard_plans,),
+        ),
+    ]
+
+
 def check_vehicle_ids(vehicle_ids: Sequence[str]) -> list[str]:
     """The ids, validated: key chunks, unique, none a reserved process name.
 
@@ -230,17 +281,40 @@ def check_vehicle_ids(vehicle_ids: Sequence[str]) -> list[str]:
     return list(vehicle_ids)
 
 
+def check_shards(shards: Sequence[str], vehicle_ids: Sequence[str]) -> list[str]:
+    """The shard names, validated: key chunks, unique, and no process name
+    ``shard-S`` that a vehicle id or a reserved name already takes.
+
+    Raises:
+        ValueError: a name is invalid or repeated, or its process name is taken.
+    """
+    seen: set[str] = set()
+    for shard in shards:
+        process = shard_process(shard)
+        if process in RESERVED_NAMES or process in vehicle_ids:
+            raise ValueError(f"shard {shard!r}: process name {process!r} is taken")
+        if shard in seen:
+            raise ValueError(f"shard {shard!r} given twice")
+        seen.add(shard)
+    return list(shards)
+
+
 def rules_by_process(
-    keys: Keys, vehicle_ids: Sequence[str], standby: bool = False
+    keys: Keys,
+    vehicle_ids: Sequence[str],
+    standby: bool = False,
+    shards: Sequence[str] = (),
 ) -> dict[str, list[Rule]]:
-    """Process name -> its rules: ``gs`` (and ``gs-standby``), ``web``, then each
-    vehicle."""
+    """Process name -> its rules: ``gs`` (and ``gs-standby``), ``web``, each
+    vehicle, then each planner shard (``shard-S``)."""
     processes = {GROUNDSTATION: groundstation_rules(keys)}
     if standby:
         processes[STANDBY] = groundstation_rules(keys, STANDBY)
     processes[WEB] = web_rules(keys)
     for vehicle_id in check_vehicle_ids(vehicle_ids):
         processes[vehicle_id] = vehicle_rules(keys, vehicle_id)
+    for shard in check_shards(shards, vehicle_ids):
+        processes[shard_process(shard)] = shard_rules(keys, shard)
     return processes
 
 
@@ -249,10 +323,11 @@ def access_control(
     vehicle_ids: Sequence[str],
     attribute: SubjectAttribute,
     standby: bool = False,
+    shards: Sequence[str] = (),
 ) -> dict[str, Any]:
     """The router's ``access_control`` config: deny by default, one subject (named
     by ``attribute``) and one policy per process."""
-    processes = rules_by_process(keys, vehicle_ids, standby)
+    processes = rules_by_process(keys, vehicle_ids, standby, shards)
     return {
         "enabled": True,
         "default_permission": "deny",

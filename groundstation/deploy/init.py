@@ -1,7 +1,7 @@
 """``groundstation deploy init DIR``: a deployment's Zenoh configs and secrets.
 
-Writes into DIR, for the ground station (process ``gs``), the UI (``web``) and
-each vehicle (``uav-07``, ...):
+Writes into DIR, for the ground station (process ``gs``), the UI (``web``),
+each vehicle (``uav-07``, ...) and each planner shard (``shard-a``, ...):
 
 ==========================  =====  ==================================================
 file                        mode   what
@@ -11,6 +11,9 @@ file                        mode   what
 ``groundstation.json5``     0600   client config of ``groundstation serve``
 ``web.json5``               0600   client config of ``python -m web``
 ``agent-<id>.json5``        0600   client config of ``vehicle-agent --id <id>``
+``planner-shard-S.json5``   0600   with ``--shards``: client config of
+                                   ``groundstation planner-shard --shard S``
+                                   (process ``shard-S``)
 ``credentials.txt``         0600   without ``--tls``: the router's ``user:password``
                                    dictionary (one random password per process)
 ``ca.pem`` / ``ca.key``     0644 / with ``--tls``: the CA (keep ``ca.key`` offline:
@@ -49,7 +52,9 @@ from groundstation.deploy.acl import (
     WEB,
     SubjectAttribute,
     access_control,
+    check_shards,
     check_vehicle_ids,
+    shard_process,
 )
 from groundstation.protocol import DEFAULT_NAMESPACE, Keys
 
@@ -101,6 +106,8 @@ class DeployOptions:
     force: bool = False
     standby: bool = False
     """Also a second ground station, the hot standby (``gs-standby``)."""
+    shards: tuple[str, ...] = ()
+    """Planner shards (``groundstation planner-shard --shard S``), by name."""
 
     def protocol(self) -> str:
         return "tls" if self.tls else "tcp"
@@ -153,8 +160,12 @@ def agent_config_name(vehicle_id: str) -> str:
     return f"agent-{vehicle_id}.json5"
 
 
+def shard_config_name(shard: str) -> str:
+    return f"planner-shard-{shard}.json5"
+
+
 def client_config_names(
-    vehicle_ids: Sequence[str], standby: bool = False
+    vehicle_ids: Sequence[str], standby: bool = False, shards: Sequence[str] = ()
 ) -> dict[str, str]:
     """Process name -> its client config's file name."""
     names = {GROUNDSTATION: "groundstation.json5"}
@@ -162,6 +173,7 @@ def client_config_names(
         names[STANDBY] = "groundstation-standby.json5"
     names[WEB] = "web.json5"
     names.update({v: agent_config_name(v) for v in vehicle_ids})
+    names.update({shard_process(s): shard_config_name(s) for s in shards})
     return names
 
 
@@ -230,7 +242,11 @@ def _router_config(opts: DeployOptions, attribute: SubjectAttribute) -> dict[str
         "scouting": _scouting(),
         "transport": transport,
         "access_control": access_control(
-            Keys(opts.namespace), opts.vehicle_ids, attribute, opts.standby
+            Keys(opts.namespace),
+            opts.vehicle_ids,
+            attribute,
+            opts.standby,
+            opts.shards,
         ),
     }
 
@@ -254,7 +270,7 @@ def _client_config(
         }
     else:
         transport = {"auth": {"usrpwd": {"user": name, "password": password}}}
-    if name in (GROUNDSTATION, STANDBY):
+    if name in (GROUNDSTATION, STANDBY) or name in map(shard_process, opts.shards):
         link = transport.setdefault("link", {})
         link["tx"] = {"lease": SESSION_LEASE_MS, "keep_alive": 4}
     return {
@@ -272,11 +288,21 @@ _COMMANDS = {
 }
 
 
+def _command(opts: DeployOptions, name: str) -> str:
+    """The process's command line, ``{file}`` for its client config."""
+    if name in _COMMANDS:
+        return _COMMANDS[name]
+    for shard in opts.shards:
+        if name == shard_process(shard):
+            return (
+                f"groundstation planner-shard --shard {shard} --zenoh-config {{file}}"
+            )
+    return f"vehicle-agent --id {name} --backend sim|mavlink --zenoh-config {{file}}"
+
+
 def _client_header(opts: DeployOptions, name: str, file_name: str) -> str:
     path = opts.runtime_dir() / file_name
-    command = _COMMANDS.get(
-        name, f"vehicle-agent --id {name} --backend sim|mavlink --zenoh-config {{file}}"
-    ).format(file=path)
+    command = _command(opts, name).format(file=path)
     how = "its certificate (CN)" if opts.tls else "its user name"
     return (
         f"Zenoh client session of process {name!r} (groundstation deploy init).\n"
@@ -305,8 +331,8 @@ def _router_header(opts: DeployOptions) -> str:
         f"  groundstation router --zenoh-config {path}\n"
         f"Authentication: {how}.\n"
         "Access control: default deny; one policy per process (gs, web, each "
-        "vehicle),\nchecked on ingress and egress of every session; see "
-        "groundstation/deploy/acl.py."
+        "vehicle,\neach planner shard), checked on ingress and egress of every "
+        "session;\nsee groundstation/deploy/acl.py."
     )
 
 
@@ -318,6 +344,7 @@ def deployment_files(opts: DeployOptions) -> dict[str, tuple[bytes, int]]:
     """
     try:
         check_vehicle_ids(opts.vehicle_ids)
+        check_shards(opts.shards, opts.vehicle_ids)
         Keys(opts.namespace)
     except ValueError as exc:
         raise DeployError(str(exc)) from None
@@ -326,7 +353,7 @@ def deployment_files(opts: DeployOptions) -> dict[str, tuple[bytes, int]]:
     opts.client_endpoint()
     opts.listen_endpoint()
     files = _Files()
-    names = client_config_names(opts.vehicle_ids, opts.standby)
+    names = client_config_names(opts.vehicle_ids, opts.standby, opts.shards)
     attribute: SubjectAttribute = "cert_common_names" if opts.tls else "usernames"
     files.add(
         ROUTER_CONFIG,
@@ -484,6 +511,14 @@ def add_init_arguments(parser: argparse.ArgumentParser) -> None:
         help="also a second ground station, gs-standby, with the rules of gs: "
         "either leads, the other is its hot standby",
     )
+    parser.add_argument(
+        "--shards",
+        default="",
+        metavar="NAME,NAME,...",
+        help="also a credential per planner shard (groundstation planner-shard "
+        "--shard NAME; process shard-NAME): it puts only its own plan and token and "
+        "hears the ticks and the shards' plans",
+    )
     parser.add_argument("--force", action="store_true", help="overwrite existing files")
 
 
@@ -501,6 +536,7 @@ def run_init(args: argparse.Namespace) -> int:
         install_dir=args.install_dir,
         force=args.force,
         standby=args.standby,
+        shards=tuple(s.strip() for s in args.shards.split(",") if s.strip()),
     )
     try:
         written = write_deployment(opts)

@@ -1,7 +1,8 @@
 """Access per process, through the project's own commands.
 
 ``groundstation deploy init`` writes a deployment into the test's directory (two
-vehicles, the router on a free loopback port), ``groundstation router
+vehicles, a hot standby, two planner shards ``a`` and ``b``, the router on a free
+loopback port), ``groundstation router
 --zenoh-config`` runs its router as a child process, and the test opens Zenoh
 client sessions from the generated client configs, unchanged. Both ways to name a
 process are shown: user names (usrpwd) and certificate common names (mutual TLS).
@@ -33,6 +34,7 @@ pytestmark = pytest.mark.integration
 
 ROOT = "swarm/v1"
 VEHICLES = "uav-01,uav-02"
+SHARDS = "a,b"
 
 
 def deploy_init(directory: Path, port: int, *extra: str) -> Path:
@@ -53,6 +55,8 @@ def deploy_init(directory: Path, port: int, *extra: str) -> Path:
             "--listen",
             endpoint,
             "--standby",
+            "--shards",
+            SHARDS,
             *extra,
         ],
         capture_output=True,
@@ -79,6 +83,10 @@ class Inbox:
     def payloads(self, key: str) -> list[bytes]:
         with self._lock:
             return [p for k, p in self._samples if k == key]
+
+    def keys(self) -> set[str]:
+        with self._lock:
+            return {k for k, _ in self._samples}
 
     def all_payloads(self) -> list[bytes]:
         with self._lock:
@@ -113,6 +121,8 @@ class Deployment:
             "gs-standby": "groundstation-standby.json5",
             "web": "web.json5",
         }.get(process, f"agent-{process}.json5")
+        if process.startswith("shard-"):
+            name = f"planner-shard-{process.removeprefix('shard-')}.json5"
         return zenoh.Config.from_file(str(self.directory / name))
 
     def open(self, process: str, config: Any = None) -> Any:
@@ -174,6 +184,7 @@ def test_the_generated_files_are_what_deploy_init_promises(net: Deployment) -> N
         ("gs", "groundstation.json5"),
         ("web", "web.json5"),
         ("uav-01", "agent-uav-01.json5"),
+        ("shard-a", "planner-shard-a.json5"),
     ):
         assert (net.directory / name).stat().st_mode & 0o777 == 0o600
         config = net.config(process)
@@ -190,16 +201,36 @@ def test_the_generated_files_are_what_deploy_init_promises(net: Deployment) -> N
         "web": ["web"],
         "uav-01": ["uav-01"],
         "uav-02": ["uav-02"],
+        "shard-a": ["shard-a"],
+        "shard-b": ["shard-b"],
     }
+    header = (net.directory / "planner-shard-a.json5").read_text().splitlines()[1]
+    assert header.split() == [
+        "//",
+        "groundstation",
+        "planner-shard",
+        "--shard",
+        "a",
+        "--zenoh-config",
+        str(net.directory.resolve() / "planner-shard-a.json5"),
+    ]
     if net.tls:
         assert not (net.directory / "credentials.txt").exists()
-        for name in ("ca.key", "router.key", "gs.key", "uav-01.key"):
+        for name in ("ca.key", "router.key", "gs.key", "uav-01.key", "shard-a.key"):
             assert (net.directory / name).stat().st_mode & 0o777 == 0o600
     else:
         credentials = net.directory / "credentials.txt"
         assert credentials.stat().st_mode & 0o777 == 0o600
         users = [line.split(":")[0] for line in credentials.read_text().splitlines()]
-        assert users == ["gs", "gs-standby", "web", "uav-01", "uav-02"]
+        assert users == [
+            "gs",
+            "gs-standby",
+            "web",
+            "uav-01",
+            "uav-02",
+            "shard-a",
+            "shard-b",
+        ]
 
 
 def _intruders(net: Deployment, tmp_path: Path) -> dict[str, Any]:
@@ -464,6 +495,156 @@ def test_the_ui_reads_states_and_puts_nothing(net: Deployment) -> None:
     assert b"from-web" not in at_uav1.all_payloads()
     assert b"from-web" not in at_gs.all_payloads()
     del subscribers
+
+
+# --- planner shards --------------------------------------------------------------
+
+SHARD_TICK = f"{ROOT}/planner/shard/tick"
+ALL_SHARD_PLANS = f"{ROOT}/planner/shard/*/plan"
+ALL_SHARDS_ALIVE = f"{ROOT}/planner/shard/*/alive"
+
+
+def _plan_key(shard: str) -> str:
+    return f"{ROOT}/planner/shard/{shard}/plan"
+
+
+def _alive_key(shard: str) -> str:
+    return f"{ROOT}/planner/shard/{shard}/alive"
+
+
+def test_a_shard_puts_only_its_own_plan(net: Deployment) -> None:
+    """Through a declared publisher, as the shard's bus puts it; the ground
+    station and the other shard hear it. Another shard's plan, a setpoint, a
+    vehicle's state, a tick: nobody receives them."""
+    gs = net.open("gs")
+    shard_a = net.open("shard-a")
+    shard_b = net.open("shard-b")
+    uav1 = net.open("uav-01")
+    at_gs, at_b, at_uav1 = Inbox(), Inbox(), Inbox()
+    subscribers = [
+        gs.declare_subscriber(ALL_SHARD_PLANS, at_gs),
+        gs.declare_subscriber(f"{ROOT}/vehicle/*/state", at_gs),
+        shard_b.declare_subscriber(ALL_SHARD_PLANS, at_b),
+        shard_b.declare_subscriber(SHARD_TICK, at_b),
+        uav1.declare_subscriber(f"{ROOT}/vehicle/uav-01/setpoint", at_uav1),
+    ]
+    own = shard_a.declare_publisher(_plan_key("a"))
+    _until(lambda: own.put(b"ready"), lambda: bool(at_gs.payloads(_plan_key("a"))))
+    _until(lambda: own.put(b"ready"), lambda: bool(at_b.payloads(_plan_key("a"))))
+    state1 = f"{ROOT}/vehicle/uav-01/state"
+    setpoint1 = f"{ROOT}/vehicle/uav-01/setpoint"
+    # the routes of the denied keys exist: the rightful writers reach the inboxes
+    _until(lambda: uav1.put(state1, b"ready"), lambda: bool(at_gs.payloads(state1)))
+    _until(
+        lambda: gs.put(setpoint1, b"ready"), lambda: bool(at_uav1.payloads(setpoint1))
+    )
+    _until(
+        lambda: gs.put(SHARD_TICK, b"ready"), lambda: bool(at_b.payloads(SHARD_TICK))
+    )
+    _until(
+        lambda: shard_b.put(_plan_key("b"), b"ready"),
+        lambda: bool(at_gs.payloads(_plan_key("b"))),
+    )
+
+    denied = {
+        _plan_key("b"): (at_gs, at_b),
+        setpoint1: (at_uav1,),
+        state1: (at_gs,),
+        SHARD_TICK: (at_b,),
+    }
+    publishers = [shard_a.declare_publisher(key) for key in denied]
+    for publisher in publishers:
+        publisher.put(b"from-shard-a")
+    for key in denied:
+        shard_a.put(key, b"from-shard-a")
+    own.put(b"from-shard-a")
+    assert _wait(lambda: b"from-shard-a" in at_gs.payloads(_plan_key("a")))
+    assert _wait(lambda: b"from-shard-a" in at_b.payloads(_plan_key("a")))
+    time.sleep(0.3)
+    for key, inboxes in denied.items():
+        for inbox in inboxes:
+            assert b"from-shard-a" not in inbox.payloads(key), key
+    del subscribers, publishers
+
+
+def test_a_shard_hears_the_ticks_and_nothing_of_the_vehicles(net: Deployment) -> None:
+    """The ground station's ShardTick, put through its declared publisher, reaches
+    the shard; the shard cannot subscribe to vehicle keys or the mission, and a
+    vehicle cannot subscribe to the ticks."""
+    gs = net.open("gs")
+    shard_a = net.open("shard-a")
+    uav1 = net.open("uav-01")
+    at_shard, at_uav1 = Inbox(), Inbox()
+    subscribers = [
+        shard_a.declare_subscriber(SHARD_TICK, at_shard),
+        shard_a.declare_subscriber(f"{ROOT}/vehicle/**", at_shard),
+        shard_a.declare_subscriber(f"{ROOT}/mission", at_shard),
+        shard_a.declare_subscriber(f"{ROOT}/world", at_shard),
+        uav1.declare_subscriber(SHARD_TICK, at_uav1),
+        uav1.declare_subscriber(f"{ROOT}/vehicle/uav-01/setpoint", at_uav1),
+    ]
+    tick = gs.declare_publisher(SHARD_TICK)
+    _until(lambda: tick.put(b"tick"), lambda: bool(at_shard.payloads(SHARD_TICK)))
+    setpoint1 = f"{ROOT}/vehicle/uav-01/setpoint"
+    _until(
+        lambda: gs.put(setpoint1, b"ready"), lambda: bool(at_uav1.payloads(setpoint1))
+    )
+    uav1.put(f"{ROOT}/vehicle/uav-01/state", b"hidden")
+    uav1.put(f"{ROOT}/vehicle/uav-01/event", b"hidden")
+    for key in (setpoint1, f"{ROOT}/mission", f"{ROOT}/world"):
+        gs.put(key, b"hidden")
+    tick.put(b"last")
+    gs.put(setpoint1, b"last")
+    assert _wait(lambda: b"last" in at_shard.payloads(SHARD_TICK))
+    assert _wait(lambda: b"last" in at_uav1.payloads(setpoint1))
+    time.sleep(0.3)
+    assert set(at_shard.all_payloads()) == {b"tick", b"last"}
+    assert at_uav1.payloads(SHARD_TICK) == []
+    del subscribers
+
+
+def test_a_shards_token_only_on_its_own_key(net: Deployment) -> None:
+    """The ground station watches the shards as mission control does (a
+    liveliness subscriber with history, and a query): shard a's token on its own
+    key reaches it; on shard b's key, or a vehicle's forged one, reaches nobody."""
+    gs = net.open("gs")
+    shard_a = net.open("shard-a")
+    shard_b = net.open("shard-b")
+    uav1 = net.open("uav-01")
+    tokens = [
+        shard_a.liveliness().declare_token(_alive_key("b")),
+        shard_a.liveliness().declare_token(f"{ROOT}/planner/alive"),
+        shard_a.liveliness().declare_token(f"{ROOT}/vehicle/uav-01/alive"),
+        uav1.liveliness().declare_token(_alive_key("uav")),
+        shard_a.liveliness().declare_token(_alive_key("a")),
+    ]
+    seen = Inbox()
+    watchers = [
+        gs.liveliness().declare_subscriber(ALL_SHARDS_ALIVE, seen, history=True)
+    ]
+
+    def alive(session: Any, key: str) -> list[str]:
+        return sorted(
+            {
+                str(r.ok.key_expr)
+                for r in session.liveliness().get(key, timeout=1.0)
+                if r.ok is not None
+            }
+        )
+
+    assert _wait(lambda: alive(gs, ALL_SHARDS_ALIVE) == [_alive_key("a")])
+    assert _wait(lambda: bool(seen.payloads(_alive_key("a"))))
+    assert alive(gs, f"{ROOT}/planner/alive") == []
+    assert alive(gs, f"{ROOT}/vehicle/*/alive") == []
+    # shard b's own token comes, and goes when it is undeclared
+    b_token = shard_b.liveliness().declare_token(_alive_key("b"))
+    assert _wait(lambda: len(seen.payloads(_alive_key("b"))) == 1)
+    assert alive(gs, ALL_SHARDS_ALIVE) == [_alive_key("a"), _alive_key("b")]
+    b_token.undeclare()
+    assert _wait(lambda: len(seen.payloads(_alive_key("b"))) == 2)  # its DELETE
+    assert alive(gs, ALL_SHARDS_ALIVE) == [_alive_key("a")]
+    assert seen.keys() == {_alive_key("a"), _alive_key("b")}
+    del tokens, watchers
 
 
 # --- the programs, by their command lines ---------------------------------------

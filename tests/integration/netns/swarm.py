@@ -119,7 +119,9 @@ class Sample:
 class Swarm:
     """Router, ground station and three agents on a ``Topology``."""
 
-    def __init__(self, topo: Topology, tmp: Path) -> None:
+    def __init__(self, topo: Topology, tmp: Path, shards: tuple[str, ...] = ()) -> None:
+        """``shards``: planner shards of the deployment (``deploy init --shards``),
+        each run by ``start_shard`` in host ``shard-<name>``."""
         self.topo = topo
         self.tmp = tmp
         self.locator = f"tcp/{topo.addr('router')}:{ZENOH_PORT}"
@@ -133,6 +135,7 @@ class Swarm:
                 "--vehicles", ",".join(IDS),
                 "--router-endpoint", self.locator, "--listen", self.locator,
                 "--standby",
+                *(["--shards", ",".join(shards)] if shards else []),
             ],
             check=True,
             capture_output=True,
@@ -152,12 +155,19 @@ class Swarm:
             "--zenoh-config", str(self.site / "router.json5"),
         )  # fmt: skip
 
-    def start_gs(self, *, token_file: bool = False, standby: bool = False) -> Any:
+    def start_gs(
+        self,
+        *,
+        token_file: bool = False,
+        standby: bool = False,
+        planner_shards: bool = False,
+    ) -> Any:
         """``serve`` with the token in ``GS_API_TOKEN``, or (``token_file``) kept in
         ``GS_API_TOKEN_FILE``: read from it, or generated and written there once.
 
         ``standby``: the second ground station, in ``gs2`` with the standby's
-        config and instance id ``gs-standby`` (the first is ``gs-main``)."""
+        config and instance id ``gs-standby`` (the first is ``gs-main``).
+        ``planner_shards``: ``GS_PLANNER_SHARDS=1`` (plan in the shards)."""
         env: dict[str, str | None] = {"GS_API_TOKEN_FILE": None, "GS_API_TOKEN": None}
         if token_file:
             env["GS_API_TOKEN_FILE"] = str(self.token_file)
@@ -167,6 +177,8 @@ class Swarm:
             ("gs2", "groundstation-standby") if standby else ("gs", "groundstation")
         )
         env["GS_INSTANCE_ID"] = "gs-standby" if standby else "gs-main"
+        if planner_shards:
+            env["GS_PLANNER_SHARDS"] = "1"
         return self.topo.start(
             host,
             host,
@@ -174,6 +186,16 @@ class Swarm:
             "--zenoh-config", str(self.site / f"{config}.json5"),
             "--port", str(API_PORT),
             env=env,
+        )  # fmt: skip
+
+    def start_shard(self, shard: str) -> Any:
+        """``planner-shard --shard S`` in host ``shard-S``, its log ``shard-S``."""
+        name = f"shard-{shard}"
+        return self.topo.start(
+            name,
+            name,
+            PYTHON, "-m", "groundstation", "planner-shard", "--shard", shard,
+            "--zenoh-config", str(self.site / f"planner-shard-{shard}.json5"),
         )  # fmt: skip
 
     def start_agents(self) -> list[Any]:

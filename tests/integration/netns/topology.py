@@ -13,7 +13,9 @@ Faults: ``cut(host)``/``restore(host)`` set the bridge end of a host's link down
 and up (its TCP connections stay, their packets are lost meanwhile);
 ``drop_random(host, percent)`` adds an nftables table ``inet chaos`` inside the
 host that drops that share of its incoming TCP packets (``numgen random``), and
-``clear_drops(host)`` removes it.
+``clear_drops(host)`` removes it. ``isolate(host)`` adds a table ``inet cut`` that
+drops every packet in and out of the host's ``eth0`` (the host cut off by its own
+firewall, the link staying up); ``rejoin(host)`` removes it.
 
 Processes run with ``ip netns exec`` (which execs, so the PID is the program's),
 each in its own session with its log under the test's tmp dir; ``stop_all`` stops
@@ -167,6 +169,23 @@ class Topology:
                 if "counter" in expr:
                     return int(expr["counter"]["packets"])
         return 0
+
+    def isolate(self, host: str) -> None:
+        """Drop every packet entering or leaving the host's ``eth0``."""
+        nft = (IP, "netns", "exec", self.ns(host), NFT)
+        _run(*nft, "add", "table", "inet", "cut")
+        for chain, hook, match in (
+            ("in", "input", "iifname"),
+            ("out", "output", "oifname"),
+        ):
+            _run(
+                *nft, "add", "chain", "inet", "cut", chain,
+                f"{{ type filter hook {hook} priority 0; }}",
+            )  # fmt: skip
+            _run(*nft, "add", "rule", "inet", "cut", chain, match, "eth0", "drop")
+
+    def rejoin(self, host: str) -> None:
+        _run(IP, "netns", "exec", self.ns(host), NFT, "delete", "table", "inet", "cut")
 
     def clear_drops(self, host: str) -> None:
         _run(
