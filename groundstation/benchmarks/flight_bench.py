@@ -6,6 +6,7 @@ See ``virtual_flight`` for what is simulated.
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -170,11 +171,12 @@ def _sharded(args: argparse.Namespace, shard_counts: list[int]) -> int:
 
 
 def _cpu_ms_per_vehicle_tick(result: FlightResult, shards: int) -> float:
-    """Planner time per vehicle per tick [ms]: every shard's replan time summed
-    (one after another in this process, on all its cores), over the vehicles."""
+    """Planner CPU time per vehicle per tick [ms]: every shard's median CPU time
+    per tick (all its threads) summed, over the vehicles; centralized: the replan
+    time times the cores it runs on (numba's threads), an upper bound."""
     if shards == 0:
-        return result.replan_ms_p50 / result.num_vehicles
-    total = result.shards.get("shard_replan_ms_p50", {})
+        return result.replan_ms_p50 * (os.cpu_count() or 1) / result.num_vehicles
+    total = result.shards.get("shard_cpu_ms_p50", {})
     return float(sum(total.values())) / result.num_vehicles
 
 

@@ -371,6 +371,7 @@ def _shard_summary(
     ess = {s: [h.ess[s] for h in history if s in h.ess] for s in names}
     backend = factory.backend
     sent = getattr(backend, "bytes_sent", 0)
+    cpu = getattr(backend, "cpu_ms", {})
     return {
         "shards": len(names),
         "shard_replan_ms_p50": {s: float(np.median(v)) for s, v in replan.items()},
@@ -381,4 +382,5 @@ def _shard_summary(
         "border_min_separation_m": border_min,
         "ticks_with_missing_shard": sum(1 for h in history if h.missing),
         "wire_bytes_per_s": sent / running_s if running_s > 0 else math.nan,
+        "shard_cpu_ms_p50": {s: float(np.median(v)) for s, v in cpu.items() if v},
     }

@@ -63,7 +63,8 @@ class TickOutput:
     clamped: int = 0
     """Commands cut to the speed limit."""
     dropped: tuple[str, ...] = ()
-    """Vehicles whose command was not finite (logged by the caller)."""
+    """Vehicles whose command was not finite (logged by the caller as a planner
+    fault); those the planner withheld on purpose get no setpoint, unlogged."""
 
 
 def _compensated(observed: Observed) -> tuple[FloatArray, FloatArray]:
@@ -174,7 +175,12 @@ class PlanTick:
         flown = [v for v in members if v in rows_of]
         index = np.array([rows_of[v] for v in flown], dtype=np.int64)
         finite = np.all(np.isfinite(commands[index]), axis=1)
-        dropped = tuple(v for v, ok in zip(flown, finite, strict=True) if not ok)
+        withheld = {active.members[i] for i in out.withheld_rows}
+        dropped = tuple(
+            v
+            for v, ok in zip(flown, finite, strict=True)
+            if not ok and v not in withheld
+        )
         keep = index[finite]
         scripted_cmd = (
             mission.scenario.scripted_velocities_mps(

@@ -192,6 +192,9 @@ class PlanOutput:
     """Replans since construction or the last reset (0-based)."""
     compute_time_s: float = field(default=0.0)
     """Wall time of this replan [s]."""
+    withheld_rows: tuple[int, ...] = ()
+    """Rows given no command on purpose (NaN): a planner shard that did not
+    answer in time (``groundstation.sharding``); the vehicle gets no setpoint."""
 
 
 class PathIntegralPlanner:

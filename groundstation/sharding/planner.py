@@ -197,6 +197,7 @@ class ShardedPlanner:
         row = {vehicle_id: i for i, vehicle_id in enumerate(self._ids)}
         self._command[:] = math.nan
         self._path[:] = p[:, None, :]
+        answered = np.zeros(len(self._ids), dtype=bool)
         stats = ShardStats()
         ess: list[float] = []
         state_cost = 0.0
@@ -209,6 +210,7 @@ class ShardedPlanner:
                     continue  # not this shard's vehicle (a stale assignment)
                 self._command[i] = planned.command_mps
                 self._path[i] = planned.path_m
+                answered[i] = True
             stats.replan_ms[shard] = plan.replan_ms
             stats.ess[shard] = plan.ess
             stats.members[shard] = len(plan.vehicles)
@@ -217,6 +219,14 @@ class ShardedPlanner:
             state_cost += plan.state_cost
         assigned = set(self._assignment.of.values())
         stats.missing = tuple(sorted(assigned - set(stats.replan_ms)))
+        if stats.missing:
+            _log.warning(
+                "tick %d: no plan in time from shard(s) %s: %d vehicles get no "
+                "setpoint this tick",
+                tick.tick,
+                ", ".join(stats.missing),
+                int(np.count_nonzero(~answered)),
+            )
         self.last_stats = stats
         if self._on_stats is not None:
             self._on_stats(stats)
@@ -231,6 +241,7 @@ class ShardedPlanner:
             horizon_steps=self._config.horizon_steps,
             tick=tick.tick,
             compute_time_s=time.perf_counter() - started,
+            withheld_rows=tuple(int(i) for i in np.flatnonzero(~answered)),
         )
 
 
@@ -244,6 +255,9 @@ class LocalShards:
         self._workers = {s: ShardWorker(s) for s in shards}
         self.bytes_sent = 0
         """Bytes of every ShardTick (once: it is put once) and ShardPlan."""
+        self.cpu_ms: dict[str, list[float]] = {s: [] for s in shards}
+        """Each shard's CPU time per tick [ms]: the process's, all its threads,
+        while the shard planned (nothing else runs meanwhile)."""
 
     @property
     def workers(self) -> Mapping[str, ShardWorker]:
@@ -258,9 +272,11 @@ class LocalShards:
         received = decode(payload, ShardTick)
         plans: dict[str, ShardPlan] = {}
         for shard, worker in self._workers.items():
+            cpu_s = time.process_time()
             plan = worker.plan(received)
             if plan is None:
                 continue
+            self.cpu_ms[shard].append((time.process_time() - cpu_s) * 1e3)
             out = encode(plan)
             self.bytes_sent += len(out)
             plans[shard] = decode(out, ShardPlan)

@@ -171,6 +171,7 @@ class RunawayPlanner:
             state_cost=0.0,
             num_samples=1,
             horizon_steps=2,
+            withheld_rows=(),
         )
 
 
@@ -195,6 +196,45 @@ def test_commands_beyond_the_agents_limit_are_cut_keeping_direction():
         for s in setpoints:
             assert s.velocity_mps == pytest.approx((4.0, 0.0))
         assert control.commands_clamped >= 2
+    finally:
+        control.close()
+
+
+class HalfPlanner(RunawayPlanner):
+    """Plans only the first vehicle: the second's command is NaN, withheld on
+    purpose (a planner shard that did not answer) or not (a planner fault)."""
+
+    def __init__(self, num_vehicles: int, withheld: bool) -> None:
+        super().__init__(num_vehicles)
+        self.withheld = withheld
+
+    def plan(self, positions, velocities, num_samples=None):
+        out = super().plan(positions, velocities, num_samples)
+        out.velocity_command_mps[:] = [1.0, 0.0]
+        out.velocity_command_mps[1:] = np.nan
+        out.withheld_rows = (1,) if self.withheld else ()
+        return out
+
+
+@pytest.mark.parametrize("withheld", [True, False])
+def test_a_withheld_command_sends_nothing_and_is_no_planner_fault(withheld, caplog):
+    clock = ManualClock(0.0)
+    bus = FakeBus(["uav-01", "uav-02"], clock)
+    control = make_control(
+        bus, planner_factory=lambda config, m, cost: HalfPlanner(m, withheld)
+    )
+    try:
+        control.start("holding", {}, None, clock.now_s())
+        wait_commands(control, clock, bus)
+        control.tick(clock.now_s())
+        sent = {
+            m.vehicle_id
+            for m in bus.keys_published("swarm/v1/vehicle/")
+            if isinstance(m, Setpoint)
+        }
+        assert sent == {"uav-01"}
+        faults = [r for r in caplog.records if "non-finite command" in r.message]
+        assert bool(faults) is not withheld
     finally:
         control.close()
 

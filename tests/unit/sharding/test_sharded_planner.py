@@ -189,3 +189,4 @@ def test_a_shard_that_did_not_answer_leaves_its_vehicles_without_a_command():
     others = [i for i in range(4) if i not in rows]
     assert np.isfinite(out.velocity_command_mps[others]).all()
     assert planner.last_stats.missing == ("1",)
+    assert out.withheld_rows == tuple(sorted(rows))
