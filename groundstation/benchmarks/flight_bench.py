@@ -113,6 +113,7 @@ _SHARD_COLUMNS = (
     ("angular_gap_cv", "{:>8.3f}"),
     ("min_separation_m", "{:>8.2f}"),
     ("border_min_separation_m", "{:>8.2f}"),
+    ("state_cost_mean", "{:>8.0f}"),
     ("crashed", "{:>6d}"),
     ("ess_median", "{:>8.0f}"),
     ("replan_ms_p50", "{:>8.1f}"),

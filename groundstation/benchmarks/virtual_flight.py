@@ -25,7 +25,8 @@ from groundstation.mission.control import default_planner_factory as _default
 from groundstation.mission.geofence import mission_geofence
 from groundstation.mission.planning import InlineExecutor
 from groundstation.mission.registry import VehicleRegistry
-from groundstation.planner.costs import CostParams
+from groundstation.planner import kernels
+from groundstation.planner.costs import COST_HOLDING, COST_QUADRATIC, CostParams
 from groundstation.planner.mppi import PathIntegralPlanner, PlannerConfig
 from groundstation.protocol import (
     Command,
@@ -278,6 +279,7 @@ def fly(
             if mission.phase == MissionPhase.RUNNING and running_since is None:
                 running_since = vclock.now_s
             if running_since is not None and vclock.now_s - running_since >= duration_s:
+                cost = flown.cost(mission.params, len(mission.planned))
                 break
             if vclock.now_s > duration_s + 120.0:
                 raise RuntimeError("take-off never completed")
@@ -289,6 +291,9 @@ def fly(
     window = run.times_s >= run.times_s[-1] - window_s
     ring = dict(metrics.ring_metrics(run.positions_m[window]))
     ring["min_separation_m"] = metrics.min_separation_m(run.positions_m)
+    ring["state_cost_mean"] = _state_cost_mean(
+        cost, run.times_s[window], run.positions_m[window]
+    )
     failsafes = [e for e in bus.event_log if e.failsafe is not None]
     modes = {a.mode for a in bus.agents.values()}
     if modes - {FlightMode.TRACKING}:
@@ -316,6 +321,25 @@ def fly(
         crashed=world.crashed_count(),
         shards=shard_summary,
     )
+
+
+def _state_cost_mean(
+    cost: CostParams, times_s: np.ndarray, positions_m: np.ndarray
+) -> float:
+    """The mean over the window of the whole swarm's state cost r(x) (every pair,
+    whatever planned it), velocities from the positions' differences; NaN for a
+    cost the kernel's plain r(x) does not cover (only holding and quadratic)."""
+    kind, params = cost.pack()
+    if kind not in (COST_HOLDING, COST_QUADRATIC) or len(times_s) < 2:
+        return math.nan
+    velocities = np.diff(positions_m, axis=0) / np.diff(times_s)[:, None, None]
+    values = [
+        kernels.state_cost(
+            kind, params, np.ascontiguousarray(p), np.ascontiguousarray(v)
+        )
+        for p, v in zip(positions_m[1:], velocities, strict=True)
+    ]
+    return float(np.mean(values))
 
 
 def _mission_id(control: MissionControl) -> str:
