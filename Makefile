@@ -8,13 +8,14 @@ STAMP := $(VENV)/.installed
 export OMP_WAIT_POLICY ?= passive
 export PYTHONDONTWRITEBYTECODE :=
 
-.PHONY: help setup compile demo test test-fast lint bench reproduce browser-deps clean
+.PHONY: help setup compile demo test test-fast lint bench bench-shards reproduce browser-deps clean
 
 help:
 	@echo "make demo    set up and run the ground station with 10 simulated vehicles"
 	@echo "make test    set up and run lint, type checks and the whole test suite"
 	@echo "make bench   planner and simulator benchmarks (tables + JSON in artifacts/)"
 	@echo "make lint    ruff, mypy --strict and the import contracts"
+	@echo "make bench-shards  a thousand vehicles over ten planner shards and one (JSON in artifacts/)"
 	@echo "make reproduce  the paper's figures, PI against iLQG (JSON + PNG in artifacts/reproduce/)"
 
 $(BIN)/python:
@@ -74,12 +75,20 @@ bench: compile browser-deps
 	$(BIN)/groundstation bench planner --agents 100 --samples 10000 --mode swarm --repeat 20 --json artifacts/bench-planner-swarm100.json
 	$(BIN)/groundstation bench planner --table --repeat 10 --json artifacts/bench-planner-table.json
 	$(BIN)/groundstation --log-level WARNING bench flight --vehicles 10 --seeds 0,1,2 --duration 90 --json artifacts/bench-flight.json
+	@# the centralized planner against 2, 4 and 10 planner shards, 100 vehicles
+	$(BIN)/groundstation --log-level WARNING bench flight --vehicles 100 --duration 30 --seeds 0 --shards 0,2,4,10 --samples 2000 --json artifacts/bench-shards-100.json
 	$(BIN)/simulator bench --vehicles 100 --rate 200 --duration 10 --json artifacts/bench-simulator.json
 	$(BIN)/groundstation --log-level WARNING bench scenarios --json artifacts/bench-scenarios.json
 	@# what open operator pages cost the planner; needs Debian's chromium (browser-deps
 	@# installs it as root), else it says so and the other figures still stand
 	-$(BIN)/groundstation bench ui --vehicles 10 --tabs 3 --duration 60 --json artifacts/bench-ui.json
 	-$(BIN)/groundstation bench ui --vehicles 100 --tabs 1 --duration 60 --json artifacts/bench-ui-100.json
+
+# A thousand vehicles over ten planner shards and over one, on virtual time
+# (docs/planner-shards.md: about 20 minutes on 2 cores); not part of `make bench`.
+bench-shards: compile
+	mkdir -p artifacts
+	$(BIN)/groundstation --log-level WARNING bench flight --vehicles 1000 --duration 20 --seeds 0 --shards 10,1 --samples 1000 --json artifacts/bench-shards-1000.json
 
 # The paper's experiments at full size (docs/reproduction.md: about half an hour
 # on 2 cores); not part of `make test` or `make bench`.
