@@ -77,6 +77,30 @@ class Processes:
     def log(self, name: str) -> str:
         return (self.log_dir / f"{name}.log").read_text(errors="replace")
 
+    def start_sim_swarm(
+        self, locator: str, count: int, name: str = "agents"
+    ) -> subprocess.Popen[bytes]:
+        """``count`` simulated agents in one ``vehicle_agent --swarm`` process, in
+        the ideal world, on the holding pattern's take-off circle (seed 0)."""
+        from groundstation.scenarios.holding import takeoff_layout_m
+
+        return self.start(
+            name,
+            "-m",
+            "vehicle_agent",
+            "--swarm",
+            str(count),
+            "--backend",
+            "sim",
+            "--sim-world",
+            "ideal",
+            "--connect",
+            locator,
+            *[f"--start-enu={e:.2f},{n:.2f}" for e, n in takeoff_layout_m(count)],
+            "--seed",
+            "0",
+        )
+
     def kill(self, proc: subprocess.Popen[bytes], sig: int = signal.SIGKILL) -> None:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(proc.pid, sig)

@@ -145,13 +145,7 @@ class Keys:
 
     def shard_of(self, key: str) -> str | None:
         """The shard in a ``{root}/planner/shard/{shard}/...`` key, or None."""
-        prefix = f"{self.root}/planner/shard/"
-        if not key.startswith(prefix):
-            return None
-        rest = key[len(prefix) :].split("/", 1)
-        if len(rest) != 2 or not _CHUNK.fullmatch(rest[0]):
-            return None
-        return rest[0]
+        return self._chunk_after(f"{self.root}/planner/shard/", key)
 
     @property
     def mission(self) -> str:
@@ -163,7 +157,12 @@ class Keys:
 
     def vehicle_id_of(self, key: str) -> str | None:
         """The vehicle id in a ``{root}/vehicle/{id}/...`` key, or None."""
-        prefix = f"{self.root}/vehicle/"
+        return self._chunk_after(f"{self.root}/vehicle/", key)
+
+    @staticmethod
+    def _chunk_after(prefix: str, key: str) -> str | None:
+        """The valid chunk of ``key`` right after ``prefix`` and before another
+        chunk, or None."""
         if not key.startswith(prefix):
             return None
         rest = key[len(prefix) :].split("/", 1)

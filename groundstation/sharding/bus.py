@@ -21,6 +21,7 @@ from groundstation.protocol import (
 )
 from groundstation.protocol.transport import ZenohEndpoints
 from groundstation.protocol.zenoh_config import zenoh_config
+from groundstation.sharding.neighbours import decode_plan
 
 _log = logging.getLogger(__name__)
 
@@ -73,15 +74,13 @@ class PlannerShardBus:
         self._on_tick(tick)
 
     def _plan(self, sample: Any) -> None:
-        shard = self.keys.shard_of(str(sample.key_expr))
         try:
-            plan = decode(sample.payload.to_bytes(), ShardPlan)
+            plan = decode_plan(
+                self.keys, str(sample.key_expr), sample.payload.to_bytes()
+            )
         except DecodeError as exc:
             self.rejected += 1
             _log.warning("rejected a shard plan: %s", exc)
-            return
-        if plan.shard != shard:
-            self.rejected += 1
             return
         self._on_plan(plan)
 

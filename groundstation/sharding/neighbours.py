@@ -11,7 +11,7 @@ thousand neighbours are a few array operations.
 import numpy as np
 import numpy.typing as npt
 
-from groundstation.protocol import ShardPlan
+from groundstation.protocol import DecodeError, DecodeFailure, Keys, ShardPlan, decode
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -101,6 +101,22 @@ class NeighbourPlans:
         resampled = _resample(self._path_m[r], taus)
         out[use] = resampled - resampled[:, :1] + start[use, None, :]
         return out
+
+
+def decode_plan(keys: Keys, key: str, payload: bytes) -> ShardPlan:
+    """The ShardPlan put on ``key``.
+
+    Raises:
+        DecodeError: the payload is not a ShardPlan, or names another shard than
+            its key (``invalid``).
+    """
+    plan = decode(payload, ShardPlan)
+    shard = keys.shard_of(key)
+    if plan.shard != shard:
+        raise DecodeError(
+            DecodeFailure.INVALID, f"shard {plan.shard!r}'s plan put on {key}"
+        )
+    return plan
 
 
 def plan_paths_m(plan: ShardPlan) -> FloatArray:

@@ -15,7 +15,8 @@ import time
 from collections.abc import Callable
 from typing import Any, Protocol
 
-from groundstation.protocol import DecodeError, Keys, ShardPlan, ShardTick, decode
+from groundstation.protocol import DecodeError, Keys, ShardPlan, ShardTick
+from groundstation.sharding.neighbours import decode_plan
 from groundstation.sharding.worker import ShardWorker
 
 _log = logging.getLogger(__name__)
@@ -89,16 +90,13 @@ class RemoteShards:
         _log.info("planner shard %s %s", shard, "joined" if present else "left")
 
     def _on_plan(self, sample: Any) -> None:
-        shard = self._keys.shard_of(str(sample.key_expr))
         try:
-            plan = decode(sample.payload.to_bytes(), ShardPlan)
+            plan = decode_plan(
+                self._keys, str(sample.key_expr), sample.payload.to_bytes()
+            )
         except DecodeError as exc:
             self.plans_rejected += 1
             _log.warning("rejected a shard plan: %s", exc)
-            return
-        if plan.shard != shard:
-            self.plans_rejected += 1
-            _log.warning("rejected shard %r's plan put on %s", plan.shard, shard)
             return
         with self._cond:
             if self._waiting == (plan.tick, plan.mission_id):

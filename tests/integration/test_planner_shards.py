@@ -27,7 +27,6 @@ from groundstation.protocol import (
     VehicleState,
     decode,
 )
-from groundstation.scenarios.holding import takeoff_layout_m
 from tests.conftest import Processes, free_port, wait_for
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.timeout(240)]
@@ -131,23 +130,7 @@ def _health(api: httpx.Client) -> dict[str, object]:
 def test_two_shards_fly_the_ring_and_a_killed_shards_vehicles_fly_on(
     router_locator: str, processes: Processes
 ) -> None:
-    layout = takeoff_layout_m(len(IDS))
-    processes.start(
-        "agents",
-        "-m",
-        "vehicle_agent",
-        "--swarm",
-        str(len(IDS)),
-        "--backend",
-        "sim",
-        "--sim-world",
-        "ideal",
-        "--connect",
-        router_locator,
-        *[f"--start-enu={e:.2f},{n:.2f}" for e, n in layout],
-        "--seed",
-        "0",
-    )
+    processes.start_sim_swarm(router_locator, len(IDS))
     shard_a = _shard(processes, "a", router_locator)
     shard_b = _shard(processes, "b", router_locator)
     port = free_port()

@@ -21,7 +21,6 @@ import pytest
 import zenoh
 
 from groundstation.protocol import FlightMode, Keys, Setpoint, VehicleState, decode
-from groundstation.scenarios.holding import takeoff_layout_m
 from tests.conftest import Processes, free_port, wait_for
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.timeout(240)]
@@ -97,23 +96,7 @@ def _health(client: httpx.Client) -> dict[str, object] | None:
 def test_the_standby_takes_over_a_killed_leader_with_no_vehicle_holding(
     router_locator: str, processes: Processes
 ) -> None:
-    layout = takeoff_layout_m(len(IDS))
-    processes.start(
-        "agents",
-        "-m",
-        "vehicle_agent",
-        "--swarm",
-        str(len(IDS)),
-        "--backend",
-        "sim",
-        "--sim-world",
-        "ideal",
-        "--connect",
-        router_locator,
-        *[f"--start-enu={e:.2f},{n:.2f}" for e, n in layout],
-        "--seed",
-        "0",
-    )
+    processes.start_sim_swarm(router_locator, len(IDS))
     port_a, port_b = free_port(), free_port()
     leader = _serve(processes, "gs-a", router_locator, port_a)
     a = httpx.Client(base_url=f"http://127.0.0.1:{port_a}", timeout=5.0)

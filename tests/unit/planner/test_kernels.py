@@ -191,25 +191,18 @@ def test_sampler_compiled_equals_py_func(swarm, antithetic):
         np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-6)
 
 
-@pytest.mark.parametrize("antithetic", [False, True])
-def test_far_field_adds_its_linear_cost_along_every_sample(antithetic):
-    """The far field's g_m . p_m per step (folded into the noise-linear term and a
-    noise-free shift) against a float64 rollout of each sample's own noise."""
-    n_samples, n_steps, n_veh = 300, 4, 3
-    plain = _sample_args(n_samples, n_steps, n_veh, swarm=True, antithetic=antithetic)
-    far = _sample_args(n_samples, n_steps, n_veh, swarm=True, antithetic=antithetic)
-    g = np.array([[0.3, -0.2], [0.0, 0.5], [-0.4, 0.1]])
-    far[9][:] = g
-    kernels.sample_and_weigh(*plain)
-    kernels.sample_and_weigh(*far)
-    p0, v0, u = plain[0], plain[1], plain[3]
-    dt, variance, seed, tick = plain[15], plain[16], plain[19], plain[20]
+def _rollouts(args, n_samples: int, antithetic: bool):
+    """Each sample's positions at steps 1..T, (K, T, M, 2), rolled out in float64
+    from the kernel's own noise (the counter-based draws, antithetic pairs)."""
+    p0, v0, u = args[0], args[1], args[3]
+    dt, variance, seed, tick = args[15], args[16], args[19], args[20]
+    n_steps, n_veh = u.shape[0], u.shape[1]
     stride = n_steps * n_veh
     draws = np.zeros((n_samples * stride, 2), np.float32)
     kernels.gaussian_array(seed, tick, draws)
     lanes, half = kernels.LANES, kernels.LANES // 2
     sig = np.float32(np.sqrt(variance * dt))
-    expected = np.zeros(n_samples)
+    out = np.zeros((n_samples, n_steps, n_veh, 2))
     for k in range(n_samples):
         index, sign = k, 1.0
         if antithetic:
@@ -222,7 +215,24 @@ def test_far_field_adds_its_linear_cost_along_every_sample(antithetic):
         for t in range(n_steps):
             v = v + u[t] * dt + xi[t]
             p = p + v * dt
-            expected[k] += dt * np.sum(g * p)
+            out[k, t] = p
+    return out
+
+
+@pytest.mark.parametrize("antithetic", [False, True])
+def test_far_field_adds_its_linear_cost_along_every_sample(antithetic):
+    """The far field's g_m . p_m per step (folded into the noise-linear term and a
+    noise-free shift) against a float64 rollout of each sample's own noise."""
+    n_samples, n_steps, n_veh = 300, 4, 3
+    plain = _sample_args(n_samples, n_steps, n_veh, swarm=True, antithetic=antithetic)
+    far = _sample_args(n_samples, n_steps, n_veh, swarm=True, antithetic=antithetic)
+    g = np.array([[0.3, -0.2], [0.0, 0.5], [-0.4, 0.1]])
+    far[9][:] = g
+    kernels.sample_and_weigh(*plain)
+    kernels.sample_and_weigh(*far)
+    dt = plain[15]
+    positions = _rollouts(plain, n_samples, antithetic)
+    expected = dt * np.einsum("ktmd,md->k", positions, g)
     np.testing.assert_allclose(far[-3] - plain[-3], expected, rtol=1e-4, atol=1e-5)
 
 
@@ -342,27 +352,10 @@ def test_ghost_pairs_add_the_pair_cost_against_a_fixed_path(swarm, antithetic):
     ghost[13], ghost[14] = c_hit, d_min
     kernels.sample_and_weigh(*plain)
     kernels.sample_and_weigh(*ghost)
-    p0, v0, u = plain[0], plain[1], plain[3]
-    dt, variance, seed, tick = plain[15], plain[16], plain[19], plain[20]
-    stride = n_steps * n_veh
-    draws = np.zeros((n_samples * stride, 2), np.float32)
-    kernels.gaussian_array(seed, tick, draws)
-    lanes, half = kernels.LANES, kernels.LANES // 2
-    sig = np.float32(np.sqrt(variance * dt))
+    dt = plain[15]
+    positions = _rollouts(plain, n_samples, antithetic)
     expected = np.zeros(n_samples)
-    for k in range(n_samples):
-        index, sign = k, 1.0
-        if antithetic:
-            b0, ln = k - k % lanes, k % lanes
-            index, sign = b0 // 2 + ln % half, (1.0 if ln < half else -1.0)
-        xi = sign * (sig * draws[index * stride : (index + 1) * stride]).reshape(
-            n_steps, n_veh, 2
-        )
-        p, v = p0.copy(), v0.copy()
-        for t in range(n_steps):
-            v = v + u[t] * dt + xi[t]
-            p = p + v * dt
-            for m, g in pairs:
-                d = max(float(np.hypot(*(p[m] - paths[t, g]))), d_min)
-                expected[k] += dt * c_hit / d
+    for m, g in pairs:
+        gap = positions[:, :, m, :] - paths[None, :, g, :]
+        expected += dt * np.sum(c_hit / np.maximum(np.hypot(*gap.T).T, d_min), axis=1)
     np.testing.assert_allclose(ghost[-3] - plain[-3], expected, rtol=1e-4, atol=1e-4)
