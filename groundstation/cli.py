@@ -398,6 +398,14 @@ def _run_planner_shard(args: argparse.Namespace) -> int:
 
     try:
         validate_vehicle_id(args.shard)
+    except ValueError:
+        print(
+            f"groundstation planner-shard: invalid shard name {args.shard!r}: use "
+            "1-64 letters, digits, '-' or '_'",
+            file=sys.stderr,
+        )
+        return 2
+    try:
         settings = ShardSettings(**given_flags(args, ShardSettings))
     except ValueError as exc:  # pydantic's ValidationError is a ValueError
         what = exc if isinstance(exc, ValidationError) else exc.args[0]
