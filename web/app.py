@@ -41,8 +41,13 @@ class Viewer:
         events: EventLog,
         history: PlotHistory,
     ) -> None:
-        self.scene = FleetScene(scene, plan_period_s=0.2)
-        self.panels = Panels(gui, events, history)
+        # plans and trails at 5 Hz (a trail grows a point every 0.2 s), the
+        # vehicles at the render rate
+        self.scene = FleetScene(scene, plan_period_s=0.2, trail_period_s=0.2)
+        # the texts once a second, like the plots: at 100 vehicles, redrawing
+        # the vehicle table 4 times a second cost a software-rendered page
+        # about a quarter of its frame time
+        self.panels = Panels(gui, events, history, text_period_s=1.0)
 
     def refresh(self, snapshot: FleetSnapshot) -> None:
         self.scene.render(snapshot)

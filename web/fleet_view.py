@@ -61,6 +61,8 @@ class FleetSnapshot:
     plan: Versioned[Plan] | None
     mission: Versioned[MissionState] | None
     world: Versioned[World] | None
+    trail_length: int = 50
+    """The most points a trail holds (``FleetView``'s ``trail_length``)."""
 
     def age_s(self, vehicle_id: str) -> float:
         """Seconds since the newest state of ``vehicle_id`` arrived."""
@@ -199,4 +201,5 @@ class FleetView:
                 plan=self._plan,
                 mission=self._mission,
                 world=self._world,
+                trail_length=self._trail_length,
             )

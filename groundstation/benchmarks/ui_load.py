@@ -6,7 +6,8 @@ and with the same options: first with no browser on the page, then with
 it for the whole run. Each run's report gives the planner's deadline-miss ratio
 and replan p99 over the mission; during the second run each tab measures its own
 frame time (the intervals between ``requestAnimationFrame`` callbacks, 60 frames
-every few seconds). The verdict compares the two runs' figures.
+or 3 s of them, each tab in turn from the moment it shows the scene, then every
+few seconds; the tabs load at once). The verdict compares the two runs' figures.
 
     python -m groundstation.benchmarks.ui_load --vehicles 10 --tabs 3 \\
         --duration 60 --json ui-load.json
@@ -45,15 +46,23 @@ CHROMIUM_ARGS = (
 VIEWPORT_PX = (1280, 800)
 FRAMES_PER_SAMPLE = 60
 SAMPLE_PERIOD_S = 5.0
+OPEN_TIMEOUT_S = 120.0
 WITHIN = 0.10
 """The planner's figures with tabs may be this much worse than without."""
 
-# Intervals between requestAnimationFrame callbacks [ms], measured in the page.
-_RAF_JS = """(count) => new Promise((resolve) => {
+SAMPLE_MAX_MS = 3000
+"""A sample ends after this long even short of its frames: at 0.7 s a frame, 60
+frames would outlast a 30 s run and give nothing."""
+
+# Intervals between requestAnimationFrame callbacks [ms], measured in the page:
+# ``count`` of them, or as many as ``max_ms`` holds (at least one).
+_RAF_JS = """([count, max_ms]) => new Promise((resolve) => {
   const stamps = [];
   function frame(t) {
     stamps.push(t);
-    if (stamps.length <= count) requestAnimationFrame(frame);
+    const done = stamps.length > count ||
+      (stamps.length > 1 && t - stamps[0] >= max_ms);
+    if (!done) requestAnimationFrame(frame);
     else resolve(stamps.slice(1).map((s, i) => s - stamps[i]));
   }
   requestAnimationFrame(frame);
@@ -107,6 +116,12 @@ class _Tabs(threading.Thread):
         self.stop_event = stop
         self.frame_ms: list[float] = []
         self.error: str | None = None
+        self.tabs_open = 0
+        """Tabs that showed the scene (a canvas) before the run ended."""
+        self.open_s: float | None = None
+        """Seconds from loading the tabs until the last of them showed it."""
+        self.sample_started_s: float | None = None
+        """When the sample in flight began (monotonic), None between samples."""
 
     def run(self) -> None:
         from playwright.sync_api import sync_playwright
@@ -117,19 +132,46 @@ class _Tabs(threading.Thread):
                     executable_path=shutil.which("chromium"), args=list(CHROMIUM_ARGS)
                 )
                 try:
-                    pages = []
-                    for _ in range(self.count):
-                        width, height = VIEWPORT_PX
-                        page = browser.new_context(
+                    width, height = VIEWPORT_PX
+                    pages = [
+                        browser.new_context(
                             viewport={"width": width, "height": height}
                         ).new_page()
-                        page.goto(self.url)
-                        page.wait_for_selector("canvas", timeout=120_000)
-                        pages.append(page)
-                    while not self.stop_event.wait(SAMPLE_PERIOD_S):
+                        for _ in range(self.count)
+                    ]
+                    # every tab loads at once, and each is measured from the
+                    # moment it shows the scene: one after the other, three
+                    # software-rendered pages can take longer than a short run
+                    # to open on a busy machine
+                    started = time.monotonic()
+                    for page in pages:
+                        page.goto(self.url, wait_until="commit")
+                    shown: list[Any] = []
+                    while not self.stop_event.is_set():
                         for page in pages:
-                            intervals = page.evaluate(_RAF_JS, FRAMES_PER_SAMPLE)
+                            if self.stop_event.is_set():
+                                break
+                            if page not in shown:
+                                if page.query_selector("canvas") is None:
+                                    continue
+                                shown.append(page)
+                                self.tabs_open = len(shown)
+                                self.open_s = time.monotonic() - started
+                            self.sample_started_s = time.monotonic()
+                            intervals = page.evaluate(
+                                _RAF_JS, [FRAMES_PER_SAMPLE, SAMPLE_MAX_MS]
+                            )
+                            self.sample_started_s = None
                             self.frame_ms.extend(float(x) for x in intervals)
+                        if len(shown) < len(pages):
+                            if time.monotonic() - started > OPEN_TIMEOUT_S:
+                                raise TimeoutError(
+                                    f"{len(shown)} of {len(pages)} tabs showed the "
+                                    f"scene in {OPEN_TIMEOUT_S:.0f} s"
+                                )
+                            self.stop_event.wait(0.5)
+                        else:
+                            self.stop_event.wait(SAMPLE_PERIOD_S)
                 finally:
                     browser.close()
         except Exception as exc:  # reported in the result, not raised from a thread
@@ -193,8 +235,33 @@ def run_once(
                 demo.wait(30)
             if tab_thread is not None:
                 tab_thread.join(60)
-    if tab_thread is not None and tab_thread.error:
-        print(f"  tabs failed: {tab_thread.error}", flush=True)
+    stuck_ms: float | None = None
+    if tab_thread is not None and tab_thread.sample_started_s is not None:
+        # a page that drew no frame for the rest of the run (a sample ends on
+        # the first frame after SAMPLE_MAX_MS): one of its frames took at least
+        # this long, which the percentiles must not leave out
+        elapsed_ms = (time.monotonic() - tab_thread.sample_started_s) * 1000.0
+        stuck_ms = max(elapsed_ms - SAMPLE_MAX_MS, 0.0)
+        tab_thread.frame_ms.append(stuck_ms)
+    if tab_thread is not None:
+        if tab_thread.error:
+            print(f"  tabs failed: {tab_thread.error}", flush=True)
+        opened = (
+            f" (the last after {tab_thread.open_s:.1f} s)"
+            if tab_thread.open_s is not None
+            else ""
+        )
+        print(
+            f"  {tab_thread.tabs_open} of {tabs} tab(s) showed the scene{opened}, "
+            f"{len(tab_thread.frame_ms)} frame intervals measured",
+            flush=True,
+        )
+        if stuck_ms is not None:
+            print(
+                "  a tab's sample had not finished at the end: counted as one "
+                f"frame of {stuck_ms / 1000.0:.1f} s (a lower bound)",
+                flush=True,
+            )
     summary: dict[str, Any] = {}
     if report.exists():
         summary = json.loads(report.read_text())
@@ -257,16 +324,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         ),
     }
     print(
-        f"\n{'tabs':>4} {'miss ratio':>11} {'replan p99':>11} {'frame p50':>10} "
-        f"{'frame p95':>10}"
+        f"\n{'tabs':>4} {'miss ratio':>11} {'replan p50':>11} {'replan p99':>11} "
+        f"{'frame p50':>10} {'frame p95':>10} {'frames':>7}"
     )
     for run in runs:
         frames = run.frame_summary()
         print(
             f"{run.tabs:>4} {_fmt(run.deadline_miss_ratio, '.4f'):>11} "
+            f"{_fmt(run.replan_ms_p50, '.2f'):>8} ms "
             f"{_fmt(run.replan_ms_p99, '.2f'):>8} ms "
             f"{_fmt(frames['frame_ms_p50'], '.1f'):>7} ms "
-            f"{_fmt(frames['frame_ms_p95'], '.1f'):>7} ms"
+            f"{_fmt(frames['frame_ms_p95'], '.1f'):>7} ms "
+            f"{len(run.frame_ms):>7}"
         )
     print(f"verdict: {verdict}   (logs: {log_dir})")
     if args.json is not None:
