@@ -58,14 +58,16 @@ class _VirtualClock:
 
     def __init__(self) -> None:
         self.now_s = 0.0
+        self._epoch_s = time.time()
 
     def monotonic_s(self) -> float:
         return self.now_s
 
     def wall_s(self) -> float:
-        # The real wall clock: mission control stamps its messages with it, and
-        # the agents refuse setpoints stamped far from their own wall clock.
-        return time.time()
+        # Virtual too: mission control stamps its messages with it and the agents
+        # refuse setpoints stamped far from their own wall clock; on the real one
+        # a slow replan (a thousand vehicles) aged every setpoint by seconds.
+        return self._epoch_s + self.now_s
 
 
 class _Link:
@@ -249,6 +251,7 @@ def fly(
         planner_factory=planner_factory,
         command_executor=InlineExecutor(),
         planner_executor=InlineExecutor(),
+        wall_clock_s=vclock.wall_s,
     )
     dt_s = 1.0 / AGENT_RATE_HZ
     next_plan_s = 0.0

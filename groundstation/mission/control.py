@@ -137,6 +137,7 @@ class MissionControl:
         archive: MissionArchive | None = None,
         seed: int = 0,
         record_budget_per_s: float = RECORDED_PER_VEHICLE_KIND_PER_S,
+        wall_clock_s: Callable[[], float] = time.time,
     ) -> None:
         """
         Args:
@@ -148,6 +149,8 @@ class MissionControl:
                 takes the next.
             record_budget_per_s: states (and setpoints) recorded per second over
                 all vehicles, thinned evenly beyond.
+            wall_clock_s: what stamps the messages sent (the real wall clock; a
+                flight on virtual time passes its own, as its agents read).
         """
         self._bus = bus
         self._keys = bus.keys
@@ -181,7 +184,7 @@ class MissionControl:
             self._timeouts.command_s,
             on_outcome=self._on_command_outcome,
         )
-        self._outbox = Outbox(bus.put, self._keys, setpoint_ttl_s)
+        self._outbox = Outbox(bus.put, self._keys, setpoint_ttl_s, wall_clock_s)
         self._slot = PlannerSlot(planner_executor)
         self._tick_planner = PlanTick(
             self._slot,
@@ -692,7 +695,7 @@ class MissionControl:
     ) -> None:
         command = Command(
             seq=self._outbox.next_seq(),
-            stamp_s=time.time(),
+            stamp_s=self._outbox.wall_clock_s(),
             vehicle_id=vehicle_id,
             kind=kind,
             height_m=height_m,

@@ -36,8 +36,17 @@ Put = Callable[[str, Message], None]
 
 
 class Outbox:
-    def __init__(self, put: Put, keys: Keys, setpoint_ttl_s: float) -> None:
+    def __init__(
+        self,
+        put: Put,
+        keys: Keys,
+        setpoint_ttl_s: float,
+        wall_clock_s: Callable[[], float] = time.time,
+    ) -> None:
         self._put = put
+        self.wall_clock_s = wall_clock_s
+        """What stamps every message (seconds since the Unix epoch): the real
+        wall clock; a flight on virtual time passes its own."""
         self._keys = keys
         self._ttl_s = setpoint_ttl_s
         self._seq = itertools.count(1)
@@ -59,7 +68,7 @@ class Outbox:
                 _log.exception("recording %s failed", key)
 
     def setpoints(self, mission: Mission, out: TickOutput) -> None:
-        stamp = time.time()
+        stamp = self.wall_clock_s()
         pairs = [
             *zip(out.members, out.commands_mps, strict=True),
             *zip(out.scripted, out.scripted_commands_mps, strict=True),
@@ -86,7 +95,7 @@ class Outbox:
             self._keys.planner_plan,
             Plan(
                 seq=self.next_seq(),
-                stamp_s=time.time(),
+                stamp_s=self.wall_clock_s(),
                 tick=tick,
                 mission_id=mission.mission_id,
                 dt_s=dt_s,
@@ -114,7 +123,7 @@ class Outbox:
             self._keys.planner_stats,
             PlannerStats(
                 seq=self.next_seq(),
-                stamp_s=time.time(),
+                stamp_s=self.wall_clock_s(),
                 tick=tick,
                 mission_id=mission.mission_id,
                 scenario=mission.scenario.name,
@@ -132,7 +141,7 @@ class Outbox:
 
     def broadcast(self, mission: Mission) -> None:
         """The mission's state and its world (on change and at 1 Hz)."""
-        stamp = time.time()
+        stamp = self.wall_clock_s()
         scenario = mission.scenario
         geometry = scenario.world(mission.params, len(mission.vehicles))
         mission.geofence = widened(
