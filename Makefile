@@ -15,7 +15,7 @@ help:
 	@echo "make test    set up and run lint, type checks and the whole test suite"
 	@echo "make bench   planner and simulator benchmarks (tables + JSON in artifacts/)"
 	@echo "make lint    ruff, mypy --strict and the import contracts"
-	@echo "make bench-shards  a thousand vehicles over ten planner shards and one (JSON in artifacts/)"
+	@echo "make bench-shards  a thousand vehicles over ten planner shards and centralized (JSON in artifacts/)"
 	@echo "make reproduce  the paper's figures, PI against iLQG (JSON + PNG in artifacts/reproduce/)"
 
 $(BIN)/python:
@@ -84,11 +84,11 @@ bench: compile browser-deps
 	-$(BIN)/groundstation bench ui --vehicles 10 --tabs 3 --duration 60 --json artifacts/bench-ui.json
 	-$(BIN)/groundstation bench ui --vehicles 100 --tabs 1 --duration 60 --json artifacts/bench-ui-100.json
 
-# A thousand vehicles over ten planner shards and over one, on virtual time
+# A thousand vehicles over ten planner shards and the centralized planner, on virtual time
 # (docs/planner-shards.md: about 20 minutes on 2 cores); not part of `make bench`.
 bench-shards: compile
 	mkdir -p artifacts
-	$(BIN)/groundstation --log-level WARNING bench flight --vehicles 1000 --duration 20 --seeds 0 --shards 10,1 --samples 1000 --json artifacts/bench-shards-1000.json
+	$(BIN)/groundstation --log-level WARNING bench flight --vehicles 1000 --duration 20 --seeds 0 --shards 10,0 --samples 1000 --json artifacts/bench-shards-1000.json
 
 # The paper's experiments at full size (docs/reproduction.md: about half an hour
 # on 2 cores); not part of `make test` or `make bench`.

@@ -277,7 +277,13 @@ class LocalShards:
             if plan is None:
                 continue
             self.cpu_ms[shard].append((time.process_time() - cpu_s) * 1e3)
-            out = encode(plan)
+            try:
+                out = encode(plan)
+            except ValueError as exc:
+                raise ValueError(
+                    f"shard {shard} cannot send its plan of {len(plan.vehicles)} "
+                    f"vehicles ({exc}): plan them in more shards"
+                ) from None
             self.bytes_sent += len(out)
             plans[shard] = decode(out, ShardPlan)
         for plan in plans.values():  # every shard subscribes to every plan

@@ -86,9 +86,15 @@ class PlannerShard:
                 self.failed += 1
                 _log.error("tick %d not planned: %s", tick.tick, exc)
                 continue
-            if mine is not None:
+            if mine is None:
+                continue
+            try:
                 put(mine)
-                self.planned += 1
+            except ValueError as exc:  # e.g. more vehicles than a message holds
+                self.failed += 1
+                _log.error("tick %d: plan not sent: %s", tick.tick, exc)
+                continue
+            self.planned += 1
 
 
 def run_shard(

@@ -84,3 +84,23 @@ def test_other_shards_plans_become_the_neighbours_paths():
     assert len(shard.worker.neighbour_plans) == 2  # uav-2 and uav-3, from b
     assert put
     assert put[0].tick == 2
+
+
+def test_a_plan_that_cannot_be_sent_is_counted_and_the_shard_plans_on():
+    shard = PlannerShard("a")
+
+    def refuse(plan: ShardPlan) -> None:
+        raise ValueError("oversized: 717891 bytes > 262144 bytes")
+
+    runner = threading.Thread(target=shard.run, args=(refuse,))
+    runner.start()
+    for n in (1, 2):
+        shard.offer_tick(tick(n, epoch=5))
+        for _ in range(100):
+            if shard.failed == n:
+                break
+            threading.Event().wait(0.05)
+    shard.stop()
+    runner.join(5.0)
+    assert not runner.is_alive()
+    assert (shard.failed, shard.planned) == (2, 0)
