@@ -49,10 +49,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--world", choices=["realistic", "ideal"], default="realistic")
     parser.add_argument(
         "--shards",
-        default="0",
-        help="comma-separated planner shard counts to fly side by side (0: the "
-        "centralized planner; N: N shards in this process, each against the "
-        "others' plans)",
+        default=None,
+        help="comma-separated planner shard counts to fly side by side, with "
+        "the shards' columns (0: the centralized planner; N: N shards in this "
+        "process, each against the others' plans)",
     )
     parser.add_argument("--mode", choices=["exact", "swarm"], default=None)
     parser.add_argument(
@@ -60,10 +60,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args(argv)
-    shard_counts = [int(s) for s in args.shards.split(",") if s.strip()]
-    if any(n < 0 for n in shard_counts) or not shard_counts:
-        parser.error("--shards: counts >= 0")
-    if shard_counts != [0]:
+    if args.shards is not None:
+        shard_counts = [int(s) for s in args.shards.split(",") if s.strip()]
+        if any(n < 0 for n in shard_counts) or not shard_counts:
+            parser.error("--shards: counts >= 0")
         return _sharded(args, shard_counts)
     seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
     print(
