@@ -6,7 +6,6 @@ See ``virtual_flight`` for what is simulated.
 
 import argparse
 import json
-import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -156,7 +155,7 @@ def _sharded(args: argparse.Namespace, shard_counts: list[int]) -> int:
             row.setdefault("shard_replan_ms_p50_max", row["replan_ms_p50"])
             row.setdefault("wire_bytes_per_s", 0.0)
             row["wire_kB_per_s"] = row["wire_bytes_per_s"] / 1e3
-            row["cpu_ms_per_vehicle_tick"] = _cpu_ms_per_vehicle_tick(result, count)
+            row["cpu_ms_per_vehicle_tick"] = _cpu_ms_per_vehicle_tick(result)
             rows.append(row)
             print(
                 " ".join(fmt.format(row[name]) for name, fmt in _SHARD_COLUMNS),
@@ -171,14 +170,11 @@ def _sharded(args: argparse.Namespace, shard_counts: list[int]) -> int:
     return 0
 
 
-def _cpu_ms_per_vehicle_tick(result: FlightResult, shards: int) -> float:
-    """Planner CPU time per vehicle per tick [ms]: every shard's median CPU time
-    per tick (all its threads) summed, over the vehicles; centralized: the replan
-    time times the cores it runs on (numba's threads), an upper bound."""
-    if shards == 0:
-        return result.replan_ms_p50 * (os.cpu_count() or 1) / result.num_vehicles
-    total = result.shards.get("shard_cpu_ms_p50", {})
-    return float(sum(total.values())) / result.num_vehicles
+def _cpu_ms_per_vehicle_tick(result: FlightResult) -> float:
+    """CPU time per vehicle per tick [ms]: a tick's median CPU time (mission
+    control and the planner, or every shard and the wire, all threads) over the
+    vehicles."""
+    return result.tick_cpu_ms_p50 / result.num_vehicles
 
 
 if __name__ == "__main__":

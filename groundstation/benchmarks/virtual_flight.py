@@ -149,6 +149,8 @@ class FlightResult:
     running_s: float
     metrics: dict[str, float]
     replan_ms_p50: float
+    tick_cpu_ms_p50: float
+    """Median CPU time of a planned tick, all threads [ms]."""
     ess_median: float
     failsafe_events: int
     wall_s: float
@@ -167,6 +169,7 @@ class FlightResult:
             "running_s": self.running_s,
             **self.metrics,
             "replan_ms_p50": self.replan_ms_p50,
+            "tick_cpu_ms_p50": self.tick_cpu_ms_p50,
             "ess_median": self.ess_median,
             "failsafe_events": self.failsafe_events,
             "wall_s": self.wall_s,
@@ -256,6 +259,9 @@ def fly(
     dt_s = 1.0 / AGENT_RATE_HZ
     next_plan_s = 0.0
     ess: list[float] = []
+    tick_cpu_ms: list[float] = []
+    """CPU time of each planned tick [ms]: mission control's and the planner's,
+    every thread of the process (nothing else runs during a tick)."""
     try:
         for agent in bus.agents.values():
             agent.tick()
@@ -271,9 +277,11 @@ def fly(
             # at or after each slot (as a 15 Hz loop beside a 50 Hz one would).
             if vclock.now_s >= next_plan_s - 1e-9:
                 next_plan_s += 1.0 / PLANNER_RATE_HZ
+                cpu_s = time.process_time()
                 report = control.tick(vclock.now_s)
                 if report is not None:
                     ess.append(report.ess)
+                    tick_cpu_ms.append((time.process_time() - cpu_s) * 1e3)
             mission = control.current()
             if mission is None:
                 raise RuntimeError("the mission ended early")
@@ -317,6 +325,7 @@ def fly(
         running_s=float(run.times_s[-1] - run.times_s[0]),
         metrics=ring,
         replan_ms_p50=float(np.median(run.replan_ms)),
+        tick_cpu_ms_p50=float(np.median(tick_cpu_ms)) if tick_cpu_ms else math.nan,
         ess_median=float(np.median(ess)) if ess else math.nan,
         failsafe_events=len(failsafes),
         wall_s=time.perf_counter() - started,
