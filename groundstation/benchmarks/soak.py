@@ -280,9 +280,9 @@ def soak(
             service.control.current() is not None
             and service.control.current().phase == MissionPhase.RUNNING
         )
-        run = service.control.recorder.snapshot()
-        flown = run.times_s >= run.times_s[-1] - (time.monotonic() - started)
-        samples_used = run.replan_samples[flown] if len(run.times_s) else []
+        # the N of the soak's own ticks: the recorder's last ones
+        ticks = samples[-1]["ticks"] if samples else 0
+        samples_used = service.control.recorder.snapshot().replan_samples[-ticks:]
         probe = next(c for c in children if c.name == "probe")
         probe.process.terminate()  # it writes its latencies and exits
         probe.process.wait(timeout=30.0)
