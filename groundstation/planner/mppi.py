@@ -387,6 +387,12 @@ class PathIntegralPlanner:
         angles = np.linspace(0.0, 2.0 * np.pi, m, endpoint=False)
         p = np.stack([np.cos(angles), np.sin(angles)], axis=1) * 3.0
         self.plan(p, np.zeros((m, 2)))
+        # and with a neighbour planned elsewhere (a planner shard's first tick
+        # must not compile its kernels: it would miss its deadlines)
+        far = np.full((1, self._config.horizon_steps + 1, 2), 1.0e3)
+        self.set_neighbours(far)
+        self.plan(p, np.zeros((m, 2)))
+        self.set_neighbours(None)
         self.reset()
 
     def plan(

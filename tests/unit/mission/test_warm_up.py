@@ -44,3 +44,32 @@ def test_groundstation_compile_reports_both_modes(
     out = capsys.readouterr().out
     assert "exact mode" in out
     assert "swarm mode" in out
+
+
+def test_the_warm_up_loads_the_neighbour_kernels_of_a_planner_shard() -> None:
+    """In a fresh process (as a shard or ``make compile`` starts), the warm-up
+    compiles the kernels a shard's first tick calls: without them a clean clone's
+    shards compiled on their first ticks, missed three deadlines and were left
+    out of the mission's start."""
+    import subprocess
+    import sys
+
+    script = (
+        "from groundstation.mission.planning import planner_factory_for, "
+        "warm_up_planners\n"
+        "from groundstation.planner import kernels\n"
+        "for mode in ('exact', 'swarm'):\n"
+        "    warm_up_planners(planner_factory_for(mode))\n"
+        "print(len(kernels.ghost_pairs_within.signatures), "
+        "len(kernels.add_far_field_of_ghosts.signatures))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=True,
+    )
+    pairs, far = (int(x) for x in out.stdout.split())
+    assert pairs >= 1
+    assert far >= 1
