@@ -356,11 +356,6 @@ class PathIntegralPlanner:
         self._n_ghost_pairs = 0
 
     @property
-    def num_neighbours(self) -> int:
-        """Neighbours set by set_neighbours (G)."""
-        return int(self._ghost_now.shape[0])
-
-    @property
     def num_neighbour_pairs(self) -> int:
         """(own, neighbour) pair terms the last replan evaluated."""
         return int(self._n_ghost_pairs)

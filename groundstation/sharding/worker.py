@@ -52,8 +52,6 @@ class ShardWorker:
         self._config: PlannerConfig | None = None
         self._cost: CostParams | None = None
         self._mission_id = ""
-        self.rebuilds = 0
-        """Planners built (a new vehicle set or new settings)."""
 
     @property
     def members(self) -> tuple[str, ...]:
@@ -150,7 +148,6 @@ class ShardWorker:
                 carry_warm_start(planner, self._members, fresh, members)
             self._planner, self._members, self._config = fresh, members, config
             self._cost = cost
-            self.rebuilds += 1
             return fresh
         if cost != self._cost:
             planner.set_cost(cost)
