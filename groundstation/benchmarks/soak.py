@@ -255,27 +255,35 @@ def soak(
         started = time.monotonic()
         at_start = service.loop.stats()
         next_sample = started + sample_s
+
+        def take_sample() -> None:
+            stats = service.loop.stats()
+            samples.append(
+                {
+                    "t_s": round(time.monotonic() - started, 1),
+                    "ticks": stats.ticks - at_start.ticks,
+                    "deadline_misses": stats.deadline_misses - at_start.deadline_misses,
+                    "replan_ms_p50": stats.replan_ms_p50,
+                    "replan_ms_p99": stats.replan_ms_p99,
+                    "rss_mb": {n: rss_mb(p) for n, p in pids.items()},
+                    "phase": str(service.control.current().phase)
+                    if service.control.current()
+                    else "ended",
+                }
+            )
+
         while time.monotonic() - started < duration_s:
             if time.monotonic() >= next_sample:
                 next_sample += sample_s
-                stats = service.loop.stats()
-                samples.append(
-                    {
-                        "t_s": round(time.monotonic() - started, 1),
-                        "ticks": stats.ticks - at_start.ticks,
-                        "deadline_misses": stats.deadline_misses
-                        - at_start.deadline_misses,
-                        "replan_ms_p50": stats.replan_ms_p50,
-                        "replan_ms_p99": stats.replan_ms_p99,
-                        "rss_mb": {n: rss_mb(p) for n, p in pids.items()},
-                        "phase": str(service.control.current().phase)
-                        if service.control.current()
-                        else "ended",
-                    }
-                )
+                take_sample()
                 if service.control.current() is None:
                     break
             time.sleep(0.02)
+        # the run's end as its last sample: the totals cover the whole duration
+        if service.control.current() is not None and (
+            not samples or samples[-1]["t_s"] < duration_s - 0.5
+        ):
+            take_sample()
         completed = (
             service.control.current() is not None
             and service.control.current().phase == MissionPhase.RUNNING
