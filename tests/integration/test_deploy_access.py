@@ -249,7 +249,16 @@ def _intruders(net: Deployment, tmp_path: Path) -> dict[str, Any]:
         foreign.insert_json5(f"transport/link/tls/{key}", json.dumps(str(other / name)))
     without = net.config("uav-01")
     without.insert_json5("transport/link/tls/enable_mtls", "false")
-    return {"foreign-certificate": foreign, "no-certificate": without}
+    # The client's own certificate, but it trusts another CA: it refuses the router.
+    distrust = net.config("uav-01")
+    distrust.insert_json5(
+        "transport/link/tls/root_ca_certificate", json.dumps(str(other / "ca.pem"))
+    )
+    return {
+        "foreign-certificate": foreign,
+        "no-certificate": without,
+        "router-not-trusted": distrust,
+    }
 
 
 def test_router_refuses_unknown_credentials(net: Deployment, tmp_path: Path) -> None:
