@@ -7,7 +7,8 @@ loopback port), ``groundstation router
 client sessions from the generated client configs, unchanged. Both ways to name a
 process are shown: user names (usrpwd) and certificate common names (mutual TLS).
 The last test runs the ground station and a simulated agent by their real command
-lines with the generated configs and nothing else.
+lines with the generated configs and nothing else, with user names and with
+mutual TLS.
 
 Denied messages are shown by order: after the denied puts, the same session puts an
 allowed one; messages of one session pass the router in order, so once the allowed
@@ -659,11 +660,12 @@ def test_a_shards_token_only_on_its_own_key(net: Deployment) -> None:
 # --- the programs, by their command lines ---------------------------------------
 
 
+@pytest.mark.parametrize("auth", ["usrpwd", "tls"])
 def test_groundstation_and_agent_meet_through_the_generated_configs(
-    tmp_path: Path, processes: Processes
+    tmp_path: Path, processes: Processes, auth: str
 ) -> None:
     port = free_port()
-    site = deploy_init(tmp_path / "site", port)
+    site = deploy_init(tmp_path / "site", port, *(["--tls"] if auth == "tls" else []))
     _start_router(processes, site, port)
     api_port = free_port()
     token = "deploy-test-token-0123456789abcdef"
