@@ -4,6 +4,7 @@ import io
 import threading
 import time
 
+import msgspec
 import pytest
 import zenoh
 
@@ -76,6 +77,9 @@ def test_replay_reproduces_the_states_in_order_at_the_speed(router_locator, reco
     assert {key for _, key, _ in got} == {"replay/v1/vehicle/uav-01/state"}
     states = [decode(payload, VehicleState) for _, _, payload in got]
     assert [s.seq for s in states] == list(range(STATES))
+    # the recorded states themselves, only their stamps moved
+    unstamped = [msgspec.structs.replace(s, stamp_s=0.0) for s in states]
+    assert unstamped == [state("uav-01", i, 0.0) for i in range(STATES)]
     span_s = got[-1][0] - got[0][0]
     assert 0.35 < span_s < 1.2  # 2 s recorded, at 4x
     stamps = [s.stamp_s for s in states]
