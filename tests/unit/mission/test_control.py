@@ -11,6 +11,8 @@ from groundstation.mission.control import (
     MissionControl,
     MissionError,
 )
+from groundstation.planner.costs import CostParams
+from groundstation.planner.mppi import PathIntegralPlanner, PlannerConfig
 from groundstation.protocol import (
     CommandKind,
     MissionPhase,
@@ -282,3 +284,29 @@ def test_planner_factory_modes():
     assert planner.config.mode == "swarm"
     with pytest.raises(ValueError, match="planner mode"):
         planner_factory_for("fast")  # type: ignore[arg-type]
+
+
+def test_each_mission_plans_with_its_own_seed() -> None:
+    clock = ManualClock(100.0)
+    bus = FakeBus(["uav-01", "uav-02", "uav-03"], clock)
+    seeds: list[int] = []
+
+    def factory(
+        config: PlannerConfig, num_vehicles: int, cost: CostParams
+    ) -> PathIntegralPlanner:
+        seeds.append(config.seed)
+        return tiny_planner(config, num_vehicles, cost)
+
+    control = make_control(bus, planner_factory=factory, seed=7)
+    try:
+        for expected in (7, 8):
+            mission = control.start("holding", {}, None, clock.now_s())
+            wait_commands(control, clock, bus)
+            assert mission.seed == expected
+            assert set(seeds) == {expected}, "every planner of the mission"
+            seeds.clear()
+            control.stop(clock.now_s())
+            wait_commands(control, clock, bus)
+            assert control.current() is None
+    finally:
+        control.close()
