@@ -30,7 +30,6 @@ from groundstation.mission.journal import (
     phase_data,
 )
 from groundstation.mission.lifecycle import (
-    ENDED,
     Lifecycle,
     Mission,
     MissionError,
@@ -53,6 +52,12 @@ from groundstation.mission.planning import (
 from groundstation.mission.recorder import MissionRecorder
 from groundstation.mission.registry import VehicleRegistry, conflict_refusal
 from groundstation.mission.report import LoopCounters, mission_summary
+from groundstation.mission.standby import (
+    Role,
+    handover_reason,
+    takeover,
+    takeover_reason,
+)
 from groundstation.mission.tick import Observed, PlanTick, TickOutput, TickReport
 from groundstation.protocol import (
     Command,
@@ -164,8 +169,8 @@ class MissionControl:
         self._lock = threading.Lock()
         self._mission: Mission | None = None
         self._last: Mission | None = None
-        self._standby: str | None = None
-        """Set while another instance leads (``follow``): why requests are refused."""
+        self._role = Role()
+        """Leader or standby (``follow``, ``lead``): a standby refuses requests."""
         self._params_version = 0
         self._track: MissionTrack | None = None
         self._pool: concurrent.futures.Executor = (
@@ -229,7 +234,7 @@ class MissionControl:
             ValueError: invalid parameters or unknown vehicles.
             MissionError: a mission is already active, or no vehicle is available.
         """
-        self._refuse_standby()
+        self._role.refuse()
         scenario = get_scenario(scenario_name)
         alive = self._bus.alive_vehicles()
         if vehicles is None:
@@ -328,26 +333,21 @@ class MissionControl:
         self._note_phase(change)
         self._broadcast(mission, now_s)
 
-    # -- leadership (the service's election; DESIGN §5) ----------------------
+    # -- leadership (the service's election; DESIGN §5; ``standby``) ---------
 
     @property
     def standby(self) -> str | None:
         """Why this instance does not lead (its requests are refused), or None."""
-        return self._standby
+        return self._role.standby
 
     def follow(self, leader: str | None) -> None:
         """Stop leading: plan nothing, send nothing, refuse requests. A mission
         this instance flew is let go without landing: the new leader flies it."""
         with self._lock:
-            self._standby = (
-                f"this ground station is a standby: {leader} leads; send requests "
-                "to the leader"
-                if leader is not None
-                else "this ground station is a standby: no leader elected yet"
-            )
+            self._role.follow(leader)
             mission = self._mission
             if mission is not None:
-                mission.reason = f"handed over to {leader}"
+                mission.reason = handover_reason(leader)
                 _log.warning("mission %s handed over to %s", mission.mission_id, leader)
                 self._end(mission)
 
@@ -367,38 +367,31 @@ class MissionControl:
         the mission taken over, or None.
         """
         with self._lock:
-            self._standby = None
+            self._role.lead()
             self._outbox.fence = (epoch, leader_id)
             if self._mission is not None or mirrored is None:
                 return self._mission
-            if mirrored.phase in (MissionPhase.IDLE, *ENDED):
-                return None
-            try:
-                scenario = get_scenario(mirrored.scenario)
-                params = scenario.parse_parameters(
-                    mirrored.parameters, len(mirrored.vehicles)
-                )
-            except (KeyError, ValueError) as exc:
-                _log.error("mission %s not taken over: %s", mirrored.mission_id, exc)
+            taken = takeover(mirrored, world)
+            if taken is None:
                 return None
             mission = self._record(
-                mirrored.mission_id,
-                scenario,
-                params,
-                list(mirrored.vehicles),
-                mirrored.phase,
+                taken.mission_id,
+                taken.scenario,
+                taken.params,
+                taken.vehicles,
+                taken.phase,
                 now_s,
             )
-            mission.reason = mirrored.reason
-            if world is not None and world.mission_id == mission.mission_id:
-                mission.geofence = world.geofence
+            mission.reason = taken.reason
+            if taken.geofence is not None:
+                mission.geofence = taken.geofence
             self._begin(
                 mission,
                 PhaseChange(
                     mission.mission_id,
                     mission.phase,
                     mission.phase,
-                    f"taken over by {leader_id} (epoch {epoch})",
+                    takeover_reason(epoch, leader_id),
                     now_s,
                 ),
                 now_s,
@@ -409,11 +402,6 @@ class MissionControl:
             "mission %s taken over in phase %s", mission.mission_id, mission.phase
         )
         return mission
-
-    def _refuse_standby(self) -> None:
-        standby = self._standby
-        if standby is not None:
-            raise MissionError(standby)
 
     def _refuse_conflicts(self, vehicles: list[str]) -> None:
         """Raise MissionError naming every vehicle claimed by several agents."""
@@ -427,7 +415,7 @@ class MissionControl:
         Raises:
             MissionError: no mission is active, or this instance is a standby.
         """
-        self._refuse_standby()
+        self._role.refuse()
         with self._lock:
             mission = self._mission
             if mission is None:
@@ -442,7 +430,7 @@ class MissionControl:
             MissionError: no mission is active, or this instance is a standby.
             ValueError: invalid parameters.
         """
-        self._refuse_standby()
+        self._role.refuse()
         with self._lock:
             mission = self._mission
             if mission is None:
