@@ -119,9 +119,17 @@ class Sample:
 class Swarm:
     """Router, ground station and three agents on a ``Topology``."""
 
-    def __init__(self, topo: Topology, tmp: Path, shards: tuple[str, ...] = ()) -> None:
+    def __init__(
+        self,
+        topo: Topology,
+        tmp: Path,
+        shards: tuple[str, ...] = (),
+        spare: tuple[str, ...] = (),
+    ) -> None:
         """``shards``: planner shards of the deployment (``deploy init --shards``),
-        each run by ``start_shard`` in host ``shard-<name>``."""
+        each run by ``start_shard`` in host ``shard-<name>``. ``spare``: more
+        vehicles in the deployment (their own credentials and rules) that
+        ``start_agents`` does not start."""
         self.topo = topo
         self.tmp = tmp
         self.locator = f"tcp/{topo.addr('router')}:{ZENOH_PORT}"
@@ -132,7 +140,7 @@ class Swarm:
         subprocess.run(
             [
                 PYTHON, "-m", "groundstation", "deploy", "init", str(self.site),
-                "--vehicles", ",".join(IDS),
+                "--vehicles", ",".join((*IDS, *spare)),
                 "--router-endpoint", self.locator, "--listen", self.locator,
                 "--standby",
                 *(["--shards", ",".join(shards)] if shards else []),
