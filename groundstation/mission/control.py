@@ -20,7 +20,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from groundstation.mission.archive import MissionArchive, MissionTrack
+from groundstation.mission.archive import MissionArchive
 from groundstation.mission.budget import SampleBudget
 from groundstation.mission.commands import CommandDispatcher, Outcome
 from groundstation.mission.journal import (
@@ -59,6 +59,7 @@ from groundstation.mission.standby import (
     takeover_reason,
 )
 from groundstation.mission.tick import Observed, PlanTick, TickOutput, TickReport
+from groundstation.mission.track import RECORDED_PER_VEHICLE_KIND_PER_S, TrackFeed
 from groundstation.protocol import (
     Command,
     CommandKind,
@@ -68,7 +69,6 @@ from groundstation.protocol import (
     Message,
     MissionPhase,
     MissionState,
-    Setpoint,
     VehicleState,
     World,
 )
@@ -117,13 +117,6 @@ class MissionBus(Protocol):
 LAND_RETRIES = 2
 """A LAND that got no valid reply is sent this many more times."""
 
-RECORDED_PER_VEHICLE_KIND_PER_S = 500.0
-"""States, and setpoints, recorded per second over all vehicles: ten vehicles are
-recorded whole (states at 50 Hz, setpoints at 15 Hz); a hundred at 5 Hz each. The
-MCAP writer costs the ground station's Python about 30 us a message: the
-100-vehicle demo recording every message missed 23-27 % of its deadlines against
-2-13 % without recording (docs/missions.md)."""
-
 
 class MissionControl:
     """One mission at a time over one namespace."""
@@ -163,7 +156,6 @@ class MissionControl:
         self._timeouts = timeouts or MissionTimeouts()
         self._lifecycle = Lifecycle(self._timeouts)
         self._planner_factory = planner_factory
-        self._archive = archive
         self._seed = seed
         self._missions_started = 0
         self._lock = threading.Lock()
@@ -172,7 +164,8 @@ class MissionControl:
         self._role = Role()
         """Leader or standby (``follow``, ``lead``): a standby refuses requests."""
         self._params_version = 0
-        self._track: MissionTrack | None = None
+        self._recording = TrackFeed(archive, self._keys, record_budget_per_s)
+        """The current mission's recording, and what goes into it."""
         self._pool: concurrent.futures.Executor = (
             command_executor
             if command_executor is not None
@@ -212,8 +205,6 @@ class MissionControl:
         so each mission's summary counts its own."""
         self._loop_at_start: LoopCounters | None = None
         self._clamped_at_start = 0
-        self._recorded_s: dict[tuple[str, str], float] = {}
-        self._record_budget_per_s = record_budget_per_s
         self.summaries: dict[str, dict[str, Any]] = {}
         """Summary of every mission this process flew, by mission id."""
         bus.add_event_listener(self._on_event)
@@ -462,42 +453,17 @@ class MissionControl:
         """An API action (who did what, and how it went): journal and recording."""
         data = {"who": who, "what": what, "detail": dict(detail), "outcome": outcome}
         self.journal.append("action", data)
-        track = self._track
-        if track is not None:
-            track.action(who, what, dict(detail), outcome)
+        self._recording.action(who, what, dict(detail), outcome)
 
     def record_state(self, key: str, state: VehicleState) -> None:
         """A vehicle state as received (Zenoh's thread): into the recording,
-        thinned beyond ``RECORDED_PER_VEHICLE_KIND_PER_S``."""
-        track = self._track
-        if track is not None and self._thinned_ok("state", state.vehicle_id):
-            track.message(key, state)
+        thinned beyond ``record_budget_per_s``."""
+        self._recording.state(key, state, self._mission)
 
     def _record_sent(self, key: str, message: Message) -> None:
         """A message the outbox sent: into the recording, setpoints thinned as
         the states are."""
-        track = self._track
-        if track is None:
-            return
-        if isinstance(message, Setpoint) and not self._thinned_ok(
-            "setpoint", message.vehicle_id
-        ):
-            return
-        track.message(key, message)
-
-    def _thinned_ok(self, kind: str, vehicle_id: str) -> bool:
-        """Whether this vehicle's next message of ``kind`` is recorded: every one
-        while the mission's vehicles send fewer than the budget, else evenly."""
-        mission = self._mission
-        if mission is None:
-            return False
-        interval_s = len(mission.vehicles) / self._record_budget_per_s
-        now_s = time.monotonic()
-        slot = (kind, vehicle_id)
-        if now_s - self._recorded_s.get(slot, -math.inf) < interval_s * 0.9:
-            return False
-        self._recorded_s[slot] = now_s
-        return True
+        self._recording.sent(key, message, self._mission)
 
     def warm_up(self) -> None:
         """Compile the planner kernels before the loop starts (every scenario)."""
@@ -507,7 +473,7 @@ class MissionControl:
         self._pool.shutdown(wait=False, cancel_futures=True)
         self._slot.close()
         with self._lock:
-            track, self._track = self._track, None
+            track = self._recording.detach()
         if track is not None:
             track.close({"complete": False, "reason": "ground station closed"})
 
@@ -697,15 +663,8 @@ class MissionControl:
         self._last_broadcast_s = now_s
 
     def _open_track(self, mission: Mission) -> None:
-        if self._archive is None:
-            return
-        try:
-            track = self._archive.open(mission, self._keys)
-        except Exception:
-            _log.exception("mission %s: recording not opened", mission.mission_id)
-            return
-        self._track = track
-        self._outbox.sink = self._record_sent
+        if self._recording.open(mission):
+            self._outbox.sink = self._record_sent
 
     def _end(self, mission: Mission) -> None:
         """The mission is done or aborted: its summary, its recording closed."""
@@ -714,7 +673,7 @@ class MissionControl:
         self._slot.reset()
         summary = self._summary(mission)
         self.summaries[mission.mission_id] = summary
-        track, self._track = self._track, None
+        track = self._recording.detach()
         self._outbox.sink = None
         if track is not None:
             # finishing the file waits for its writer: not on the planner's thread
@@ -739,16 +698,12 @@ class MissionControl:
 
     def _note_phase(self, change: PhaseChange) -> None:
         self.journal.append("phase", phase_data(change))
-        track = self._track
-        if track is not None:
-            track.phase(change)
+        self._recording.phase(change)
 
     def _on_event(self, event: Event) -> None:
         """An agent's event (Zenoh's thread): journal and recording."""
         self.journal.append("vehicle_event", event_data(event))
-        track = self._track
-        if track is not None:
-            track.message(self._keys.event(event.vehicle_id), event)
+        self._recording.event(event)
 
     def _on_command_outcome(self, outcome: Outcome) -> None:
         self.journal.append("command", command_data(outcome))

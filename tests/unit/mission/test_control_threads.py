@@ -241,21 +241,27 @@ def test_a_lost_land_is_sent_again(lost, landed):
 
 
 def test_recorded_states_and_setpoints_are_thinned_to_the_budget(monkeypatch):
-    from groundstation.mission import control as control_module
+    from groundstation.mission import track as track_module
 
     now = [0.0]
-    monkeypatch.setattr(control_module.time, "monotonic", lambda: now[0])
+    monkeypatch.setattr(track_module.time, "monotonic", lambda: now[0])
     clock = ManualClock(100.0)
     bus = FakeBus(["uav-01", "uav-02"], clock)
-    control = make_control(bus, record_budget_per_s=20.0)  # 2 vehicles: 10 Hz each
     recorded: list[str] = []
-    control._track = SimpleNamespace(message=lambda key, m: recorded.append(key))
-    control._mission = SimpleNamespace(vehicles=["uav-01", "uav-02"])
-    state = bus.latest_states()["uav-01"].message
-    for step in range(50):  # 50 Hz for one second
-        now[0] = step * 0.02
-        control.record_state("k/uav-01/state", state)
-    control._track = None
-    control._mission = None
-    control.close()
-    assert len(recorded) == 10
+    track = SimpleNamespace(
+        message=lambda key, m: recorded.append(key),
+        phase=lambda change: None,
+        close=lambda summary: None,
+    )
+    archive = SimpleNamespace(open=lambda mission, keys: track)
+    # 2 vehicles: 10 Hz each
+    control = make_control(bus, record_budget_per_s=20.0, archive=archive)
+    try:
+        control.start("holding", {}, ["uav-01", "uav-02"], clock.now_s())
+        state = bus.latest_states()["uav-01"].message
+        for step in range(50):  # 50 Hz for one second
+            now[0] = step * 0.02
+            control.record_state("k/uav-01/state", state)
+    finally:
+        control.close()
+    assert recorded.count("k/uav-01/state") == 10
