@@ -8,6 +8,12 @@ out with cumulative sums, evaluate the cost with broadcasting. Float64, no numba
 Samples are processed in slices so that the pairwise term's (K, T, M, M) temporaries
 stay within ``max_elements``. Used by ``bench.py`` for the side-by-side timing and by
 the tests as an independent check of the kernels' statistics.
+
+Conclusion: written this way, Algorithm 1 takes 430-490 ms a replan at M = 10,
+N = 10^4, T = 15, 130-200 times the kernels' time, and the gap grows with M
+(180-210x at M = 30, 250-310x at M = 100 with N = 10^3); at N = 10^4 it misses the
+15 Hz period from M = 3 on (70 ms). The side-by-side tables are in
+docs/planner-tuning.md ("Speed").
 """
 
 from __future__ import annotations

@@ -11,6 +11,14 @@ and scores the run with the ring metrics of ``groundstation.metrics`` over the l
 window. ``python -m groundstation.benchmarks.tuning --help`` sweeps temperature, rollout
 step, gamma and take-off layout over several seeds and writes a table and JSON.
 No simulator import: this is the planner's own test bed.
+
+Conclusion: the defaults (lambda = 0.1, gamma = 0, dt = 1/15 s, the shifted
+control's tail filled with zeros, the command led by 0.6 s, a circle take-off
+layout and a swirl prior after a reset) form the ring on 5/5 seeds against the
+lagging vehicles (tau 0.3, 0.6 and 1.0 s); gamma = 1 and the paper's 1/15 s lead
+lose it there, while against the ideal vehicle the paper's lead is the one that
+works. The sweep's table and the reasons, in the order they were learnt, are in
+docs/planner-tuning.md ("How they were chosen", "Sweep results").
 """
 
 from __future__ import annotations
