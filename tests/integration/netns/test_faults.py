@@ -10,6 +10,7 @@ ground station's setpoint time-to-live.
 """
 
 import json
+import math
 import signal
 import time
 from pathlib import Path
@@ -17,6 +18,7 @@ from typing import Any
 
 import pytest
 
+from groundstation.scenarios.holding import default_holding_params
 from groundstation.settings import GroundstationSettings
 from tests.conftest import wait_for
 from tests.integration.netns.swarm import IDS, SOLO, Sample, Swarm
@@ -213,7 +215,49 @@ def _window(swarm: Swarm, seconds: float) -> dict[str, Any]:
         "phases": sorted({str(p) for p in phases}),
         "samples": len(samples),
         "_t0": t0,
+        "_t1": t1,
     }
+
+
+RING_WINDOW_S = 5.0
+"""The ring is judged on the GET /vehicles answers of the lossy window's last
+seconds [s]."""
+RING_TOLERANCE_M = 2.0
+"""Largest distance of a vehicle's mean horizontal distance from the ring centre
+(the origin) to the mission's radius (7 m for three vehicles) [m]: the three
+flew at 6.3-6.7 m from the centre over the last 5 s of the loss here, 1.3 m
+inside the bound, while the swarm on its take-off circle (2.6 m) or gathered at
+the centre is well outside it."""
+
+
+def _ring_radius_m(swarm: Swarm) -> float:
+    """The current mission's ring radius: its parameters', else the default."""
+    r = swarm.get("/api/v1/missions/current")
+    assert r.status == 200, r
+    assert r.body["scenario"] == "holding", r.body
+    radius = r.body["parameters"].get("radius_m")
+    if radius is None:
+        radius = default_holding_params(len(r.body["vehicles"])).radius_m
+    return float(radius)
+
+
+def _ring(swarm: Swarm, start_s: float, end_s: float) -> dict[str, dict[str, float]]:
+    """Each vehicle's horizontal distance from the origin over the window [m]."""
+    samples = swarm.samples_between(start_s, end_s)
+    out: dict[str, dict[str, float]] = {}
+    for v in IDS:
+        dist = [
+            math.hypot(s.vehicles[v]["position_m"][0], s.vehicles[v]["position_m"][1])
+            for s in samples
+            if v in s.vehicles and s.vehicles[v]["position_m"] is not None
+        ]
+        out[v] = {
+            "samples": len(dist),
+            "mean": round(sum(dist) / len(dist), 2) if dist else math.nan,
+            "min": round(min(dist), 2) if dist else math.nan,
+            "max": round(max(dist), 2) if dist else math.nan,
+        }
+    return out
 
 
 def test_random_drop_20_percent(swarm: Swarm, tmp_path: Path) -> None:
@@ -222,6 +266,8 @@ def test_random_drop_20_percent(swarm: Swarm, tmp_path: Path) -> None:
     for host in ("agents", "solo"):
         swarm.topo.drop_random(host, 20)
     lossy = _window(swarm, 30.0)
+    radius_m = _ring_radius_m(swarm)
+    ring = _ring(swarm, lossy["_t1"] - RING_WINDOW_S, lossy["_t1"])
     lossy["dropped_packets"] = {
         host: swarm.topo.drop_counter(host) for host in ("agents", "solo")
     }
@@ -230,9 +276,19 @@ def test_random_drop_20_percent(swarm: Swarm, tmp_path: Path) -> None:
     wait_for(swarm.all_tracking, 10, "every vehicle tracking after the loss", 0.25)
 
     log = swarm.agent_log()
-    figures = {"drop_percent": 20, "baseline": baseline, "lossy": lossy}
+    figures = {
+        "drop_percent": 20,
+        "baseline": baseline,
+        "lossy": lossy,
+        "ring_end_of_lossy": {
+            "radius_m": radius_m,
+            "tolerance_m": RING_TOLERANCE_M,
+            "window_s": RING_WINDOW_S,
+            "horizontal_distance_m": ring,
+        },
+    }
     for window in (baseline, lossy):
-        del window["_t0"]
+        del window["_t0"], window["_t1"]
     out = tmp_path / "drop-figures.json"
     out.write_text(json.dumps(figures, indent=2))
     print(f"\n20 % drop figures ({out}):\n{json.dumps(figures, indent=2)}")
@@ -244,6 +300,9 @@ def test_random_drop_20_percent(swarm: Swarm, tmp_path: Path) -> None:
         assert not {m.new for m in log.modes_of(v)} & {"landing", "landed"}, v
         assert lossy["setpoints_per_s"][v] > 5.0, lossy
         assert lossy["tracking_share"][v] >= 0.5, lossy
+        # the ring still formed at the end of the loss
+        assert ring[v]["samples"] >= RING_WINDOW_S, ring
+        assert abs(ring[v]["mean"] - radius_m) <= RING_TOLERANCE_M, (v, ring)
 
 
 def test_router_restart_sessions_reconnect(swarm: Swarm) -> None:
