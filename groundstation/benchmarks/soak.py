@@ -2,7 +2,10 @@
 
 The demo's processes (a router, the ground station with its API, the simulated
 agents as one swarm process) fly the holding pattern for ``--duration`` seconds.
-Every ``--sample`` seconds the bench records the planner loop's deadline misses
+The router is a child process of its own (``groundstation router --listen``, the
+command a deployment runs), so that its memory is sampled apart from the ground
+station's (which runs in the bench's own process, its API included). Every
+``--sample`` seconds the bench records the planner loop's deadline misses
 and replan time and every process's resident memory (``/proc/PID/status``), and
 throughout it measures the **state-to-setpoint latency over Zenoh**: a probe
 session sees each agent's state (stamped by the agent) and each setpoint for that
@@ -39,6 +42,7 @@ import numpy as np
 
 from groundstation.benchmarks.machine import cpu_model
 from groundstation.bus import GroundstationBus
+from groundstation.processes import Child, spawn, stop_all
 from groundstation.protocol import Setpoint, VehicleState
 from groundstation.protocol.transport import ZenohEndpoints
 
@@ -82,6 +86,25 @@ class LatencyProbe:
                 return
             self.latencies_s.append(arrived_s - seen[i][1])
             del seen[: max(0, i - 200)]  # keep memory flat on long runs
+
+
+def start_router(locator: str, log_dir: Path, timeout_s: float = 30.0) -> Child:
+    """``groundstation router --listen LOCATOR`` as a child process, once it says
+    it listens.
+
+    Raises:
+        RuntimeError: it exited, or did not listen within ``timeout_s``.
+    """
+    argv = [sys.executable, "-m", "groundstation", "router", "--listen", locator]
+    router = spawn("router", argv, log_dir)
+    deadline = time.monotonic() + timeout_s
+    while "listening on" not in router.log_path.read_text(errors="replace"):
+        if not router.alive or time.monotonic() > deadline:
+            stop_all([router])
+            log = router.log_path.read_text(errors="replace")
+            raise RuntimeError(f"the router did not start listening:\n{log}")
+        time.sleep(0.1)
+    return router
 
 
 def probe_main(locator: str, out: Path) -> int:
@@ -175,9 +198,7 @@ def soak(
     shards: int = 0,
 ) -> dict[str, Any]:
     from groundstation.api.app import create_app
-    from groundstation.bus import open_router
     from groundstation.demo import DemoOptions, _ApiServer, agent_commands
-    from groundstation.processes import Child, spawn, stop_all
     from groundstation.protocol import MissionPhase
     from groundstation.settings import GroundstationSettings
 
@@ -191,7 +212,7 @@ def soak(
         headless=True,
         planner_mode=mode,  # type: ignore[arg-type]
     )
-    router = open_router(ZenohEndpoints(mode="router", listen=(locator,)))
+    router = start_router(locator, log_dir)
     children: list[Child] = []
     api: Any = None
     app: Any = None
@@ -249,7 +270,7 @@ def soak(
             if m is None or time.monotonic() > deadline + 120.0:
                 raise RuntimeError("the mission did not start running")
             time.sleep(0.2)
-        pids = {"groundstation": os.getpid()} | {
+        pids = {"groundstation": os.getpid(), "router": router.process.pid} | {
             c.name: c.process.pid for c in children if c.name != "probe"
         }
         started = time.monotonic()
@@ -300,7 +321,7 @@ def soak(
             _land(app.state.service)
             api.stop()
         stop_all(children)
-        router.close()
+        stop_all([router])  # last: the others leave cleanly through it
     result = _summary(vehicles, duration_s, mode, samples, latencies, completed)
     result["shards"] = shards
     result["num_samples_median"] = (

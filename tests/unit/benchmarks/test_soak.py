@@ -1,5 +1,6 @@
 """The soak bench's pairing of states and setpoints, and its memory-growth figure."""
 
+import os
 import time
 
 import numpy as np
@@ -56,3 +57,57 @@ def test_memory_growth_compares_the_last_third_with_the_first():
     assert out["rss_growth_mb"]["gs"] == pytest.approx(5.0)
     assert out["latency_ms_p50"] == 20.0
     assert rss_mb(1) is None or rss_mb(1) > 0
+
+
+def test_the_router_is_a_child_of_its_own_started_by_its_command(monkeypatch, tmp_path):
+    """``groundstation router --listen`` in its own process (its RSS apart from
+    the ground station's), returned once its log says it listens."""
+    import sys
+
+    from groundstation.benchmarks import soak
+    from groundstation.processes import spawn, stop_all
+
+    argvs = []
+
+    def fake_spawn(name, argv, log_dir):
+        argvs.append((name, argv))
+        script = "import time; time.sleep(0.3); print('zenoh router listening on x', "
+        script += "flush=True); time.sleep(30)"
+        return spawn(name, [sys.executable, "-c", script], log_dir)
+
+    monkeypatch.setattr(soak, "spawn", fake_spawn)
+    router = soak.start_router("tcp/127.0.0.1:7999", tmp_path)
+    try:
+        assert router.alive
+        assert router.name == "router"
+        assert router.process.pid != os.getpid()
+        assert rss_mb(router.process.pid) is not None
+    finally:
+        stop_all([router])
+    assert argvs == [
+        (
+            "router",
+            [
+                sys.executable,
+                "-m",
+                "groundstation",
+                "router",
+                "--listen",
+                "tcp/127.0.0.1:7999",
+            ],
+        )
+    ]
+
+
+def test_a_router_that_exits_before_listening_fails_the_soak(monkeypatch, tmp_path):
+    import sys
+
+    from groundstation.benchmarks import soak
+    from groundstation.processes import spawn
+
+    def fake_spawn(name, argv, log_dir):
+        return spawn(name, [sys.executable, "-c", "print('address in use')"], log_dir)
+
+    monkeypatch.setattr(soak, "spawn", fake_spawn)
+    with pytest.raises(RuntimeError, match="address in use"):
+        soak.start_router("tcp/127.0.0.1:7999", tmp_path, timeout_s=20.0)
