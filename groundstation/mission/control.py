@@ -37,6 +37,7 @@ from groundstation.mission.lifecycle import (
     PhaseChange,
     Step,
     apply,
+    mission_record,
     new_mission_id,
 )
 from groundstation.mission.outbox import Outbox
@@ -58,7 +59,13 @@ from groundstation.mission.standby import (
     takeover,
     takeover_reason,
 )
-from groundstation.mission.tick import Observed, PlanTick, TickOutput, TickReport
+from groundstation.mission.tick import (
+    PlanTick,
+    TickOutput,
+    TickReport,
+    fresh_states,
+    update_left_out,
+)
 from groundstation.mission.track import RECORDED_PER_VEHICLE_KIND_PER_S, TrackFeed
 from groundstation.protocol import (
     Command,
@@ -284,27 +291,15 @@ class MissionControl:
         now_s: float,
     ) -> Mission:
         """A mission's record for these vehicles (a new one, or one taken over)."""
-        states = self._bus.latest_states()
-        return Mission(
-            mission_id=mission_id,
-            scenario=scenario,
-            params=params,
-            vehicles=vehicles,
-            heights_m=dict(
-                zip(vehicles, scenario.heights_m(len(vehicles)), strict=True)
-            ),
-            roles=scenario.roles(vehicles),
+        return mission_record(
+            mission_id,
+            scenario,
+            params,
+            vehicles,
+            phase,
+            now_s,
             seed=self._seed + self._missions_started,
-            phase=phase,
-            phase_since_s=now_s,
-            start_extent_m=max(
-                (
-                    math.hypot(*states[v].message.position_m[:2])
-                    for v in vehicles
-                    if v in states
-                ),
-                default=0.0,
-            ),
+            states={v: e.message for v, e in self._bus.latest_states().items()},
         )
 
     def _begin(self, mission: Mission, change: PhaseChange, now_s: float) -> None:
@@ -488,8 +483,8 @@ class MissionControl:
             if mission is None:
                 self._commands.reap()
                 return None
-            self._update_left_out(mission)
-            fresh = self._fresh(mission, states, now_s)
+            update_left_out(mission, self._bus.registry.conflicts())
+            fresh = fresh_states(mission, states, now_s, self._timeouts.state_fresh_s)
             self._take(
                 mission,
                 self._lifecycle.advance(
@@ -531,42 +526,6 @@ class MissionControl:
         )
 
     # -- internals ----------------------------------------------------------
-
-    def _fresh(
-        self,
-        mission: Mission,
-        states: dict[str, Received[VehicleState]],
-        now_s: float,
-    ) -> dict[str, Observed]:
-        """Mission vehicles with a fresh state, not left out of the mission."""
-        out = {}
-        for v in mission.vehicles:
-            entry = states.get(v)
-            if entry is None or v in mission.left_out:
-                continue
-            age_s = now_s - entry.received_monotonic_s
-            if age_s <= self._timeouts.state_fresh_s:
-                out[v] = Observed(entry.message, age_s)
-        return out
-
-    def _update_left_out(self, mission: Mission) -> None:
-        conflicts = self._bus.registry.conflicts()
-        left_out = tuple(v for v in mission.vehicles if v in conflicts)
-        if left_out != mission.left_out:
-            if left_out:
-                _log.error(
-                    "mission %s: not flying %s: their ids are claimed by several "
-                    "agent processes",
-                    mission.mission_id,
-                    list(left_out),
-                )
-            else:
-                _log.warning(
-                    "mission %s: identity conflicts resolved: flying %s again",
-                    mission.mission_id,
-                    list(mission.left_out),
-                )
-            mission.left_out = left_out
 
     def _take(self, mission: Mission, step: Step, now_s: float) -> None:
         """Apply a lifecycle step (under the lock): phase, commands, the end."""

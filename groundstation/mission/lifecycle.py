@@ -7,6 +7,7 @@ nothing, sends nothing and holds no lock, so every rule is a pure function teste
 on its own. ``MissionControl`` applies its ``Step``s.
 """
 
+import math
 import time
 import uuid
 from collections.abc import Mapping
@@ -105,6 +106,36 @@ class Mission:
 
 def new_mission_id() -> str:
     return f"m-{uuid.uuid4().hex[:10]}"
+
+
+def mission_record(
+    mission_id: str,
+    scenario: Scenario[Any],
+    params: Any,
+    vehicles: list[str],
+    phase: MissionPhase,
+    now_s: float,
+    seed: int,
+    states: Mapping[str, VehicleState],
+) -> Mission:
+    """A mission's record for these vehicles (a new one, or one taken over):
+    their heights and roles by the scenario, its start extent from ``states``
+    (the vehicles' latest)."""
+    return Mission(
+        mission_id=mission_id,
+        scenario=scenario,
+        params=params,
+        vehicles=vehicles,
+        heights_m=dict(zip(vehicles, scenario.heights_m(len(vehicles)), strict=True)),
+        roles=scenario.roles(vehicles),
+        seed=seed,
+        phase=phase,
+        phase_since_s=now_s,
+        start_extent_m=max(
+            (math.hypot(*states[v].position_m[:2]) for v in vehicles if v in states),
+            default=0.0,
+        ),
+    )
 
 
 @dataclass(frozen=True)

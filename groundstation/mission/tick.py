@@ -7,8 +7,9 @@ agents' speed limit keeping its direction. A scenario's scripted vehicles (the
 mouse) are flown by the scenario's law from the same compensated positions.
 """
 
+import logging
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -19,6 +20,9 @@ from groundstation.mission.budget import SampleBudget
 from groundstation.mission.lifecycle import FLYING, Mission
 from groundstation.mission.planning import Planner, PlannerSlot
 from groundstation.protocol import VehicleState
+from groundstation.protocol.inbox import Received
+
+_log = logging.getLogger(__name__)
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -32,6 +36,45 @@ class Observed:
 
     state: VehicleState
     age_s: float
+
+
+def update_left_out(mission: Mission, conflicts: Collection[str]) -> None:
+    """Leave out of the mission (or fly again) its vehicles whose ids are (no
+    longer) in ``conflicts``, claimed by several agent processes."""
+    left_out = tuple(v for v in mission.vehicles if v in conflicts)
+    if left_out != mission.left_out:
+        if left_out:
+            _log.error(
+                "mission %s: not flying %s: their ids are claimed by several "
+                "agent processes",
+                mission.mission_id,
+                list(left_out),
+            )
+        else:
+            _log.warning(
+                "mission %s: identity conflicts resolved: flying %s again",
+                mission.mission_id,
+                list(mission.left_out),
+            )
+        mission.left_out = left_out
+
+
+def fresh_states(
+    mission: Mission,
+    states: Mapping[str, Received[VehicleState]],
+    now_s: float,
+    fresh_s: float,
+) -> dict[str, Observed]:
+    """Mission vehicles with a state at most ``fresh_s`` old, not left out."""
+    out = {}
+    for v in mission.vehicles:
+        entry = states.get(v)
+        if entry is None or v in mission.left_out:
+            continue
+        age_s = now_s - entry.received_monotonic_s
+        if age_s <= fresh_s:
+            out[v] = Observed(entry.message, age_s)
+    return out
 
 
 @dataclass(frozen=True)
