@@ -3,11 +3,13 @@
 The parts, each in its own module: the mission's life (``lifecycle``: phases and
 the commands each transition sends), the running tick (``tick``: snapshot → plan →
 setpoints, with its planner rebuilt off the tick by ``planning``), command dispatch
-(``commands``: acks, timeouts, retries) and the outbox (``outbox``: every message
-built for the wire and recorded). ``MissionControl`` holds them together: requests
-arrive on any thread (the REST API's), ``tick`` on the planner loop's. A short lock
-guards the mission record; no lock is held while planning, so ``current()``,
-``stop()`` and ``/health`` never wait for a replan.
+(``commands``: acks, timeouts, retries), the outbox (``outbox``: every message
+built for the wire), the recording (``track``: what goes into the mission's file)
+and the hot standby's side (``standby``: a standby's refusal, what a new leader
+takes over). ``MissionControl`` holds them together: requests arrive on any
+thread (the REST API's), ``tick`` on the planner loop's. A short lock guards the
+mission record; no lock is held while planning, so ``current()``, ``stop()`` and
+``/health`` never wait for a replan.
 """
 
 import concurrent.futures
