@@ -1,13 +1,28 @@
 """What open operator pages cost the planner: the demo without tabs, then with N.
 
-Runs ``groundstation demo`` twice, one run after the other on the same machine
-and with the same options: first with no browser on the page, then with
-``--tabs`` headless Chromium tabs (Debian's ``chromium``, software WebGL) open on
-it for the whole run. Each run's report gives the planner's deadline-miss ratio
-and replan p99 over the mission; during the second run each tab measures its own
-frame time (the intervals between ``requestAnimationFrame`` callbacks, 60 frames
-or 3 s of them, each tab in turn from the moment it shows the scene, then every
-few seconds; the tabs load at once). The verdict compares the two runs' figures.
+Runs ``groundstation demo`` one time after the other on the same machine and
+with the same options: first with no browser on the page, then with ``--tabs``
+headless Chromium tabs (Debian's ``chromium``, software WebGL) open on it for
+the whole run, once for each ``--tab-priority``:
+
+- ``idle``: the browser runs under ``SCHED_IDLE``, so it gets only the CPU the
+  ground station leaves. It stands in for the operators' own machines (where a
+  deployment's browsers run, with their GPUs): what is left between this run
+  and the one without tabs is what serving the pages costs the ground station
+  (the UI server, its Zenoh subscriptions, the websockets), which is the
+  issue's target.
+- ``normal``: the browser shares the planner's cores at the same priority, as
+  on a laptop that is both ground station and operator console. A
+  software-rendered page draws continuously while updates come (Viser's client
+  keeps drawing 250 ms after each), so it takes whatever CPU it can get.
+
+Each run's report gives the planner's deadline-miss ratio and replan p99 over
+the mission; during the runs with tabs each tab measures its own frame time
+(the intervals between ``requestAnimationFrame`` callbacks, 60 frames or 3 s of
+them, each tab in turn from the moment it shows the scene, then every few
+seconds; the tabs load at once). Every run also measures the CPU its processes
+used (the ground station, the UI server, the agents, the browser) while the
+page was up. The verdicts compare each run with tabs against the one without.
 
     python -m groundstation.benchmarks.ui_load --vehicles 10 --tabs 3 \\
         --duration 60 --json ui-load.json
@@ -18,6 +33,7 @@ Needs the ``dev`` extra (Playwright) and ``chromium`` on the PATH.
 import argparse
 import contextlib
 import json
+import os
 import shutil
 import socket
 import subprocess
@@ -76,7 +92,14 @@ class RunResult:
     replan_ms_p99: float | None
     replan_ms_p50: float | None
     ticks: int | None
+    priority: str = "normal"
+    """The tabs' scheduling: ``idle`` (SCHED_IDLE) or ``normal``."""
     frame_ms: list[float] = field(default_factory=list)
+    cores: dict[str, float] = field(default_factory=dict)
+    """CPU used while the page was up, in cores (CPU seconds per second), by
+    kind of process."""
+    processes: list[dict[str, Any]] = field(default_factory=list)
+    """Every process counted in ``cores``, with its own CPU seconds."""
     exit_code: int = 0
 
     def frame_summary(self) -> dict[str, float | None]:
@@ -109,10 +132,13 @@ class _Tabs(threading.Thread):
     """``count`` headless Chromium tabs on ``url``, sampling their frame time
     until ``stop`` is set."""
 
-    def __init__(self, url: str, count: int, stop: threading.Event) -> None:
+    def __init__(
+        self, url: str, count: int, stop: threading.Event, idle: bool = False
+    ) -> None:
         super().__init__(name="ui-load-tabs", daemon=True)
         self.url = url
         self.count = count
+        self.idle = idle
         self.stop_event = stop
         self.frame_ms: list[float] = []
         self.error: str | None = None
@@ -126,6 +152,10 @@ class _Tabs(threading.Thread):
     def run(self) -> None:
         from playwright.sync_api import sync_playwright
 
+        if self.idle:
+            # this thread's policy goes to Playwright's driver, which it starts,
+            # and from it to the browser and every one of its processes
+            os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
         try:
             with sync_playwright() as playwright:
                 browser = playwright.chromium.launch(
@@ -178,15 +208,127 @@ class _Tabs(threading.Thread):
             self.error = f"{type(exc).__name__}: {exc}"
 
 
+_CLOCK_TICKS_PER_S = os.sysconf("SC_CLK_TCK")
+
+
+def process_kind(cmdline: str) -> str:
+    """Which part of the system a process of the bench is, from its command line."""
+    words = cmdline.split()
+    if any("chrom" in w or "playwright" in w for w in words[:2]):
+        return "browser"
+    if words[1:3] == ["-m", "web"]:
+        return "ui server"
+    if words[1:3] == ["-m", "vehicle_agent"]:
+        return "agents"
+    return "ground station"
+
+
+def _proc_table() -> dict[int, tuple[int, float, str]]:
+    """Every process: its parent, CPU seconds so far and command line."""
+    table: dict[int, tuple[int, float, str]] = {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        with contextlib.suppress(OSError, IndexError, ValueError):
+            stat = Path(f"/proc/{entry}/stat").read_text()
+            fields = stat.rsplit(")", 1)[1].split()
+            cpu_s = (int(fields[11]) + int(fields[12])) / _CLOCK_TICKS_PER_S
+            raw = Path(f"/proc/{entry}/cmdline").read_bytes()
+            table[int(entry)] = (
+                int(fields[1]),
+                cpu_s,
+                raw.replace(b"\0", b" ").decode(),
+            )
+    return table
+
+
+class _CpuSampler(threading.Thread):
+    """The CPU each kind of process under ``roots`` (the demo's tree and the
+    bench's own browser) used between ``start_window`` and ``end_window``,
+    sampled once a second so that processes which exit are still counted."""
+
+    def __init__(self, roots: Sequence[int], skip: int) -> None:
+        super().__init__(name="ui-load-cpu", daemon=True)
+        self.roots = set(roots)
+        self.skip = skip
+        """A process not counted itself (the bench's own)."""
+        self.done = threading.Event()
+        self._lock = threading.Lock()
+        self._first: dict[int, float] = {}
+        self._last: dict[int, tuple[float, str]] = {}
+        self._window_s: tuple[float, float] | None = None
+
+    def run(self) -> None:
+        while not self.done.wait(1.0):
+            self.sample()
+
+    def sample(self) -> None:
+        table = _proc_table()
+        now = time.monotonic()
+        with self._lock:
+            for pid, (_, cpu_s, cmdline) in table.items():
+                if pid == self.skip or not self._under_roots(pid, table):
+                    continue
+                if self._window_s is None:
+                    self._first[pid] = cpu_s  # the baseline: the last before
+                else:
+                    self._first.setdefault(pid, 0.0)  # born in the window
+                    self._last[pid] = (cpu_s, cmdline)
+            if self._window_s is not None:
+                self._window_s = (self._window_s[0], now)
+
+    def _under_roots(self, pid: int, table: dict[int, tuple[int, float, str]]) -> bool:
+        seen = 0
+        while pid > 1 and seen < 64:
+            if pid in self.roots:
+                return True
+            pid = table[pid][0] if pid in table else 0
+            seen += 1
+        return False
+
+    def start_window(self) -> None:
+        self.sample()
+        with self._lock:
+            now = time.monotonic()
+            self._window_s = (now, now)
+
+    def processes(self) -> list[dict[str, Any]]:
+        """Each process counted: its kind, CPU seconds in the window, command."""
+        with self._lock:
+            return [
+                {
+                    "pid": pid,
+                    "kind": process_kind(cmdline),
+                    "cpu_s": round(cpu_s - self._first.get(pid, 0.0), 3),
+                    "command": cmdline[:160],
+                }
+                for pid, (cpu_s, cmdline) in sorted(self._last.items())
+            ]
+
+    def cores(self) -> dict[str, float]:
+        with self._lock:
+            if self._window_s is None or self._window_s[1] <= self._window_s[0]:
+                return {}
+            wall_s = self._window_s[1] - self._window_s[0]
+            used: dict[str, float] = {}
+            for pid, (cpu_s, cmdline) in self._last.items():
+                kind = process_kind(cmdline)
+                used[kind] = used.get(kind, 0.0) + cpu_s - self._first.get(pid, 0.0)
+        return {kind: cpu_s / wall_s for kind, cpu_s in sorted(used.items())}
+
+
 def run_once(
     vehicles: int,
     tabs: int,
     duration_s: float,
     log_dir: Path,
     swarm_process: bool,
+    priority: str = "normal",
 ) -> RunResult:
-    """One demo run with ``tabs`` tabs on its page; its report's planner figures."""
-    report = log_dir / f"report-{tabs}-tabs.json"
+    """One demo run with ``tabs`` tabs on its page, the browser scheduled at
+    ``priority``; its report's planner figures and its processes' CPU."""
+    label = f"{tabs}-tabs-{priority}" if tabs else "0-tabs"
+    report = log_dir / f"report-{label}.json"
     web_port = _free_port()
     argv = [
         sys.executable,
@@ -208,27 +350,32 @@ def run_once(
         "--web-port",
         str(web_port),
         "--log-dir",
-        str(log_dir / f"logs-{tabs}-tabs"),
+        str(log_dir / f"logs-{label}"),
         "--recordings-dir",
-        str(log_dir / f"missions-{tabs}-tabs"),
+        str(log_dir / f"missions-{label}"),
     ]
     if swarm_process:
         # a large swarm: the agents in one process, the planner's swarm mode
         argv += ["--swarm-process", "--mode", "swarm"]
-    print(f"run with {tabs} tab(s): {' '.join(argv[1:])}", flush=True)
-    with (log_dir / f"demo-{tabs}-tabs.log").open("wb") as log:
+    shown = f"{tabs} tab(s) at {priority} priority" if tabs else "no tab"
+    print(f"run with {shown}: {' '.join(argv[1:])}", flush=True)
+    with (log_dir / f"demo-{label}.log").open("wb") as log:
         demo = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT)
         stop = threading.Event()
         tab_thread: _Tabs | None = None
+        cpu = _CpuSampler([demo.pid, os.getpid()], skip=os.getpid())
+        cpu.start()
         try:
+            url = f"http://127.0.0.1:{web_port}/"
+            while demo.poll() is None and not _page_up(url):
+                time.sleep(0.5)
+            cpu.start_window()
             if tabs:
-                url = f"http://127.0.0.1:{web_port}/"
-                while demo.poll() is None and not _page_up(url):
-                    time.sleep(0.5)
-                tab_thread = _Tabs(url, tabs, stop)
+                tab_thread = _Tabs(url, tabs, stop, idle=priority == "idle")
                 tab_thread.start()
             exit_code = demo.wait()
         finally:
+            cpu.done.set()
             stop.set()
             if demo.poll() is None:
                 demo.terminate()
@@ -267,6 +414,9 @@ def run_once(
         summary = json.loads(report.read_text())
     return RunResult(
         tabs=tabs,
+        priority=priority,
+        cores=cpu.cores(),
+        processes=cpu.processes(),
         deadline_miss_ratio=summary.get("deadline_miss_ratio"),
         replan_ms_p99=summary.get("replan_ms_p99"),
         replan_ms_p50=summary.get("replan_ms_p50"),
@@ -303,41 +453,51 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="all agents in one process and the planner's swarm mode (default: "
         "beyond 20 vehicles)",
     )
+    parser.add_argument(
+        "--tab-priority",
+        choices=["idle", "normal", "both"],
+        default="both",
+        help="the browser's scheduling: idle (SCHED_IDLE, standing in for the "
+        "operators' own machines), normal (sharing the planner's cores), or a run "
+        "of each (default)",
+    )
     args = parser.parse_args(argv)
     if shutil.which("chromium") is None:
         parser.exit(2, "ui_load: Debian's chromium is not on the PATH\n")
     swarm_process = (
         args.swarm_process if args.swarm_process is not None else args.vehicles > 20
     )
+    priorities = (
+        ["idle", "normal"] if args.tab_priority == "both" else [args.tab_priority]
+    )
     log_dir = Path(tempfile.mkdtemp(prefix="ui-load-"))
-    runs = [
-        run_once(args.vehicles, tabs, args.duration, log_dir, swarm_process)
-        for tabs in (0, args.tabs)
+    base = run_once(args.vehicles, 0, args.duration, log_dir, swarm_process)
+    loaded = [
+        run_once(args.vehicles, args.tabs, args.duration, log_dir, swarm_process, p)
+        for p in priorities
     ]
-    base, loaded = runs
-    verdict = {
-        "deadline_miss_ratio_within_10pct": within(
-            base.deadline_miss_ratio, loaded.deadline_miss_ratio, floor=0.01
-        ),
-        "replan_p99_within_10pct": within(
-            base.replan_ms_p99, loaded.replan_ms_p99, floor=1.0
-        ),
-    }
+    runs = [base, *loaded]
+    verdicts = {run.priority: verdict(base, run) for run in loaded}
     print(
-        f"\n{'tabs':>4} {'miss ratio':>11} {'replan p50':>11} {'replan p99':>11} "
-        f"{'frame p50':>10} {'frame p95':>10} {'frames':>7}"
+        f"\n{'tabs':>4} {'priority':>8} {'miss ratio':>11} {'replan p50':>11} "
+        f"{'replan p99':>11} {'frame p50':>10} {'frame p95':>10} {'frames':>7}  "
+        "cores used while the page was up"
     )
     for run in runs:
         frames = run.frame_summary()
+        cores = ", ".join(f"{kind} {used:.2f}" for kind, used in run.cores.items())
         print(
-            f"{run.tabs:>4} {_fmt(run.deadline_miss_ratio, '.4f'):>11} "
+            f"{run.tabs:>4} {run.priority if run.tabs else '–':>8} "
+            f"{_fmt(run.deadline_miss_ratio, '.4f'):>11} "
             f"{_fmt(run.replan_ms_p50, '.2f'):>8} ms "
             f"{_fmt(run.replan_ms_p99, '.2f'):>8} ms "
             f"{_fmt(frames['frame_ms_p50'], '.1f'):>7} ms "
             f"{_fmt(frames['frame_ms_p95'], '.1f'):>7} ms "
-            f"{len(run.frame_ms):>7}"
+            f"{len(run.frame_ms):>7}  {cores}"
         )
-    print(f"verdict: {verdict}   (logs: {log_dir})")
+    for priority, each in verdicts.items():
+        print(f"verdict, tabs at {priority} priority: {each}")
+    print(f"(logs: {log_dir})")
     if args.json is not None:
         result = {
             "vehicles": args.vehicles,
@@ -353,13 +513,26 @@ def main(argv: Sequence[str] | None = None) -> int:
                 }
                 for r in runs
             ],
-            "verdict": verdict,
+            "verdict": verdicts,
             "logs": str(log_dir),
         }
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(result, indent=2))
         print(f"written to {args.json}")
     return 0 if all(r.exit_code == 0 for r in runs) else 1
+
+
+def verdict(base: RunResult, loaded: RunResult) -> dict[str, bool | None]:
+    """Whether the run with tabs kept the planner's figures within ``WITHIN`` of
+    the run without."""
+    return {
+        "deadline_miss_ratio_within_10pct": within(
+            base.deadline_miss_ratio, loaded.deadline_miss_ratio, floor=0.01
+        ),
+        "replan_p99_within_10pct": within(
+            base.replan_ms_p99, loaded.replan_ms_p99, floor=1.0
+        ),
+    }
 
 
 def _fmt(value: float | None, spec: str) -> str:

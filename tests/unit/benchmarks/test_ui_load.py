@@ -1,9 +1,18 @@
 """The UI load bench's verdict and frame figures (the runs themselves need
 Chromium and minutes: ``groundstation bench ui``, make bench)."""
 
+import os
+import time
+
 import pytest
 
-from groundstation.benchmarks.ui_load import RunResult, within
+from groundstation.benchmarks.ui_load import (
+    RunResult,
+    _CpuSampler,
+    process_kind,
+    verdict,
+    within,
+)
 
 
 def test_within_ten_percent_or_under_the_floor() -> None:
@@ -28,3 +37,42 @@ def test_frame_summary() -> None:
     assert summary["frame_ms_p50"] == pytest.approx(17.5)
     assert summary["fps_p50"] == pytest.approx(1000.0 / 17.5)
     assert RunResult(0, None, None, None, None).frame_summary()["frame_ms_p50"] is None
+
+
+def test_processes_are_told_apart_by_their_command_lines() -> None:
+    python = "/work/main/.venv/bin/python"
+    assert process_kind(f"{python} -m web --host 127.0.0.1 --port 8080") == "ui server"
+    assert process_kind(f"{python} -m vehicle_agent --id uav-01") == "agents"
+    assert process_kind(f"{python} -m groundstation demo --vehicles 10") == (
+        "ground station"
+    )
+    assert process_kind("/usr/lib/chromium/chromium --type=gpu-process") == "browser"
+    driver = "/x/playwright/driver/node /x/playwright/driver/package/cli.js run-driver"
+    assert process_kind(driver) == "browser"
+
+
+def test_the_verdict_compares_each_run_with_tabs_against_the_one_without() -> None:
+    base = RunResult(0, 0.0, 20.0, 8.0, 900)
+    idle = RunResult(3, 0.005, 21.5, 8.2, 900, priority="idle")
+    normal = RunResult(3, 0.02, 70.0, 15.0, 900, priority="normal")
+    assert verdict(base, idle) == {
+        "deadline_miss_ratio_within_10pct": True,
+        "replan_p99_within_10pct": True,
+    }
+    assert verdict(base, normal) == {
+        "deadline_miss_ratio_within_10pct": False,
+        "replan_p99_within_10pct": False,
+    }
+
+
+def test_the_cpu_of_the_bench_is_counted_from_its_window() -> None:
+    sampler = _CpuSampler([os.getpid()], skip=-1)
+    sampler.sample()
+    sampler.start_window()
+    deadline = time.process_time() + 0.3
+    while time.process_time() < deadline:  # burn CPU inside the window
+        pass
+    sampler.sample()
+    used = sampler.cores()["ground station"]
+    assert 0.05 < used <= 2.0  # 0.3 s of CPU over however long that took
+    assert [p["pid"] for p in sampler.processes()] == [os.getpid()]
