@@ -1,20 +1,26 @@
 """What open operator pages cost the planner: the demo without tabs, then with N.
 
 Runs ``groundstation demo`` one time after the other on the same machine and
-with the same options: first with no browser on the page, then with ``--tabs``
+with the same options, with no browser on the page and then with ``--tabs``
 headless Chromium tabs (Debian's ``chromium``, software WebGL) open on it for
-the whole run, once for each ``--tab-priority``:
+the whole run, for each ``--placement`` of the processes on the CPUs:
 
-- ``idle``: the browser runs under ``SCHED_IDLE``, so it gets only the CPU the
-  ground station leaves. It stands in for the operators' own machines (where a
-  deployment's browsers run, with their GPUs): what is left between this run
-  and the one without tabs is what serving the pages costs the ground station
-  (the UI server, its Zenoh subscriptions, the websockets), which is the
-  issue's target.
-- ``normal``: the browser shares the planner's cores at the same priority, as
-  on a laptop that is both ground station and operator console. A
+- ``split``: the ground station (planner, router, API, UI server) on the first
+  CPU, the simulated vehicles' agents and the browser on the second, as on a
+  deployment, where the agents run on the vehicles and the browsers on the
+  operators' machines (with their GPUs). The planner has one thread here, in
+  both runs. What is left between the run with tabs and the one without is
+  what serving the pages costs the ground station (the UI server, its Zenoh
+  subscriptions, its websockets), besides what the two CPUs share (cache,
+  memory bandwidth): the issue's target.
+- ``shared``: every process on every CPU at the same priority, as on a laptop
+  that is ground station, vehicles and operator console at once. A
   software-rendered page draws continuously while updates come (Viser's client
-  keeps drawing 250 ms after each), so it takes whatever CPU it can get.
+  draws on for 250 ms after each), so it takes whatever CPU it can get.
+
+(Giving the browser ``SCHED_IDLE`` on shared CPUs instead was tried: the
+10-vehicle demo's replan p99 went from 12.4 to 35.2 ms with three tabs, against
+71.4 ms at the same priority; docs/operator-ui.md.)
 
 Each run's report gives the planner's deadline-miss ratio and replan p99 over
 the mission; during the runs with tabs each tab measures its own frame time
@@ -62,6 +68,7 @@ CHROMIUM_ARGS = (
 VIEWPORT_PX = (1280, 800)
 FRAMES_PER_SAMPLE = 60
 SAMPLE_PERIOD_S = 5.0
+DRAWS_WINDOW_MS = 5000
 OPEN_TIMEOUT_S = 120.0
 WITHIN = 0.10
 """The planner's figures with tabs may be this much worse than without."""
@@ -85,6 +92,31 @@ _RAF_JS = """([count, max_ms]) => new Promise((resolve) => {
 })"""
 
 
+# Each time the page draws its scene (three.js clears the canvas's colour
+# buffer first), stamped; clears less than 2 ms apart are one drawing.
+_DRAWS_INIT_JS = """(() => {
+  const stamps = [];
+  window.__sceneDraws = stamps;
+  for (const proto of [WebGLRenderingContext.prototype,
+                       WebGL2RenderingContext.prototype]) {
+    const clear = proto.clear;
+    proto.clear = function (mask) {
+      const now = performance.now();
+      if ((mask & 0x4000) && !(stamps.length && now - stamps[stamps.length - 1] < 2))
+        stamps.push(now);
+      if (stamps.length > 4000) stamps.splice(0, 2000);
+      return clear.call(this, mask);
+    };
+  }
+})();"""
+# Scene drawings per second over the last ``window_ms``.
+_DRAWS_JS = """(window_ms) => {
+  const since = performance.now() - window_ms;
+  return (window.__sceneDraws || []).filter((t) => t >= since).length
+    * 1000 / window_ms;
+}"""
+
+
 @dataclass
 class RunResult:
     tabs: int
@@ -92,9 +124,12 @@ class RunResult:
     replan_ms_p99: float | None
     replan_ms_p50: float | None
     ticks: int | None
-    priority: str = "normal"
-    """The tabs' scheduling: ``idle`` (SCHED_IDLE) or ``normal``."""
+    placement: str = "shared"
+    """How the processes were put on the CPUs: ``split`` or ``shared``."""
     frame_ms: list[float] = field(default_factory=list)
+    """Intervals between the page's animation frames: how soon it can answer."""
+    draws_per_s: list[float] = field(default_factory=list)
+    """How often each tab drew its scene, over each sample's last 5 s."""
     cores: dict[str, float] = field(default_factory=dict)
     """CPU used while the page was up, in cores (CPU seconds per second), by
     kind of process."""
@@ -103,14 +138,21 @@ class RunResult:
     exit_code: int = 0
 
     def frame_summary(self) -> dict[str, float | None]:
+        draws = float(np.percentile(self.draws_per_s, 50)) if self.draws_per_s else None
         if not self.frame_ms:
-            return {"frame_ms_p50": None, "frame_ms_p95": None, "fps_p50": None}
+            return {
+                "frame_ms_p50": None,
+                "frame_ms_p95": None,
+                "fps_p50": None,
+                "draws_per_s_p50": draws,
+            }
         frames = np.asarray(self.frame_ms)
         p50 = float(np.percentile(frames, 50))
         return {
             "frame_ms_p50": p50,
             "frame_ms_p95": float(np.percentile(frames, 95)),
             "fps_p50": 1000.0 / p50 if p50 > 0 else None,
+            "draws_per_s_p50": draws,
         }
 
 
@@ -133,14 +175,20 @@ class _Tabs(threading.Thread):
     until ``stop`` is set."""
 
     def __init__(
-        self, url: str, count: int, stop: threading.Event, idle: bool = False
+        self,
+        url: str,
+        count: int,
+        stop: threading.Event,
+        cpus: set[int] | None = None,
     ) -> None:
         super().__init__(name="ui-load-tabs", daemon=True)
         self.url = url
         self.count = count
-        self.idle = idle
+        self.cpus = cpus
+        """The CPUs the browser runs on (all of them when None)."""
         self.stop_event = stop
         self.frame_ms: list[float] = []
+        self.draws_per_s: list[float] = []
         self.error: str | None = None
         self.tabs_open = 0
         """Tabs that showed the scene (a canvas) before the run ended."""
@@ -152,10 +200,10 @@ class _Tabs(threading.Thread):
     def run(self) -> None:
         from playwright.sync_api import sync_playwright
 
-        if self.idle:
-            # this thread's policy goes to Playwright's driver, which it starts,
-            # and from it to the browser and every one of its processes
-            os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+        if self.cpus is not None:
+            # this thread's affinity goes to Playwright's driver, which it
+            # starts, and from it to the browser and every one of its processes
+            os.sched_setaffinity(0, self.cpus)
         try:
             with sync_playwright() as playwright:
                 browser = playwright.chromium.launch(
@@ -169,6 +217,8 @@ class _Tabs(threading.Thread):
                         ).new_page()
                         for _ in range(self.count)
                     ]
+                    for page in pages:
+                        page.add_init_script(_DRAWS_INIT_JS)
                     # every tab loads at once, and each is measured from the
                     # moment it shows the scene: one after the other, three
                     # software-rendered pages can take longer than a short run
@@ -193,6 +243,9 @@ class _Tabs(threading.Thread):
                             )
                             self.sample_started_s = None
                             self.frame_ms.extend(float(x) for x in intervals)
+                            self.draws_per_s.append(
+                                float(page.evaluate(_DRAWS_JS, DRAWS_WINDOW_MS))
+                            )
                         if len(shown) < len(pages):
                             if time.monotonic() - started > OPEN_TIMEOUT_S:
                                 raise TimeoutError(
@@ -242,16 +295,32 @@ def _proc_table() -> dict[int, tuple[int, float, str]]:
     return table
 
 
+def pin_threads(pid: int, cpus: set[int]) -> None:
+    """Put every thread of ``pid`` on ``cpus`` (affinity is a thread's own; the
+    threads it starts later inherit it)."""
+    with contextlib.suppress(OSError):
+        for task in os.listdir(f"/proc/{pid}/task"):
+            with contextlib.suppress(OSError):
+                os.sched_setaffinity(int(task), cpus)
+
+
 class _CpuSampler(threading.Thread):
     """The CPU each kind of process under ``roots`` (the demo's tree and the
-    bench's own browser) used between ``start_window`` and ``end_window``,
-    sampled once a second so that processes which exit are still counted."""
+    bench's own browser) used from ``start_window`` on, sampled once a second so
+    that processes which exit are still counted; ``pin`` puts the processes of a
+    kind on given CPUs as they are seen."""
 
-    def __init__(self, roots: Sequence[int], skip: int) -> None:
+    def __init__(
+        self,
+        roots: Sequence[int],
+        skip: int,
+        pin: dict[str, set[int]] | None = None,
+    ) -> None:
         super().__init__(name="ui-load-cpu", daemon=True)
         self.roots = set(roots)
         self.skip = skip
         """A process not counted itself (the bench's own)."""
+        self.pin = pin or {}
         self.done = threading.Event()
         self._lock = threading.Lock()
         self._first: dict[int, float] = {}
@@ -269,8 +338,13 @@ class _CpuSampler(threading.Thread):
             for pid, (_, cpu_s, cmdline) in table.items():
                 if pid == self.skip or not self._under_roots(pid, table):
                     continue
+                # an exited process (a zombie) has an empty command line
+                cmdline = cmdline or self._last.get(pid, (0.0, ""))[1]
+                if cmdline and process_kind(cmdline) in self.pin:
+                    pin_threads(pid, self.pin[process_kind(cmdline)])
                 if self._window_s is None:
                     self._first[pid] = cpu_s  # the baseline: the last before
+                    self._last[pid] = (cpu_s, cmdline)
                 else:
                     self._first.setdefault(pid, 0.0)  # born in the window
                     self._last[pid] = (cpu_s, cmdline)
@@ -317,17 +391,26 @@ class _CpuSampler(threading.Thread):
         return {kind: cpu_s / wall_s for kind, cpu_s in sorted(used.items())}
 
 
+def split_cpus() -> tuple[set[int], set[int]]:
+    """The ground station's CPUs and the others' (agents, browser): the first of
+    this process's CPUs, and the rest."""
+    cpus = sorted(os.sched_getaffinity(0))
+    if len(cpus) < 2:
+        raise ValueError(f"a split placement needs 2 CPUs, this process has {cpus}")
+    return {cpus[0]}, set(cpus[1:])
+
+
 def run_once(
     vehicles: int,
     tabs: int,
     duration_s: float,
     log_dir: Path,
     swarm_process: bool,
-    priority: str = "normal",
+    placement: str = "shared",
 ) -> RunResult:
-    """One demo run with ``tabs`` tabs on its page, the browser scheduled at
-    ``priority``; its report's planner figures and its processes' CPU."""
-    label = f"{tabs}-tabs-{priority}" if tabs else "0-tabs"
+    """One demo run with ``tabs`` tabs on its page and its processes placed on
+    the CPUs by ``placement``; its report's planner figures and their CPU."""
+    label = f"{placement}-{tabs}-tabs"
     report = log_dir / f"report-{label}.json"
     web_port = _free_port()
     argv = [
@@ -357,13 +440,30 @@ def run_once(
     if swarm_process:
         # a large swarm: the agents in one process, the planner's swarm mode
         argv += ["--swarm-process", "--mode", "swarm"]
-    shown = f"{tabs} tab(s) at {priority} priority" if tabs else "no tab"
-    print(f"run with {shown}: {' '.join(argv[1:])}", flush=True)
+    station_cpus, apart_cpus = split_cpus() if placement == "split" else (None, None)
+    env = dict(os.environ)
+    if station_cpus is not None:
+        env["NUMBA_NUM_THREADS"] = str(len(station_cpus))
+    print(f"run with {tabs} tab(s), {placement}: {' '.join(argv[1:])}", flush=True)
     with (log_dir / f"demo-{label}.log").open("wb") as log:
-        demo = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT)
+        demo = subprocess.Popen(
+            argv,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            env=env,
+            preexec_fn=(
+                None
+                if station_cpus is None
+                else lambda: os.sched_setaffinity(0, station_cpus)
+            ),
+        )
         stop = threading.Event()
         tab_thread: _Tabs | None = None
-        cpu = _CpuSampler([demo.pid, os.getpid()], skip=os.getpid())
+        cpu = _CpuSampler(
+            [demo.pid, os.getpid()],
+            skip=os.getpid(),
+            pin={} if apart_cpus is None else {"agents": apart_cpus},
+        )
         cpu.start()
         try:
             url = f"http://127.0.0.1:{web_port}/"
@@ -371,7 +471,7 @@ def run_once(
                 time.sleep(0.5)
             cpu.start_window()
             if tabs:
-                tab_thread = _Tabs(url, tabs, stop, idle=priority == "idle")
+                tab_thread = _Tabs(url, tabs, stop, cpus=apart_cpus)
                 tab_thread.start()
             exit_code = demo.wait()
         finally:
@@ -414,7 +514,7 @@ def run_once(
         summary = json.loads(report.read_text())
     return RunResult(
         tabs=tabs,
-        priority=priority,
+        placement=placement,
         cores=cpu.cores(),
         processes=cpu.processes(),
         deadline_miss_ratio=summary.get("deadline_miss_ratio"),
@@ -422,6 +522,7 @@ def run_once(
         replan_ms_p50=summary.get("replan_ms_p50"),
         ticks=summary.get("ticks"),
         frame_ms=tab_thread.frame_ms if tab_thread is not None else [],
+        draws_per_s=tab_thread.draws_per_s if tab_thread is not None else [],
         exit_code=exit_code,
     )
 
@@ -454,49 +555,55 @@ def main(argv: Sequence[str] | None = None) -> int:
         "beyond 20 vehicles)",
     )
     parser.add_argument(
-        "--tab-priority",
-        choices=["idle", "normal", "both"],
+        "--placement",
+        choices=["split", "shared", "both"],
         default="both",
-        help="the browser's scheduling: idle (SCHED_IDLE, standing in for the "
-        "operators' own machines), normal (sharing the planner's cores), or a run "
-        "of each (default)",
+        help="split: the ground station on one CPU, the agents and the browser on "
+        "the other (as on separate hosts); shared: everything on every CPU; both "
+        "(default): a pair of runs (without and with tabs) for each",
     )
     args = parser.parse_args(argv)
     if shutil.which("chromium") is None:
         parser.exit(2, "ui_load: Debian's chromium is not on the PATH\n")
+    placements = ["split", "shared"] if args.placement == "both" else [args.placement]
+    if "split" in placements and len(os.sched_getaffinity(0)) < 2:
+        parser.exit(2, "ui_load: a split placement needs at least 2 CPUs\n")
     swarm_process = (
         args.swarm_process if args.swarm_process is not None else args.vehicles > 20
     )
-    priorities = (
-        ["idle", "normal"] if args.tab_priority == "both" else [args.tab_priority]
-    )
     log_dir = Path(tempfile.mkdtemp(prefix="ui-load-"))
-    base = run_once(args.vehicles, 0, args.duration, log_dir, swarm_process)
-    loaded = [
-        run_once(args.vehicles, args.tabs, args.duration, log_dir, swarm_process, p)
-        for p in priorities
-    ]
-    runs = [base, *loaded]
-    verdicts = {run.priority: verdict(base, run) for run in loaded}
+    runs: list[RunResult] = []
+    verdicts: dict[str, dict[str, bool | None]] = {}
+    for placement in placements:
+        base, loaded = (
+            run_once(
+                args.vehicles, tabs, args.duration, log_dir, swarm_process, placement
+            )
+            for tabs in (0, args.tabs)
+        )
+        runs += [base, loaded]
+        verdicts[placement] = verdict(base, loaded)
     print(
-        f"\n{'tabs':>4} {'priority':>8} {'miss ratio':>11} {'replan p50':>11} "
-        f"{'replan p99':>11} {'frame p50':>10} {'frame p95':>10} {'frames':>7}  "
+        f"\n{'placement':>9} {'tabs':>4} {'miss ratio':>11} {'replan p50':>11} "
+        f"{'replan p99':>11} {'frame p50':>10} {'frame p95':>10} {'frames':>7} "
+        f"{'draws/s':>7}  "
         "cores used while the page was up"
     )
     for run in runs:
         frames = run.frame_summary()
         cores = ", ".join(f"{kind} {used:.2f}" for kind, used in run.cores.items())
         print(
-            f"{run.tabs:>4} {run.priority if run.tabs else '–':>8} "
+            f"{run.placement:>9} {run.tabs:>4} "
             f"{_fmt(run.deadline_miss_ratio, '.4f'):>11} "
             f"{_fmt(run.replan_ms_p50, '.2f'):>8} ms "
             f"{_fmt(run.replan_ms_p99, '.2f'):>8} ms "
             f"{_fmt(frames['frame_ms_p50'], '.1f'):>7} ms "
             f"{_fmt(frames['frame_ms_p95'], '.1f'):>7} ms "
-            f"{len(run.frame_ms):>7}  {cores}"
+            f"{len(run.frame_ms):>7} "
+            f"{_fmt(frames['draws_per_s_p50'], '.1f'):>7}  {cores}"
         )
-    for priority, each in verdicts.items():
-        print(f"verdict, tabs at {priority} priority: {each}")
+    for placement, each in verdicts.items():
+        print(f"verdict, {placement}: {each}")
     print(f"(logs: {log_dir})")
     if args.json is not None:
         result = {
@@ -507,7 +614,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             "cpu": cpu_model(),
             "runs": [
                 {
-                    **{k: v for k, v in asdict(r).items() if k != "frame_ms"},
+                    **{
+                        k: v
+                        for k, v in asdict(r).items()
+                        if k not in ("frame_ms", "draws_per_s")
+                    },
                     **r.frame_summary(),
                     "frames_measured": len(r.frame_ms),
                 }

@@ -10,6 +10,7 @@ from groundstation.benchmarks.ui_load import (
     RunResult,
     _CpuSampler,
     process_kind,
+    split_cpus,
     verdict,
     within,
 )
@@ -53,13 +54,13 @@ def test_processes_are_told_apart_by_their_command_lines() -> None:
 
 def test_the_verdict_compares_each_run_with_tabs_against_the_one_without() -> None:
     base = RunResult(0, 0.0, 20.0, 8.0, 900)
-    idle = RunResult(3, 0.005, 21.5, 8.2, 900, priority="idle")
-    normal = RunResult(3, 0.02, 70.0, 15.0, 900, priority="normal")
-    assert verdict(base, idle) == {
+    split = RunResult(3, 0.005, 21.5, 8.2, 900, placement="split")
+    shared = RunResult(3, 0.02, 70.0, 15.0, 900, placement="shared")
+    assert verdict(base, split) == {
         "deadline_miss_ratio_within_10pct": True,
         "replan_p99_within_10pct": True,
     }
-    assert verdict(base, normal) == {
+    assert verdict(base, shared) == {
         "deadline_miss_ratio_within_10pct": False,
         "replan_p99_within_10pct": False,
     }
@@ -76,3 +77,13 @@ def test_the_cpu_of_the_bench_is_counted_from_its_window() -> None:
     used = sampler.cores()["ground station"]
     assert 0.05 < used <= 2.0  # 0.3 s of CPU over however long that took
     assert [p["pid"] for p in sampler.processes()] == [os.getpid()]
+
+
+def test_a_split_placement_gives_the_ground_station_the_first_cpu(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {3, 1, 2})
+    assert split_cpus() == ({1}, {2, 3})
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0})
+    with pytest.raises(ValueError, match="needs 2 CPUs"):
+        split_cpus()
