@@ -407,10 +407,11 @@ def run_once(
     log_dir: Path,
     swarm_process: bool,
     placement: str = "shared",
+    attempt: int = 0,
 ) -> RunResult:
     """One demo run with ``tabs`` tabs on its page and its processes placed on
     the CPUs by ``placement``; its report's planner figures and their CPU."""
-    label = f"{placement}-{tabs}-tabs"
+    label = f"{placement}-{tabs}-tabs-{attempt}"
     report = log_dir / f"report-{label}.json"
     web_port = _free_port()
     argv = [
@@ -562,7 +563,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         "the other (as on separate hosts); shared: everything on every CPU; both "
         "(default): a pair of runs (without and with tabs) for each",
     )
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="pairs of runs per placement, alternating; the verdict compares "
+        "their medians (a p99 of one 60 s run moves by a quarter from run to run)",
+    )
     args = parser.parse_args(argv)
+    if args.repeat < 1:
+        parser.error("--repeat must be at least 1")
     if shutil.which("chromium") is None:
         parser.exit(2, "ui_load: Debian's chromium is not on the PATH\n")
     placements = ["split", "shared"] if args.placement == "both" else [args.placement]
@@ -574,14 +584,27 @@ def main(argv: Sequence[str] | None = None) -> int:
     log_dir = Path(tempfile.mkdtemp(prefix="ui-load-"))
     runs: list[RunResult] = []
     verdicts: dict[str, dict[str, bool | None]] = {}
+    medians: list[RunResult] = []
     for placement in placements:
-        base, loaded = (
-            run_once(
-                args.vehicles, tabs, args.duration, log_dir, swarm_process, placement
+        pairs = [
+            tuple(
+                run_once(
+                    args.vehicles,
+                    tabs,
+                    args.duration,
+                    log_dir,
+                    swarm_process,
+                    placement,
+                    attempt,
+                )
+                for tabs in (0, args.tabs)
             )
-            for tabs in (0, args.tabs)
-        )
-        runs += [base, loaded]
+            for attempt in range(args.repeat)
+        ]
+        runs += [run for pair in pairs for run in pair]
+        base = median_run([pair[0] for pair in pairs])
+        loaded = median_run([pair[1] for pair in pairs])
+        medians += [base, loaded]
         verdicts[placement] = verdict(base, loaded)
     print(
         f"\n{'placement':>9} {'tabs':>4} {'miss ratio':>11} {'replan p50':>11} "
@@ -602,6 +625,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"{len(run.frame_ms):>7} "
             f"{_fmt(frames['draws_per_s_p50'], '.1f'):>7}  {cores}"
         )
+    if args.repeat > 1:
+        print("medians of the runs above:")
+        for run in medians:
+            print(
+                f"{run.placement:>9} {run.tabs:>4} "
+                f"{_fmt(run.deadline_miss_ratio, '.4f'):>11} "
+                f"{_fmt(run.replan_ms_p50, '.2f'):>8} ms "
+                f"{_fmt(run.replan_ms_p99, '.2f'):>8} ms"
+            )
     for placement, each in verdicts.items():
         print(f"verdict, {placement}: {each}")
     print(f"(logs: {log_dir})")
@@ -624,6 +656,17 @@ def main(argv: Sequence[str] | None = None) -> int:
                 }
                 for r in runs
             ],
+            "repeat": args.repeat,
+            "medians": [
+                {
+                    "placement": m.placement,
+                    "tabs": m.tabs,
+                    "deadline_miss_ratio": m.deadline_miss_ratio,
+                    "replan_ms_p50": m.replan_ms_p50,
+                    "replan_ms_p99": m.replan_ms_p99,
+                }
+                for m in medians
+            ],
             "verdict": verdicts,
             "logs": str(log_dir),
         }
@@ -631,6 +674,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.json.write_text(json.dumps(result, indent=2))
         print(f"written to {args.json}")
     return 0 if all(r.exit_code == 0 for r in runs) else 1
+
+
+def median_run(runs: Sequence[RunResult]) -> RunResult:
+    """The planner's figures of ``runs`` (same placement and tabs), each the
+    median over the runs that have it."""
+
+    def median(values: list[float | None]) -> float | None:
+        known = [v for v in values if v is not None]
+        return float(np.median(known)) if known else None
+
+    first = runs[0]
+    return RunResult(
+        tabs=first.tabs,
+        placement=first.placement,
+        deadline_miss_ratio=median([r.deadline_miss_ratio for r in runs]),
+        replan_ms_p99=median([r.replan_ms_p99 for r in runs]),
+        replan_ms_p50=median([r.replan_ms_p50 for r in runs]),
+        ticks=sum(r.ticks or 0 for r in runs),
+    )
 
 
 def verdict(base: RunResult, loaded: RunResult) -> dict[str, bool | None]:

@@ -9,6 +9,7 @@ import pytest
 from groundstation.benchmarks.ui_load import (
     RunResult,
     _CpuSampler,
+    median_run,
     process_kind,
     split_cpus,
     verdict,
@@ -87,3 +88,16 @@ def test_a_split_placement_gives_the_ground_station_the_first_cpu(
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0})
     with pytest.raises(ValueError, match="needs 2 CPUs"):
         split_cpus()
+
+
+def test_repeated_runs_are_judged_by_their_medians() -> None:
+    runs = [
+        RunResult(3, 0.0, 30.0, 9.0, 1000, placement="split"),
+        RunResult(3, 0.01, 18.0, 8.0, 1000, placement="split"),
+        RunResult(3, None, 20.0, 8.5, 1000, placement="split"),
+    ]
+    median = median_run(runs)
+    assert median.replan_ms_p99 == pytest.approx(20.0)
+    assert median.replan_ms_p50 == pytest.approx(8.5)
+    assert median.deadline_miss_ratio == pytest.approx(0.005)  # of the two known
+    assert (median.placement, median.tabs, median.ticks) == ("split", 3, 3000)
