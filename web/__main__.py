@@ -8,6 +8,7 @@ token: each browser's operator logs in with theirs.
 
 import argparse
 import logging
+import os
 import signal
 import threading
 from collections.abc import Sequence
@@ -55,6 +56,13 @@ def parse_args(argv: Sequence[str] | None = None) -> WebSettings:
         type=float,
         metavar="HZ",
         help="scene refresh rate (default 15)",
+    )
+    parser.add_argument(
+        "--nice",
+        type=int,
+        metavar="N",
+        help="lower the UI server's CPU priority by N at start (default 10; 0 keeps "
+        "it), so that it yields to a planner on the same host",
     )
     parser.add_argument("--log-level", default="INFO", help="logging level")
     args = parser.parse_args(argv)
@@ -138,7 +146,16 @@ def main(argv: Sequence[str] | None = None) -> None:
     # First, so that a stop asked for during start-up is not lost.
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    run(parse_args(argv), stop)
+    settings = parse_args(argv)
+    yield_cpu(settings.nice)
+    run(settings, stop)
+
+
+def yield_cpu(nice: int) -> None:
+    """Lower this process's CPU priority by ``nice``, before any thread starts
+    (Viser's, Zenoh's and the render loop inherit it)."""
+    if nice > 0:
+        _log.info("CPU priority lowered to nice %d", os.nice(nice))
 
 
 if __name__ == "__main__":

@@ -26,6 +26,10 @@ class WebSettings(BaseSettings, ZenohSettings):
     """Show the swarm only to browsers whose operator logged in; by default anyone
     who can open the page watches read-only. The UI holds no API token: each
     browser's operator enters theirs."""
+    nice: int = Field(default=10, ge=0, le=19)
+    """How much the UI server lowers its own CPU priority at start (``nice``), so
+    that on a host it shares with the ground station the page waits for the
+    planner's ticks rather than the other way round; 0 leaves it as started."""
     render_rate_hz: float = Field(default=15.0, gt=0.0, le=60.0)
     """How often the scene and panel are refreshed from the fleet view."""
     vehicle_timeout_s: float = Field(default=10.0, gt=0.0)

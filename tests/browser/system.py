@@ -91,6 +91,10 @@ def start_system(
         "peer",
         "--connect",
         router_locator,
+        # at its own priority: the page is what these tests drive, and the
+        # browser beside it would otherwise outrun a UI server at nice 10
+        "--nice",
+        "0",
         *web_args,
     )
 
