@@ -126,6 +126,10 @@ class RunResult:
     ticks: int | None
     placement: str = "shared"
     """How the processes were put on the CPUs: ``split`` or ``shared``."""
+    viewer: str = "browser"
+    """What the tabs are: ``browser`` (Chromium) or ``socket`` (readers)."""
+    received: dict[str, float] = field(default_factory=dict)
+    """What each socket viewer received: messages and kB per second."""
     frame_ms: list[float] = field(default_factory=list)
     """Intervals between the page's animation frames: how soon it can answer."""
     draws_per_s: list[float] = field(default_factory=list)
@@ -391,6 +395,57 @@ class _CpuSampler(threading.Thread):
         return {kind: cpu_s / wall_s for kind, cpu_s in sorted(used.items())}
 
 
+class _Sockets(threading.Thread):
+    """``count`` websocket clients of the page that read everything a browser
+    would be sent and draw nothing: the ground station's side of operators'
+    browsers on other machines, without a renderer on this one."""
+
+    def __init__(self, url: str, count: int, stop: threading.Event) -> None:
+        super().__init__(name="ui-load-sockets", daemon=True)
+        self.url = url.replace("http://", "ws://", 1)
+        self.count = count
+        self.stop_event = stop
+        self.messages = 0
+        self.bytes = 0
+        self.open_s: float | None = None
+        self.error: str | None = None
+
+    def run(self) -> None:
+        readers = [
+            threading.Thread(target=self._read, daemon=True) for _ in range(self.count)
+        ]
+        started = time.monotonic()
+        for reader in readers:
+            reader.start()
+        self.stop_event.wait()
+        for reader in readers:
+            reader.join(5.0)
+        self.open_s = time.monotonic() - started
+
+    def _read(self) -> None:
+        import viser
+        from websockets.exceptions import ConnectionClosed, ConnectionClosedOK
+        from websockets.sync.client import connect
+
+        try:
+            with connect(
+                self.url,
+                subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
+                max_size=None,
+                open_timeout=OPEN_TIMEOUT_S,
+            ) as socket_:
+                while not self.stop_event.is_set():
+                    with contextlib.suppress(TimeoutError):
+                        message = socket_.recv(timeout=0.5)
+                        self.messages += 1
+                        self.bytes += len(message)
+        except ConnectionClosedOK:
+            pass  # the page's server went away: the demo ended
+        except (OSError, ConnectionClosed) as exc:
+            if not self.stop_event.is_set():
+                self.error = f"{type(exc).__name__}: {exc}"
+
+
 def split_cpus() -> tuple[set[int], set[int]]:
     """The ground station's CPUs and the others' (agents, browser): the first of
     this process's CPUs, and the rest."""
@@ -408,10 +463,11 @@ def run_once(
     swarm_process: bool,
     placement: str = "shared",
     attempt: int = 0,
+    viewer: str = "browser",
 ) -> RunResult:
     """One demo run with ``tabs`` tabs on its page and its processes placed on
     the CPUs by ``placement``; its report's planner figures and their CPU."""
-    label = f"{placement}-{tabs}-tabs-{attempt}"
+    label = f"{placement}-{tabs}-{viewer}-{attempt}"
     report = log_dir / f"report-{label}.json"
     web_port = _free_port()
     argv = [
@@ -445,7 +501,10 @@ def run_once(
     env = dict(os.environ)
     if station_cpus is not None:
         env["NUMBA_NUM_THREADS"] = str(len(station_cpus))
-    print(f"run with {tabs} tab(s), {placement}: {' '.join(argv[1:])}", flush=True)
+    print(
+        f"run with {tabs} {viewer} viewer(s), {placement}: {' '.join(argv[1:])}",
+        flush=True,
+    )
     with (log_dir / f"demo-{label}.log").open("wb") as log:
         demo = subprocess.Popen(
             argv,
@@ -460,6 +519,7 @@ def run_once(
         )
         stop = threading.Event()
         tab_thread: _Tabs | None = None
+        sockets: _Sockets | None = None
         cpu = _CpuSampler(
             [demo.pid, os.getpid()],
             skip=os.getpid(),
@@ -471,7 +531,10 @@ def run_once(
             while demo.poll() is None and not _page_up(url):
                 time.sleep(0.5)
             cpu.start_window()
-            if tabs:
+            if tabs and viewer == "socket":
+                sockets = _Sockets(url, tabs, stop)
+                sockets.start()
+            elif tabs:
                 tab_thread = _Tabs(url, tabs, stop, cpus=apart_cpus)
                 tab_thread.start()
             exit_code = demo.wait()
@@ -483,6 +546,28 @@ def run_once(
                 demo.wait(30)
             if tab_thread is not None:
                 tab_thread.join(60)
+            if sockets is not None:
+                sockets.join(10)
+    received: dict[str, float] = {}
+    if sockets is not None:
+        if sockets.error:
+            print(f"  a socket viewer failed: {sockets.error}", flush=True)
+        if sockets.open_s:
+            received = {
+                "messages_per_s_per_viewer": sockets.messages
+                / sockets.count
+                / sockets.open_s,
+                "kb_per_s_per_viewer": sockets.bytes
+                / sockets.count
+                / sockets.open_s
+                / 1000.0,
+            }
+            print(
+                f"  each socket viewer received "
+                f"{received['messages_per_s_per_viewer']:.1f} messages/s, "
+                f"{received['kb_per_s_per_viewer']:.1f} kB/s",
+                flush=True,
+            )
     stuck_ms: float | None = None
     if tab_thread is not None and tab_thread.sample_started_s is not None:
         # a page that drew no frame for the rest of the run (a sample ends on
@@ -516,6 +601,8 @@ def run_once(
     return RunResult(
         tabs=tabs,
         placement=placement,
+        viewer=viewer,
+        received=received,
         cores=cpu.cores(),
         processes=cpu.processes(),
         deadline_miss_ratio=summary.get("deadline_miss_ratio"),
@@ -564,6 +651,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         "(default): a pair of runs (without and with tabs) for each",
     )
     parser.add_argument(
+        "--viewer",
+        choices=["browser", "socket"],
+        default="browser",
+        help="browser: headless Chromium tabs that draw the page; socket: "
+        "websocket clients that read all a tab is sent and draw nothing (browsers "
+        "on other machines, as the ground station sees them)",
+    )
+    parser.add_argument(
         "--repeat",
         type=int,
         default=1,
@@ -596,6 +691,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     swarm_process,
                     placement,
                     attempt,
+                    args.viewer,
                 )
                 for tabs in (0, args.tabs)
             )

@@ -9,12 +9,15 @@ import pytest
 from groundstation.benchmarks.ui_load import (
     RunResult,
     _CpuSampler,
+    _free_port,
+    _Sockets,
     median_run,
     process_kind,
     split_cpus,
     verdict,
     within,
 )
+from tests.conftest import wait_for
 
 
 def test_within_ten_percent_or_under_the_floor() -> None:
@@ -101,3 +104,33 @@ def test_repeated_runs_are_judged_by_their_medians() -> None:
     assert median.replan_ms_p50 == pytest.approx(8.5)
     assert median.deadline_miss_ratio == pytest.approx(0.005)  # of the two known
     assert (median.placement, median.tabs, median.ticks) == ("split", 3, 3000)
+
+
+def test_socket_viewers_read_what_the_page_is_sent() -> None:
+    import threading
+
+    import viser
+
+    server = viser.ViserServer(host="127.0.0.1", port=_free_port(), verbose=False)
+    try:
+        node = server.scene.add_frame("/probe", show_axes=False)
+        stop = threading.Event()
+        sockets = _Sockets(f"http://127.0.0.1:{server.get_port()}/", 2, stop)
+        sockets.start()
+        # both connected and sent the scene so far (a client appears in
+        # get_clients() only once a page says hello, which these never do)
+        wait_for(lambda: sockets.messages >= 2, 10.0, "two socket viewers")
+        first = sockets.messages
+        for step in range(20):
+            node.position = (0.0, 0.0, float(step))
+            time.sleep(0.02)
+        wait_for(
+            lambda: sockets.messages >= first + 2 * 10, 10.0, "the updates read by both"
+        )
+        stop.set()
+        sockets.join(10.0)
+    finally:
+        server.stop()
+    assert sockets.error is None
+    assert sockets.bytes > 0
+    assert sockets.open_s is not None
