@@ -79,10 +79,13 @@ bench: compile browser-deps
 	$(BIN)/groundstation --log-level WARNING bench flight --vehicles 100 --duration 30 --seeds 0 --shards 0,2,4,10 --samples 2000 --json artifacts/bench-shards-100.json
 	$(BIN)/simulator bench --vehicles 100 --rate 200 --duration 10 --json artifacts/bench-simulator.json
 	$(BIN)/groundstation --log-level WARNING bench scenarios --json artifacts/bench-scenarios.json
-	@# what open operator pages cost the planner; needs Debian's chromium (browser-deps
-	@# installs it as root), else it says so and the other figures still stand
-	-$(BIN)/groundstation bench ui --vehicles 10 --tabs 3 --duration 60 --json artifacts/bench-ui.json
-	-$(BIN)/groundstation bench ui --vehicles 100 --tabs 1 --duration 60 --json artifacts/bench-ui-100.json
+	@# what open operator pages cost the planner (docs/operator-ui.md): three viewers
+	@# that read what a page is sent (browsers elsewhere), then Chromium tabs on this
+	@# machine, split and shared; needs Debian's chromium (browser-deps installs it as
+	@# root), else it says so and the other figures still stand
+	$(BIN)/groundstation --log-level WARNING bench ui --vehicles 10 --tabs 3 --duration 60 --viewer socket --placement shared --repeat 3 --json artifacts/bench-ui-sockets.json
+	-$(BIN)/groundstation --log-level WARNING bench ui --vehicles 10 --tabs 3 --duration 60 --json artifacts/bench-ui.json
+	-$(BIN)/groundstation --log-level WARNING bench ui --vehicles 100 --tabs 1 --duration 60 --placement shared --json artifacts/bench-ui-100.json
 
 # A thousand vehicles over ten planner shards and the centralized planner, on virtual time
 # (docs/planner-shards.md: about 20 minutes on 2 cores); not part of `make bench`.

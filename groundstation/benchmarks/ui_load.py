@@ -668,7 +668,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.repeat < 1:
         parser.error("--repeat must be at least 1")
-    if shutil.which("chromium") is None:
+    if args.viewer == "browser" and shutil.which("chromium") is None:
         parser.exit(2, "ui_load: Debian's chromium is not on the PATH\n")
     placements = ["split", "shared"] if args.placement == "both" else [args.placement]
     if "split" in placements and len(os.sched_getaffinity(0)) < 2:
