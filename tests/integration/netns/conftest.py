@@ -6,25 +6,16 @@ from pathlib import Path
 import pytest
 
 from tests.integration.netns.swarm import HOSTS, Swarm
-from tests.integration.netns.topology import Topology, missing_requirements
+from tests.integration.netns.topology import Topology, namespaces
 
 
 @pytest.fixture
 def topology(tmp_path: Path) -> Iterator[Topology]:
-    reason = missing_requirements()
-    if reason is not None:
-        pytest.skip(f"namespace fault tests: {reason}")
-    topo = Topology(HOSTS, tmp_path)
-    try:
+    with namespaces(HOSTS, tmp_path, "namespace fault tests") as topo:
         yield topo
-    finally:
-        topo.close()
 
 
 @pytest.fixture
 def swarm(topology: Topology, tmp_path: Path) -> Iterator[Swarm]:
-    s = Swarm(topology, tmp_path)
-    try:
+    with Swarm(topology, tmp_path) as s:
         yield s
-    finally:
-        s.stop_polling()

@@ -310,6 +310,12 @@ class Swarm:
         with self._lock:
             return [s for s in self.samples if start_s <= s.wall_s <= end_s]
 
+    def __enter__(self) -> "Swarm":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop_polling()
+
     def stop_polling(self) -> None:
         self._stop.set()
         if self._poller is not None:

@@ -35,7 +35,7 @@ import pytest
 from tests.conftest import wait_for
 from tests.integration.netns.swarm import HOSTS, IDS, PYTHON, Swarm
 from tests.integration.netns.test_faults import assert_tracking_throughout, fly
-from tests.integration.netns.topology import Topology, missing_requirements
+from tests.integration.netns.topology import Topology, namespaces
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.timeout(180)]
 
@@ -51,23 +51,14 @@ _PASSWORD = re.compile(r'password: "[^"]*"')
 
 @pytest.fixture
 def topology(tmp_path: Path) -> Iterator[Topology]:
-    reason = missing_requirements()
-    if reason is not None:
-        pytest.skip(f"namespace access tests: {reason}")
-    topo = Topology((*HOSTS, INTRUDER), tmp_path)
-    try:
+    with namespaces((*HOSTS, INTRUDER), tmp_path, "namespace access tests") as topo:
         yield topo
-    finally:
-        topo.close()
 
 
 @pytest.fixture
 def swarm(topology: Topology, tmp_path: Path) -> Iterator[Swarm]:
-    s = Swarm(topology, tmp_path, spare=SPARE)
-    try:
+    with Swarm(topology, tmp_path, spare=SPARE) as s:
         yield s
-    finally:
-        s.stop_polling()
 
 
 def _agent(swarm: Swarm, name: str, vehicle_id: str, config: Path, enu: str) -> Any:

@@ -26,7 +26,7 @@ from groundstation.deploy.init import SESSION_LEASE_MS
 from tests.conftest import wait_for
 from tests.integration.netns.swarm import HOSTS, IDS, PYTHON, Swarm
 from tests.integration.netns.test_faults import LAND_FAILSAFES
-from tests.integration.netns.topology import Topology, missing_requirements
+from tests.integration.netns.topology import Topology, namespaces
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.timeout(240)]
 
@@ -71,23 +71,16 @@ change, stamped with the wall clock (the test's)."""
 
 @pytest.fixture
 def topology(tmp_path: Path) -> Iterator[Topology]:
-    reason = missing_requirements()
-    if reason is not None:
-        pytest.skip(f"namespace fault tests: {reason}")
-    topo = Topology((*HOSTS, *(f"shard-{s}" for s in SHARDS)), tmp_path)
-    try:
+    with namespaces(
+        (*HOSTS, *(f"shard-{s}" for s in SHARDS)), tmp_path, "namespace fault tests"
+    ) as topo:
         yield topo
-    finally:
-        topo.close()
 
 
 @pytest.fixture
 def swarm(topology: Topology, tmp_path: Path) -> Iterator[Swarm]:
-    s = Swarm(topology, tmp_path, shards=SHARDS)
-    try:
+    with Swarm(topology, tmp_path, shards=SHARDS) as s:
         yield s
-    finally:
-        s.stop_polling()
 
 
 def _probe_lines(swarm: Swarm) -> list[dict[str, Any]]:

@@ -36,10 +36,12 @@ import shutil
 import signal
 import subprocess
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import pytest
 
 IP = "ip"
 NFT = "nft"
@@ -70,6 +72,20 @@ class Response:
     status: int
     body: Any
     """The decoded JSON body, or the text if it is not JSON."""
+
+
+@contextlib.contextmanager
+def namespaces(hosts: Sequence[str], tmp_path: Path, what: str) -> Iterator["Topology"]:
+    """A test's hosts as namespaces, removed after it; the test (``what``) is
+    skipped where namespaces cannot be made here."""
+    reason = missing_requirements()
+    if reason is not None:
+        pytest.skip(f"{what}: {reason}")
+    topo = Topology(tuple(hosts), tmp_path)
+    try:
+        yield topo
+    finally:
+        topo.close()
 
 
 class Topology:
