@@ -423,14 +423,16 @@ class _Sockets(threading.Thread):
         self.open_s = time.monotonic() - started
 
     def _read(self) -> None:
-        import viser
+        from importlib.metadata import version
+
         from websockets.exceptions import ConnectionClosed, ConnectionClosedOK
         from websockets.sync.client import connect
 
         try:
             with connect(
                 self.url,
-                subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
+                # the page's own subprotocol: Viser refuses another version's
+                subprotocols=[f"viser-v{version('viser')}"],  # type: ignore[list-item]
                 max_size=None,
                 open_timeout=OPEN_TIMEOUT_S,
             ) as socket_:
