@@ -344,14 +344,14 @@ class _CpuSampler(threading.Thread):
                     continue
                 # an exited process (a zombie) has an empty command line
                 cmdline = cmdline or self._last.get(pid, (0.0, ""))[1]
-                if cmdline and process_kind(cmdline) in self.pin:
-                    pin_threads(pid, self.pin[process_kind(cmdline)])
+                kind = process_kind(cmdline) if cmdline else None
+                if kind in self.pin:
+                    pin_threads(pid, self.pin[kind])
                 if self._window_s is None:
                     self._first[pid] = cpu_s  # the baseline: the last before
-                    self._last[pid] = (cpu_s, cmdline)
                 else:
                     self._first.setdefault(pid, 0.0)  # born in the window
-                    self._last[pid] = (cpu_s, cmdline)
+                self._last[pid] = (cpu_s, cmdline)
             if self._window_s is not None:
                 self._window_s = (self._window_s[0], now)
 
