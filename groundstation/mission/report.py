@@ -50,7 +50,9 @@ def build_report(
 
     ``radius_*`` and ``angular_gap_cv`` use the last ``REPORT_WINDOW_S`` seconds of
     samples in which every mission vehicle was flying; ``min_separation_m`` uses
-    every such sample after take-off (horizontal distance).
+    every such sample after take-off (horizontal distance). A scenario metric of
+    the same name (the holding pattern's, over the whole run and so over the
+    ring's forming too) does not replace them.
     """
     report: dict[str, Any] = dict(extra or {})
     report["mission_id"] = run.mission_id
@@ -96,7 +98,9 @@ def build_report(
         v: (last_states[v].setpoints_rejected if v in last_states else 0)
         for v in run.vehicles
     }
-    report.update(scenario_metrics or {})
+    # the scenario's metrics take the whole run; where one names a ring metric the
+    # report already takes over its window, the window's value stands
+    report.update({k: v for k, v in (scenario_metrics or {}).items() if k not in ring})
     report["failsafe_events"] = [
         {
             "vehicle_id": e.vehicle_id,
