@@ -51,6 +51,10 @@ def router_locator() -> Iterator[str]:
     session.close()
 
 
+LOG_TAIL_LINES = 25
+"""How much of each child's log a failed test's report shows [lines]."""
+
+
 class Processes:
     """Starts children with logs under the test's tmp dir; stops them by PID."""
 
@@ -119,6 +123,19 @@ class Processes:
                     os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait(5)
 
+    def tails(self, lines: int = LOG_TAIL_LINES) -> str:
+        """The last ``lines`` of every child's log, each under its name and exit
+        code (None: still running)."""
+        out = []
+        for name, proc in self.children:
+            try:
+                text = self.log(name).splitlines()[-lines:]
+            except OSError as exc:
+                text = [f"(no log: {exc})"]
+            out.append(f"--- {name} (pid {proc.pid}, exit {proc.poll()}) ---")
+            out.extend(text)
+        return "\n".join(out)
+
 
 @pytest.fixture
 def processes(tmp_path: Path) -> Iterator[Processes]:
@@ -127,13 +144,31 @@ def processes(tmp_path: Path) -> Iterator[Processes]:
     procs.stop_all()
 
 
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_makereport(
+    item: pytest.Item, call: pytest.CallInfo[None]
+) -> Iterator[None]:
+    """A test that fails while it runs children shows the end of their logs in its
+    report: in CI those logs are gone with the run's temporary directory."""
+    report: pytest.TestReport = yield
+    procs = getattr(item, "funcargs", {}).get("processes")
+    if report.when == "call" and report.failed and isinstance(procs, Processes):
+        report.sections.append(("child processes' logs (last lines)", procs.tails()))
+    return report
+
+
 def wait_for(
-    predicate: Callable[[], bool], timeout_s: float, what: str, interval_s: float = 0.1
+    predicate: Callable[[], bool],
+    timeout_s: float,
+    what: str | Callable[[], str],
+    interval_s: float = 0.1,
 ) -> None:
-    """Poll ``predicate`` until true; fail the test with ``what`` on timeout."""
+    """Poll ``predicate`` until true; fail the test with ``what`` on timeout (a
+    callable: asked then, to say what was seen last)."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if predicate():
             return
         time.sleep(interval_s)
-    pytest.fail(f"timed out after {timeout_s:.0f} s waiting for {what}")
+    said = what() if callable(what) else what
+    pytest.fail(f"timed out after {timeout_s:.0f} s waiting for {said}")

@@ -149,14 +149,21 @@ def test_two_shards_fly_the_ring_and_a_killed_shards_vehicles_fly_on(
     )
     api = httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=5.0)
     watcher = Watcher(router_locator)
+    seen: dict[str, object] = {}
+
+    def health() -> dict[str, object]:
+        seen.clear()
+        seen.update(_health(api))
+        return seen
+
     try:
         wait_for(
             lambda: (
-                (h := _health(api)).get("vehicles_alive") == len(IDS)
+                (h := health()).get("vehicles_alive") == len(IDS)
                 and h.get("planner_shards") == ["a", "b"]
             ),
             120,
-            "the API, six live vehicles and both shards",
+            lambda: f"the API, six live vehicles and both shards (last health: {seen})",
             0.5,
         )
         r = api.post("/api/v1/missions", json={"scenario": "holding"}, headers=AUTH)
