@@ -7,6 +7,7 @@ its own session and is stopped by PID at teardown, also when the test fails.
 
 import contextlib
 import os
+import random
 import signal
 import socket
 import subprocess
@@ -33,10 +34,44 @@ def _recordings_in_tmp(
     monkeypatch.setenv("GS_RECORDINGS_DIR", str(tmp_path_factory.mktemp("missions")))
 
 
+def _ports_below_ephemeral() -> range:
+    """The ports below the kernel's ephemeral range, which outgoing connections
+    take their local port from (an empty range where that is not known)."""
+    try:
+        low = int(Path("/proc/sys/net/ipv4/ip_local_port_range").read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        return range(0)
+    return range(max(PORT_FLOOR, low - PORT_SPAN), low)
+
+
+PORT_FLOOR = 10_000
+PORT_SPAN = 12_000
+"""free_port draws from up to this many ports below the ephemeral range."""
+_ports_given: set[int] = set()
+
+
 def free_port() -> int:
+    """A TCP port on 127.0.0.1 that is free now and that this test run has not
+    handed out before; drawn below the ephemeral range, so that no outgoing
+    connection (a Zenoh session, an HTTP client) takes it before the child that
+    was given it binds it (a port the kernel picks for bind(0) is one of those)."""
+    pool = _ports_below_ephemeral()
+    for _ in range(100 if pool else 0):
+        port = random.choice(pool)
+        if port in _ports_given:
+            continue
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+            try:
+                s.bind(("127.0.0.1", port))
+            except OSError:
+                continue
+        _ports_given.add(port)
+        return port
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+        port = int(s.getsockname()[1])
+    _ports_given.add(port)
+    return port
 
 
 @pytest.fixture
