@@ -407,6 +407,7 @@ class _Sockets(threading.Thread):
         self.stop_event = stop
         self.messages = 0
         self.bytes = 0
+        self._count_lock = threading.Lock()  # the readers count from their threads
         self.open_s: float | None = None
         self.error: str | None = None
 
@@ -439,8 +440,9 @@ class _Sockets(threading.Thread):
                 while not self.stop_event.is_set():
                     with contextlib.suppress(TimeoutError):
                         message = socket_.recv(timeout=0.5)
-                        self.messages += 1
-                        self.bytes += len(message)
+                        with self._count_lock:
+                            self.messages += 1
+                            self.bytes += len(message)
         except ConnectionClosedOK:
             pass  # the page's server went away: the demo ended
         except (OSError, ConnectionClosed) as exc:
