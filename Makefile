@@ -1,32 +1,52 @@
 # The two commands of the quick start: `make demo` and `make test`.
 # Everything they need is installed here, from the package registries only.
 
-PYTHON ?= python3
+# The interpreter the lock was made for (pyproject's requires-python: 3.11).
+PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
+# uv, pinned with hashes in requirements-uv.txt, in a virtual environment of its own
+TOOLS := .tools
+UV := $(TOOLS)/bin/uv
 STAMP := $(VENV)/.installed
+# every extra the product and its tests need, exactly as uv.lock pins them
+EXTRAS := --extra all --extra dev
+export UV_PROJECT_ENVIRONMENT := $(VENV)
+export UV_PYTHON_DOWNLOADS := never
 export OMP_WAIT_POLICY ?= passive
 export PYTHONDONTWRITEBYTECODE :=
 
-.PHONY: help setup compile demo test test-fast lint bench bench-shards reproduce browser-deps clean
+.PHONY: help setup lock lock-check compile demo test test-fast lint bench bench-shards reproduce browser-deps clean
 
 help:
 	@echo "make demo    set up and run the ground station with 10 simulated vehicles"
 	@echo "make test    set up and run lint, type checks and the whole test suite"
 	@echo "make bench   planner and simulator benchmarks (tables + JSON in artifacts/)"
 	@echo "make lint    ruff, mypy --strict and the import contracts"
+	@echo "make lock    re-resolve uv.lock on purpose (then make test, and fix what new versions report)"
 	@echo "make bench-shards  a thousand vehicles over ten planner shards and centralized (JSON in artifacts/)"
 	@echo "make reproduce  the paper's figures, PI against iLQG (JSON + PNG in artifacts/reproduce/)"
 
-$(BIN)/python:
-	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
+$(UV): requirements-uv.txt
+	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 11) else "uv.lock is made for Python 3.11; run make PYTHON=/path/to/python3.11")'
+	$(PYTHON) -m venv $(TOOLS)
+	$(TOOLS)/bin/python -m pip install --quiet --require-hashes -r requirements-uv.txt
+	touch $(UV)
 
-$(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[all,dev]'
+# pyproject.toml and uv.lock must agree: uv refuses (--locked) rather than re-resolve.
+lock-check: $(UV)
+	@$(UV) lock --check --python $(PYTHON) || { \
+	  echo "uv.lock does not match pyproject.toml: run 'make lock' and commit uv.lock" >&2; exit 1; }
+
+$(STAMP): pyproject.toml uv.lock | $(UV)
+	$(UV) sync --locked $(EXTRAS) --python $(PYTHON)
+	$(BIN)/python -m groundstation.provenance record uv.lock
 	touch $(STAMP)
 
 setup: $(STAMP)
+
+lock: $(UV)
+	$(UV) lock --upgrade --python $(PYTHON)
 
 # numba's compiled kernels, cached beside the sources: a cold compile of the
 # planner takes over a minute on 2 cores, a cached load a second or two.
@@ -60,17 +80,19 @@ lint: setup
 	$(BIN)/mypy
 	$(BIN)/lint-imports
 
-test: compile browser-deps lint
+test: lock-check compile browser-deps lint
 	$(BIN)/pytest -q
 
 test-fast: setup
 	$(BIN)/pytest -q -m "not integration and not browser and not slow"
 
+PEERS := torch==2.13.0 pytorch-mppi==0.9.1
 bench: compile browser-deps
 	mkdir -p artifacts
-	@# the peers extra (torch's CPU build, pytorch-mppi) for the comparison column;
-	@# the bench leaves that column out when it cannot be installed
-	-$(BIN)/python -m pip install --quiet -e '.[peers]' || echo "peers extra not installed: no pytorch-mppi column"
+	@# the peers (torch's CPU build, pytorch-mppi) for the comparison column, outside the
+	@# lock: torch's CPU build is not on PyPI, and pip takes it where a machine has it; the
+	@# bench leaves that column out when they cannot be installed
+	-$(PYTHON) -m pip --python $(BIN)/python install --quiet $(PEERS) || echo "peers not installed: no pytorch-mppi column"
 	$(BIN)/groundstation bench planner --json artifacts/bench-planner.json
 	$(BIN)/groundstation bench planner --agents 100 --samples 10000 --mode swarm --repeat 20 --json artifacts/bench-planner-swarm100.json
 	$(BIN)/groundstation bench planner --table --repeat 10 --json artifacts/bench-planner-table.json
@@ -100,4 +122,4 @@ reproduce: compile
 	$(BIN)/groundstation --log-level ERROR reproduce all --size full --out artifacts/reproduce
 
 clean:
-	rm -rf $(VENV) build *.egg-info .mypy_cache .ruff_cache .pytest_cache artifacts
+	rm -rf $(VENV) $(TOOLS) build *.egg-info .mypy_cache .ruff_cache .pytest_cache artifacts

@@ -44,12 +44,32 @@ def _wgs84(text: str) -> object:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+class _VersionAction(argparse.Action):
+    """``--version``: computed when asked (argparse's own takes a fixed string)."""
+
+    def __init__(self, option_strings: list[str], dest: str, help: str) -> None:
+        super().__init__(
+            option_strings, dest, nargs=0, default=argparse.SUPPRESS, help=help
+        )
+
+    def __call__(self, parser: argparse.ArgumentParser, *_: object) -> None:
+        from groundstation.provenance import version_line
+
+        print(version_line())
+        parser.exit()
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="groundstation",
         description="Path-integral ground station for quadrotor swarms.",
     )
     parser.add_argument("--log-level", default="INFO")
+    parser.add_argument(
+        "--version",
+        action=_VersionAction,
+        help="the package's version and the uv.lock it was installed from",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
 
     router = sub.add_parser(

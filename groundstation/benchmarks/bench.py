@@ -415,7 +415,9 @@ def run_case(
             agents, samples, horizon_steps, repeat, torch_options
         )
         if torch_row is None:
-            row["pytorch_mppi_skipped"] = "not installed (pip install '.[peers]')"
+            row["pytorch_mppi_skipped"] = (
+                "not installed (make bench installs torch==2.13.0, pytorch-mppi==0.9.1)"
+            )
         else:
             row["pytorch_mppi"] = torch_row
             row["pytorch_mppi_over_numba"] = torch_row["median_ms"] / numba_ms

@@ -117,7 +117,8 @@ def cat_mouse_layout_m(num_cats: int) -> FloatArray:
     if num_cats < 1:
         raise ValueError("num_cats must be >= 1")
     angles = np.pi / 4.0 + 2.0 * np.pi * np.arange(num_cats) / num_cats
-    return CAT_START_RADIUS_M * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    unit_circle: FloatArray = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    return unit_circle * CAT_START_RADIUS_M
 
 
 def mouse_flee_velocity_mps(

@@ -171,7 +171,8 @@ def takeoff_layout_m(num_vehicles: int, spacing_m: float | None = None) -> Float
     else:
         radius = (RING_TAKEOFF_SPACING_M if spacing_m is None else spacing_m) / chord
     ang = 2.0 * np.pi * np.arange(num_vehicles) / num_vehicles
-    return radius * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    unit_circle: FloatArray = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    return unit_circle * radius
 
 
 def grid_layout_m(

@@ -163,7 +163,7 @@ def test_without_the_extra_the_torch_column_is_nan_with_a_note(monkeypatch, caps
     assert bench.bench_pytorch_mppi(2, 128, 3, 3) is None
     assert bench.main(["--agents", "2", "--samples", "128", "--repeat", "3"]) == 0
     out = capsys.readouterr().out
-    assert "torch not run (nan): not installed (pip install '.[peers]')" in out
+    assert "torch not run (nan): not installed (make bench installs torch" in out
     assert out.splitlines()[1].split()[-3:] == ["nan", "nan", "*"]
 
 
