@@ -55,9 +55,9 @@ compile: setup
 	$(BIN)/groundstation compile
 
 # Debian's Chromium for the browser test (Playwright's own download cannot work
-# here), nftables and curl for the network fault tests. Installed only when missing and
+# here), nftables, curl and iproute2 for the network fault tests. Installed only when missing and
 # when we are root; otherwise those tests skip with their reason.
-SYSTEM_PACKAGES := chromium:chromium nft:nftables curl:curl
+SYSTEM_PACKAGES := chromium:chromium nft:nftables curl:curl ip:iproute2
 browser-deps:
 	@missing=""; for pair in $(SYSTEM_PACKAGES); do \
 	  command -v $${pair%%:*} >/dev/null 2>&1 || missing="$$missing $${pair##*:}"; \

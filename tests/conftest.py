@@ -207,3 +207,38 @@ def wait_for(
         time.sleep(interval_s)
     said = what() if callable(what) else what
     pytest.fail(f"timed out after {timeout_s:.0f} s waiting for {said}")
+
+
+def _skip_reason(report: pytest.TestReport) -> str:
+    longrepr = report.longrepr
+    if isinstance(longrepr, tuple) and len(longrepr) == 3:
+        return str(longrepr[2])
+    return str(longrepr)
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    """Where PI_SWARM_STRICT_SKIPS=1 (CI), a skip for anything but a declared
+    optional piece (``tests/optional.py``) fails the run, listed with its reason."""
+    from tests.optional import STRICT_ENV, is_declared
+
+    if os.environ.get(STRICT_ENV) != "1":
+        return
+    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+    if reporter is None:
+        return
+    undeclared = [
+        (report.nodeid, _skip_reason(report))
+        for report in reporter.stats.get("skipped", [])
+        if not is_declared(_skip_reason(report))
+    ]
+    if not undeclared:
+        return
+    lines = [f"  {nodeid}: {why}" for nodeid, why in undeclared]
+    reporter.write_line(
+        f"{STRICT_ENV}=1: {len(undeclared)} test(s) skipped for a reason that is not "
+        "a missing optional piece (tests/optional.py):",
+        red=True,
+    )
+    for line in lines:
+        reporter.write_line(line, red=True)
+    session.exitstatus = pytest.ExitCode.TESTS_FAILED

@@ -26,10 +26,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+import zenoh
 
 from tests.conftest import Processes, free_port, wait_for
-
-zenoh = pytest.importorskip("zenoh")
 
 pytestmark = pytest.mark.integration
 

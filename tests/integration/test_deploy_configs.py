@@ -22,10 +22,10 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+import zenoh
 
 from tests.conftest import REPO, Processes, free_port, wait_for
-
-zenoh = pytest.importorskip("zenoh")
+from tests.optional import skip_without
 
 pytestmark = pytest.mark.integration
 
@@ -116,7 +116,8 @@ def test_gitignore_covers_a_deployments_secrets() -> None:
 
 
 def _compose() -> dict[str, Any]:
-    yaml = pytest.importorskip("yaml")
+    import yaml
+
     loaded: dict[str, Any] = yaml.safe_load((DEPLOY / "compose.yaml").read_text())
     return loaded
 
@@ -201,7 +202,7 @@ def test_compose_file_is_valid() -> None:
         == 0
     )
     if not plugin:
-        pytest.skip("the docker compose plugin is not installed here")
+        skip_without("docker-compose", "the docker compose plugin is not installed")
     result = subprocess.run(
         [str(docker), "compose", "-f", str(DEPLOY / "compose.yaml"), "config", "-q"],
         capture_output=True,

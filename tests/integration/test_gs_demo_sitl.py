@@ -5,8 +5,6 @@ test skips, saying which is missing, until they exist.
 """
 
 import json
-import subprocess
-import sys
 from functools import cache
 
 import pytest
@@ -14,37 +12,14 @@ import pytest
 from groundstation.demo import DemoOptions, _sitl_command
 from groundstation.demo_sitl import wait_for_sitl
 from groundstation.processes import spawn, stop_all
-from tests.conftest import REPO, free_port
+from tests.conftest import free_port
 
 pytestmark = [pytest.mark.integration]
 
 
 @cache
-def _help(*module_and_args: str) -> str:
-    done = subprocess.run(
-        [sys.executable, "-m", *module_and_args, "--help"],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=60,
-        check=False,
-    )
-    return done.stdout + done.stderr
-
-
-def _need_sitl_gcs_sysid() -> None:
-    if "--gcs-sysid" not in _help("simulator", "sitl"):
-        pytest.skip("simulator sitl has no --gcs-sysid yet")
-
-
-def _need_mavlink_agent() -> None:
-    if "--mavlink" not in _help("vehicle_agent", "--backend", "mavlink"):
-        pytest.skip("vehicle-agent --backend mavlink does not list --mavlink yet")
-
-
 @pytest.mark.timeout(120)
 def test_the_demo_starts_the_sitl_and_reads_its_ports(tmp_path) -> None:
-    _need_sitl_gcs_sysid()
     base = free_port()
     opts = DemoOptions(vehicles=2, backend="sitl", sitl_base_port=base)
     sitl = spawn("sitl", _sitl_command(opts), tmp_path)
@@ -61,8 +36,6 @@ def test_the_demo_starts_the_sitl_and_reads_its_ports(tmp_path) -> None:
 @pytest.mark.slow
 @pytest.mark.timeout(420)
 def test_the_sitl_demo_forms_the_ring(processes, tmp_path) -> None:
-    _need_sitl_gcs_sysid()
-    _need_mavlink_agent()
     report = tmp_path / "r.json"
     demo = processes.start(
         "demo",

@@ -26,7 +26,8 @@ ALLOWED = {
         "groundstation/protocol/zenoh_config.py",
     ],
     "numba": ["groundstation/planner/kernels*.py", "simulator/kernels/*.py"],
-    "pymavlink": ["vehicle_agent/backends/mavlink*.py", "simulator/sitl/*.py"],
+    # the agent's link to its autopilot, and the simulator's SITL endpoint
+    "pymavlink": ["vehicle_agent/backends/mavlink/link.py", "simulator/sitl/*.py"],
     "fastapi": ["groundstation/api/*.py"],
     "viser": ["web/*.py"],
 }
@@ -62,8 +63,6 @@ def test_library_is_imported_only_behind_its_seam(library):
 
 def test_the_seams_exist():
     for library, patterns in ALLOWED.items():
-        if library == "pymavlink":
-            continue  # the agent's MAVLink backend is not written yet
         assert any(
             fnmatch(p.relative_to(ROOT).as_posix(), pattern)
             for p in sources()

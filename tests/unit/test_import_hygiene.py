@@ -39,8 +39,7 @@ def _modules_after_import(module: str) -> list[str]:
     )
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout.strip().splitlines()[-1])
-    if not report["found"]:
-        pytest.skip(f"{module} does not exist yet (written by another engineer)")
+    assert report["found"], f"{module} does not exist: the check names a module we ship"
     return list(report["modules"])
 
 

@@ -55,6 +55,13 @@ def missing_requirements() -> str | None:
     for tool in (IP, NFT, CURL):
         if shutil.which(tool) is None:
             return f"{tool!r} is not installed"
+    probe = f"pi-probe-{secrets.token_hex(3)}"
+    made = subprocess.run(
+        [IP, "netns", "add", probe], capture_output=True, text=True, timeout=10
+    )
+    if made.returncode != 0:
+        return f"cannot make a network namespace here: {made.stderr.strip()}"
+    subprocess.run([IP, "netns", "delete", probe], capture_output=True, timeout=10)
     return None
 
 

@@ -17,11 +17,15 @@ from groundstation.scenarios.holding import (
     holding_pattern_config,
     holding_pattern_params,
 )
+from tests.optional import skip_without
 
 
 def _peers():
-    torch = pytest.importorskip("torch")
-    pytest.importorskip("pytorch_mppi")
+    try:
+        import pytorch_mppi  # noqa: F401
+        import torch
+    except ImportError as exc:
+        skip_without("torch", f"{exc.name} is not installed (make bench installs it)")
     return torch
 
 

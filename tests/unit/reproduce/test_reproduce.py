@@ -12,8 +12,6 @@ import pytest
 from groundstation.benchmarks.reproduce import figures, runner
 from groundstation.cli import main
 
-pytest.importorskip("matplotlib")
-
 FIGURES = {
     "drunken": {"fig3", "fig4"},
     "holding": {"fig5a", "fig5b", "fig5c", "fig5d"},
