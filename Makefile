@@ -80,8 +80,18 @@ lint: setup
 	$(BIN)/mypy
 	$(BIN)/lint-imports
 
+# The planner's outcome tests (ring, formation, scenarios, the paper's experiments)
+# once more at numba's default 256-bit width where the host has AVX-512, since the
+# planner then compiles 512-bit lanes whose noise streams differ (planner/simd.py).
+PLANNER_OUTCOME_TESTS := tests/unit/scenarios tests/unit/planner/test_closed_loop.py \
+  tests/unit/planner/test_scenarios.py tests/unit/reproduce
+
 test: lock-check compile browser-deps lint
 	$(BIN)/pytest -q
+	@if grep -qw avx512f /proc/cpuinfo; then \
+	  echo "AVX-512 here: the planner's outcome tests again with 256-bit kernels"; \
+	  PI_SWARM_VECTOR_BITS=256 $(BIN)/pytest -q $(PLANNER_OUTCOME_TESTS); \
+	fi
 
 test-fast: setup
 	$(BIN)/pytest -q -m "not integration and not browser and not slow"

@@ -2,14 +2,13 @@
 
 On a CPU with AVX-512, LLVM's tuning for Intel cores prefers 256-bit vectors
 (``prefer-256-bit``, against the frequency drop of the first AVX-512 parts). The
-kernels' lane loops are arithmetic-bound, and on the 2-core Xeon of this
-project's machines 512-bit vectors ran a replan 6-19 % faster on one thread, so
-:func:`configure` passes the host's features to numba without that preference
-(``NUMBA_CPU_FEATURES``). A deployment that sets ``NUMBA_CPU_FEATURES`` itself
-keeps its own. The features must be in the environment before numba is
-imported: numba fixes its target when it loads, so a process that imported numba
-first compiles at numba's default width (the results are the same to float32
-rounding, only slower).
+kernels' lane loops are arithmetic-bound, so twice the lanes per instruction run
+a replan faster, and :func:`configure` passes the host's features to numba without
+that preference (``NUMBA_CPU_FEATURES``). A deployment that sets
+``NUMBA_CPU_FEATURES`` itself keeps its own. The features must be in the
+environment before numba is imported: numba fixes its target when it loads, so a
+process that imported numba first compiles at numba's default width (the results
+are the same to float32 rounding, only slower).
 
 Measurements: docs/planner-tuning.md, "Speed" (sixth pass).
 """
@@ -19,6 +18,9 @@ from __future__ import annotations
 import os
 
 FEATURES_ENV = "NUMBA_CPU_FEATURES"
+WIDTH_ENV = "PI_SWARM_VECTOR_BITS"
+"""``256`` keeps numba's default width on an AVX-512 host: the planner's outcome tests
+run once more so (``make test``), since the two widths draw different noise streams."""
 _NO_256_PREFERENCE = "-prefer-256-bit"
 
 
@@ -37,9 +39,15 @@ def wide_features(host_features: str) -> str | None:
 
 
 def configure() -> None:
-    """Set NUMBA_CPU_FEATURES for 512-bit vectors on AVX-512 hosts, unless it is set."""
+    """Set NUMBA_CPU_FEATURES for 512-bit vectors on AVX-512 hosts, unless it is set
+    or PI_SWARM_VECTOR_BITS=256 asks for numba's default width."""
     if FEATURES_ENV in os.environ:
         return
+    width = os.environ.get(WIDTH_ENV, "")
+    if width == "256":
+        return
+    if width not in ("", "512"):
+        raise ValueError(f"{WIDTH_ENV}={width!r}: expected 256 or 512")
     features = wide_features(_host_features())
     if features is not None:
         os.environ[FEATURES_ENV] = features

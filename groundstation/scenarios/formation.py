@@ -70,10 +70,15 @@ class FormationParams(ScenarioParams):
         ),
     )
     spacing_m: float = Field(
-        default=4.0,
+        default=6.0,
         ge=2.5,
         le=20.0,
-        description="Distance between neighbouring slots (along a wedge's arm).",
+        description=(
+            "Distance between neighbouring slots (along a wedge's arm). Each "
+            "vehicle wanders about its slot by some 0.5-1 m rms under the "
+            "planner's noise, so neighbours 4 m apart met within 1.4 m; at 6 m they "
+            "keep 3 m (docs/missions.md, formation)."
+        ),
     )
     goal_weight: float = Field(
         default=20.0,

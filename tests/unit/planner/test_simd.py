@@ -37,3 +37,8 @@ def test_a_deployment_features_and_the_import_order_decide_the_width():
     wide = simd.wide_features(simd._host_features())
     expected = 256 if wide is not None else 128
     assert _lanes_in_child(env, numba_first=False) == expected
+
+
+def test_the_narrow_width_can_be_asked_for_on_any_host():
+    env = {k: v for k, v in os.environ.items() if k != simd.FEATURES_ENV}
+    assert _lanes_in_child({**env, simd.WIDTH_ENV: "256"}, numba_first=False) == 128

@@ -100,14 +100,19 @@ def test_the_block_cost_matches_its_formula() -> None:
     assert got == pytest.approx(expected, rel=1e-5)
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize("formation", ["line", "wedge"])
 def test_six_vehicles_fly_from_the_ring_to_the_goal_in_formation(
-    formation: str,
+    formation: str, seed: int
 ) -> None:
+    """On every seed, at either vector width (``make test`` runs it at both): the
+    planner's noise streams differ between widths, and an outcome must not hang on
+    one stream."""
     params = SC.parse_parameters({"formation": formation}, 6)
     start = SC.layout_m(6)
     cost = SC.cost(params, 6, start)
-    run = fly_point_masses(SC.planner_config(0), cost, start, 25.0, seed=1000)
+    config = SC.planner_config(seed)
+    run = fly_point_masses(config, cost, start, 25.0, seed=1000 + seed)
     got = SC.metrics(params, [f"v{i}" for i in range(6)], run.positions_m)
     assert got["centroid_distance_to_goal_m"] < 2.0, got
     assert got["formation_rms_error_m"] < 1.0, got
