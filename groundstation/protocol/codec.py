@@ -52,6 +52,12 @@ def encode(message: messages.Message) -> bytes:
             number, oversized payload); the message says which field.
     """
     messages._require_finite(message)
+    try:
+        messages.require_known(message)
+    except ValueError as exc:
+        raise ValueError(
+            f"refusing to send an invalid {type(message).__name__}: {exc}"
+        ) from None
     payload = _encoder.encode(message)
     try:
         decode(payload, type(message))

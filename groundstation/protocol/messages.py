@@ -1,4 +1,5 @@
-"""Messages exchanged over Zenoh (DESIGN §4), one definition for every process.
+"""Messages exchanged over Zenoh, one definition for every process
+(docs/architecture.md, "Wire protocol").
 
 Leaf module: imports the standard library and msgspec only. Every message is a
 frozen msgspec Struct encoded as a JSON object with a ``type`` tag, the schema
@@ -8,6 +9,16 @@ otherwise. The annotations carry the validation: decoding with ``codec.decode``
 rejects wrong types, missing fields, non-finite numbers and out-of-range values.
 Unknown fields are ignored, so a newer sender may add optional fields within the
 same schema version.
+
+New enum values (docs/architecture.md, "Protocol evolution: new enum values"): the
+enums that describe (``FlightMode``, ``Failsafe``, ``EventKind``, ``MissionPhase``)
+may gain members within a schema version. A decoder maps a value it does not know
+to the enum's ``UNKNOWN`` member, so an older agent, UI or standby keeps every
+message of a newer sender and reads only that field as "unknown"; ``UNKNOWN`` is a
+decoder's fallback and ``codec.encode`` never sends it. ``CommandKind`` instructs
+and stays closed: a command of a kind the agent does not know is rejected whole,
+never guessed. Removing or renaming a member, or a new required field, is
+incompatible: bump SCHEMA_VERSION.
 """
 
 import contextlib
@@ -46,7 +57,23 @@ Vec2_mps = tuple[Speed_mps, Speed_mps]
 Vec3_mps = tuple[Speed_mps, Speed_mps, Speed_mps]
 
 
-class FlightMode(enum.StrEnum):
+UNKNOWN_VALUE = "unknown"
+"""The value an open enum's decoder gives a member it does not know."""
+
+
+class OpenEnum(enum.StrEnum):
+    """A wire enum that may gain members within a schema version: decoded, an
+    unknown value becomes the subclass's ``UNKNOWN`` member (only while decoding a
+    message; in Python code an unknown value is still a ValueError)."""
+
+    @classmethod
+    def _missing_(cls, value: object) -> "OpenEnum | None":
+        if isinstance(value, str) and getattr(_decoding, "active", False):
+            return cls(UNKNOWN_VALUE)
+        return None
+
+
+class FlightMode(OpenEnum):
     """What the agent is doing with its vehicle."""
 
     DISARMED = "disarmed"
@@ -59,10 +86,13 @@ class FlightMode(enum.StrEnum):
     RETURNING = "returning"
     """Flying back to its launch point to land there (battery low, operator RTL)."""
     CRASHED = "crashed"
+    UNKNOWN = UNKNOWN_VALUE
+    """A mode of a newer agent: read as in the air and not under the plan."""
 
 
-class Failsafe(enum.StrEnum):
-    """Failsafes of DESIGN §6; the agent reports the one in force."""
+class Failsafe(OpenEnum):
+    """The agent's failsafes (docs/architecture.md, "Failsafes"); it reports the one
+    in force."""
 
     SETPOINT_STALE = "setpoint_stale"
     LINK_LOST = "link_lost"
@@ -80,9 +110,11 @@ class Failsafe(enum.StrEnum):
     """The agent's own control tick failed: holding on the last good reading."""
     DUPLICATE_ID = "duplicate_id"
     """Another agent process claims this vehicle id: not flown until resolved."""
+    UNKNOWN = UNKNOWN_VALUE
+    """A failsafe of a newer agent: in force, not named here."""
 
 
-class EventKind(enum.StrEnum):
+class EventKind(OpenEnum):
     FAILSAFE_ENTERED = "failsafe_entered"
     FAILSAFE_LEFT = "failsafe_left"
     MODE_CHANGED = "mode_changed"
@@ -93,6 +125,8 @@ class EventKind(enum.StrEnum):
     COMMAND_RESULT = "command_result"
     """What the flight controller answered to a manoeuvre the agent started by
     itself (a failsafe's land or return): its result code and reason."""
+    UNKNOWN = UNKNOWN_VALUE
+    """An event of a newer sender; its text still says what happened."""
 
 
 class CommandKind(enum.StrEnum):
@@ -109,7 +143,7 @@ class CommandKind(enum.StrEnum):
     """Return to the launch point and land there."""
 
 
-class MissionPhase(enum.StrEnum):
+class MissionPhase(OpenEnum):
     """A mission's life: preflight, take-off, running, landing, then done or
     aborted; ``idle`` when no mission is active."""
 
@@ -122,6 +156,8 @@ class MissionPhase(enum.StrEnum):
     """Landed after a stop (an operator's, the demo's end, a shutdown)."""
     ABORTED = "aborted"
     """Landed after a failure (preflight or take-off timed out); ``reason`` says."""
+    UNKNOWN = UNKNOWN_VALUE
+    """A phase of a newer ground station."""
 
 
 class _Message(msgspec.Struct, frozen=True, kw_only=True, tag_field="type"):
@@ -151,6 +187,21 @@ def decoding_json() -> Iterator[None]:
         yield
     finally:
         _decoding.active = False
+
+
+def require_known(message: msgspec.Struct) -> None:
+    """Raise ValueError where a message carries an open enum's ``UNKNOWN``: a
+    decoder's fallback, never sent (``codec.encode``)."""
+    for field in message.__struct_fields__:
+        value = getattr(message, field)
+        if isinstance(value, OpenEnum) and value == UNKNOWN_VALUE:
+            raise ValueError(f"{field}: {UNKNOWN_VALUE!r} is a decoder's fallback")
+        if isinstance(value, msgspec.Struct):
+            require_known(value)
+        elif isinstance(value, tuple):
+            for item in value:
+                if isinstance(item, msgspec.Struct):
+                    require_known(item)
 
 
 def _require_finite(value: object) -> None:

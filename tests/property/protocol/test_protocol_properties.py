@@ -43,7 +43,7 @@ from groundstation.protocol import (
     decode,
     encode,
 )
-from groundstation.protocol.messages import Message
+from groundstation.protocol.messages import UNKNOWN_VALUE, Message, OpenEnum
 
 ALL_TYPES = typing.get_args(Message)
 PROPERTY_SETTINGS = settings(
@@ -85,6 +85,12 @@ vec2_mps = st.tuples(speed, speed)
 vec3_mps = st.tuples(speed, speed, speed)
 header = {"schema": schema, "seq": count, "stamp_s": stamp}
 
+
+def _sent(enum_type: type[OpenEnum]) -> st.SearchStrategy[OpenEnum]:
+    """The members a sender may send: all but the decoders' UNKNOWN fallback."""
+    return st.sampled_from([m for m in enum_type if m != UNKNOWN_VALUE])
+
+
 vehicle_state = st.builds(
     VehicleState,
     **header,
@@ -93,8 +99,8 @@ vehicle_state = st.builds(
     velocity_mps=vec3_mps,
     yaw_rad=angle,
     armed=st.booleans(),
-    mode=st.sampled_from(FlightMode),
-    failsafe=st.none() | st.sampled_from(Failsafe),
+    mode=_sent(FlightMode),
+    failsafe=st.none() | _sent(Failsafe),
     battery_fraction=fraction,
     setpoints_received=count,
     setpoints_rejected=count,
@@ -125,15 +131,15 @@ command_reply = st.builds(
     kind=st.sampled_from(CommandKind),
     accepted=st.booleans(),
     reason=text,
-    mode=st.sampled_from(FlightMode),
+    mode=_sent(FlightMode),
 )
 event = st.builds(
     Event,
     **header,
     vehicle_id=vehicle_id,
-    kind=st.sampled_from(EventKind),
-    failsafe=st.none() | st.sampled_from(Failsafe),
-    mode=st.none() | st.sampled_from(FlightMode),
+    kind=_sent(EventKind),
+    failsafe=st.none() | _sent(Failsafe),
+    mode=st.none() | _sent(FlightMode),
     detail=text,
     position_m=st.none() | vec3_m,
 )
@@ -172,7 +178,7 @@ mission_state = st.builds(
     **header,
     mission_id=name,
     scenario=name,
-    phase=st.sampled_from(MissionPhase),
+    phase=_sent(MissionPhase),
     parameters=st.dictionaries(name, real, max_size=8),
     vehicles=st.lists(vehicle_id, max_size=8),
     origin_lat_deg=st.none() | floats(-90.0, 90.0),

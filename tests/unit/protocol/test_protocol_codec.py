@@ -214,12 +214,13 @@ def test_wrong_types_are_invalid(field: str, value: object) -> None:
     assert _failure(_with(SETPOINT_JSON, **{field: value})) is DecodeFailure.INVALID
 
 
-def test_unknown_enum_values_are_invalid() -> None:
+def test_unknown_command_kinds_are_invalid_and_other_enums_fall_back() -> None:
     base = json.loads(encode(SAMPLES["command"]))
     assert _failure(_with(base, kind="fly"), Command) is DecodeFailure.INVALID
     state = json.loads(encode(SAMPLES["vehicle_state"]))
-    assert _failure(_with(state, mode="warp"), VehicleState) is DecodeFailure.INVALID
-    assert _failure(_with(state, failsafe="x"), VehicleState) is DecodeFailure.INVALID
+    # test_protocol_evolution: the describing enums map unknown values to UNKNOWN
+    assert decode(_with(state, mode="warp"), VehicleState).mode == "unknown"
+    assert _failure(_with(state, mode=7), VehicleState) is DecodeFailure.INVALID
 
 
 def test_wrong_type_in_a_nested_optional_object_is_invalid() -> None:

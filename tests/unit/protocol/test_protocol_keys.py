@@ -1,4 +1,4 @@
-"""Key builders of DESIGN §4: root, namespaces, vehicle ids."""
+"""Key builders (docs/architecture.md, "Wire protocol"): root, namespaces, ids."""
 
 import pytest
 
