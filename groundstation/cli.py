@@ -19,7 +19,8 @@ if TYPE_CHECKING:
 
 def _configure_threads() -> None:
     # numba's OpenMP layer busy-waits by default and steals the cores that Zenoh,
-    # the API and the UI need (DESIGN §5); passive waiting costs nothing idle.
+    # the API and the UI need (docs/architecture.md, "Planner"); passive waiting
+    # costs nothing idle.
     os.environ.setdefault("OMP_WAIT_POLICY", "passive")
 
 

@@ -1,5 +1,5 @@
 """Which ground station leads: one liveliness token, and a fencing token in every
-setpoint (a hot standby, DESIGN §5).
+setpoint (a hot standby; docs/architecture.md, "Hot standby").
 
 Every ``groundstation serve`` stands for election on its namespace. A leader holds
 the liveliness token ``planner/leader/<epoch>/<instance>``; the highest claim

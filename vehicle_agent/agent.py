@@ -118,7 +118,7 @@ class AgentConfig:
     """Rates and manoeuvre speeds of the agent loop."""
 
     rate_hz: float = 50.0
-    """Control loop rate [Hz] (DESIGN §6)."""
+    """Control loop rate [Hz] (docs/architecture.md, "Failsafes")."""
     state_rate_hz: float = 25.0
     """VehicleState publication rate [Hz]; at most ``rate_hz``."""
     takeoff_climb_mps: float = 1.0

@@ -8,9 +8,10 @@ outside the lock on the bus's command thread, then its outcome, applied under th
 lock again. The reply carries the result, with the autopilot's own reason when it
 refused (``pre-arm ... FAILED: PreArm: Need Position Estimate``).
 
-Pre-arm (DESIGN §6): no take-off or arming without a valid position, with a battery
-below its take-off threshold, outside the fence, above the fence's ceiling, or while
-another agent claims the vehicle id; the refusal names the reason.
+Pre-arm (docs/architecture.md, "Failsafes"): no take-off or arming without a valid
+position, with a battery below its take-off threshold, outside the fence, above the
+fence's ceiling, or while another agent claims the vehicle id; the refusal names the
+reason.
 """
 
 import logging

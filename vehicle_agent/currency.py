@@ -1,5 +1,5 @@
 """Whether a setpoint is current: the agent's defence against stale and replayed
-streams (DESIGN §6, "setpoint not current").
+streams (docs/architecture.md, "Failsafes").
 
 A setpoint is current when
 

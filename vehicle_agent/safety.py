@@ -1,4 +1,5 @@
-"""The failsafe state machine of DESIGN §6, as pure decisions with explicit limits.
+"""The agent's failsafe state machine, as pure decisions with explicit limits
+(docs/architecture.md, "Failsafes").
 
 ``decide(state, inputs, limits)`` is a pure function: the failsafes in force before,
 what the agent observes now (setpoint age, planner liveliness, position and its
@@ -120,9 +121,9 @@ class FailsafeLimits:
     """Timeouts and the flight envelope of one vehicle (SI units)."""
 
     link_lost_s: float = 5.0
-    """No fresh setpoint for this long while flying: land (DESIGN §6)."""
+    """No fresh setpoint for this long while flying: land [s]."""
     planner_lost_s: float = 5.0
-    """Planner liveliness gone this long while flying: land (DESIGN §6)."""
+    """Planner liveliness gone this long while flying: land [s]."""
     idle_hover_s: float = 60.0
     """Hovering after take-off with no setpoint at all for this long: land."""
     max_setpoint_ttl_s: float = 2.0
@@ -497,7 +498,8 @@ def preflight_refusal(
     fence: Fence | None = None,
     duplicate_id: bool = False,
 ) -> str | None:
-    """Why the vehicle must not take off now, or None (DESIGN §6, pre-arm)."""
+    """Why the vehicle must not take off now, or None (pre-arm; docs/architecture.md,
+    "Failsafes")."""
     if duplicate_id:
         return "another agent claims this vehicle id"
     if not position_valid:

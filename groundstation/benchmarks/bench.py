@@ -5,14 +5,11 @@ its ring, and in the same run, on the identical problem, the plain NumPy
 implementation of Algorithm 1 (``baseline.py``) and, when the ``peers`` extra is
 installed, the ``pytorch-mppi`` library on the CPU (``make_pytorch_mppi`` maps the
 problem onto its conventions); prints a table with the ratios and writes JSON.
-The CLI owner wires ``groundstation bench planner`` to ``main(argv)``.
+``groundstation bench planner`` calls ``main(argv)``.
 
-Conclusion: at the paper's operating point (M = 10, N = 10^4, T = 15, two
-threads) a replan takes 2.2-2.3 ms on a 2-core Intel Xeon with AVX-512, 187-201
-times faster than the NumPy baseline and 36-42 times faster than pytorch-mppi on
-the CPU in the same run (on the 2-core AMD EPYC, one pass earlier: 3.4-3.7 ms,
-25-26 times pytorch-mppi); issue 3's 4 ms is reached. The tables, the passes that
-got there and what was measured and left are in docs/planner-tuning.md ("Speed").
+The peers run in the same process on the same problem, so their ratios compare
+implementations on one machine under one load. The measured tables, with their
+CPUs, and what was tried and left are in docs/planner-tuning.md ("Speed").
 """
 
 from __future__ import annotations

@@ -5,7 +5,8 @@ Each check flies one of the paper's experiments, seeded, on the point masses
 the simulated vehicles (``virtual_flight.fly``: mission control, the agents and the
 Pelican simulator), scores every run with the mission report's metrics
 (``metrics.ring_metrics``, ``report.scenario_metrics``) and compares the result
-with what the paper (and DESIGN section 1) says must happen:
+with what the paper (and docs/architecture.md, "What the system does") says must
+happen:
 
 - ``ring``: the holding pattern forms for M in {2, 3, 5, 10, 30, 100} (d = M
   metres beyond ten vehicles; swarm mode from 30);
@@ -84,8 +85,8 @@ class Budget:
     sim_ring_vehicles: tuple[int, ...] = (2, 3, 5, 10)
     """The ring on the simulated vehicles (30 and 100 only on the point masses)."""
     hundred_ring_samples: int = 10_000
-    """N of the rings of 100 or more vehicles (the paper's 10^4, issue 3's M = 100
-    target; about 40 ms a replan on two cores); 10^4 below (paper)."""
+    """N of the rings of 100 or more vehicles (the paper's 10^4, at the size the
+    swarm mode must keep at 15 Hz); 10^4 below (paper)."""
     large_ring_seeds: tuple[int, ...] = (0, 1)
     """Seeds of the swarm-mode rings (M >= 30) on the point masses."""
     ring_s: float = 60.0

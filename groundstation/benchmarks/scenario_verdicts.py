@@ -124,9 +124,9 @@ def classify_surround(
 
 
 def ring_limits(radius_m: float) -> dict[str, tuple[float, float]]:
-    """Issue 2's ring band, scaled with d: radius in [6/7, 10/7] d, radius std
-    below d / 7, gap CV below 0.35, separation at least 1.5 m (d = 7: the band of
-    ``tuning.RING_LIMITS``)."""
+    """The holding pattern's ring band, scaled with d: radius in [6/7, 10/7] d,
+    radius std below d / 7, gap CV below 0.35, separation at least 1.5 m (d = 7: the
+    band of ``tuning.RING_LIMITS``)."""
     return {
         "radius_mean_m": (radius_m * 6.0 / 7.0, radius_m * 10.0 / 7.0),
         "radius_std_m": (0.0, radius_m / 7.0),

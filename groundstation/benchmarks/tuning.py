@@ -54,7 +54,7 @@ RING_LIMITS = {
     "angular_gap_cv": (0.0, 0.35),
     "min_separation_m": (1.5, math.inf),
 }
-"""Issue 2's acceptance band of the holding pattern (lo <= value <= hi)."""
+"""The holding pattern's acceptance band (lo <= value <= hi)."""
 
 
 @dataclass(frozen=True)
@@ -216,7 +216,7 @@ def score(
 
 
 def is_ring(metrics: dict[str, float]) -> bool:
-    """True if every ring metric lies in issue 2's band (RING_LIMITS)."""
+    """True if every ring metric lies in the acceptance band (RING_LIMITS)."""
     return all(lo <= metrics[name] <= hi for name, (lo, hi) in RING_LIMITS.items())
 
 

@@ -1,4 +1,5 @@
-"""Mission control: one mission at a time over one namespace (DESIGN §7).
+"""Mission control: one mission at a time over one namespace (docs/architecture.md,
+"Mission lifecycle").
 
 The parts, each in its own module: the mission's life (``lifecycle``: phases and
 the commands each transition sends), the running tick (``tick``: snapshot → plan →
@@ -321,7 +322,7 @@ class MissionControl:
         self._note_phase(change)
         self._broadcast(mission, now_s)
 
-    # -- leadership (the service's election; DESIGN §5; ``standby``) ---------
+    # -- leadership (election, ``standby``; docs/architecture.md, "Hot standby") --
 
     @property
     def standby(self) -> str | None:

@@ -1,4 +1,5 @@
-"""The mission's geofence, published with its World (DESIGN §6).
+"""The mission's geofence, published with its World (docs/architecture.md,
+"Mission lifecycle" and "Failsafes").
 
 Agents fly inside the stricter of this fence and their own local limit (by default
 100 m around the origin, 0.3 to 35 m high). The fence of a mission leaves room

@@ -1,4 +1,5 @@
-"""A mission's life as a state machine of its own (DESIGN §7).
+"""A mission's life as a state machine of its own (docs/architecture.md,
+"Mission lifecycle").
 
 preflight → take-off → running → landing → done, or → aborted when preflight or
 take-off fail. ``Lifecycle`` decides the transitions from the vehicles' fresh states

@@ -1,11 +1,11 @@
 """The vehicle registry: what the ground station knows of each vehicle id beyond its
 latest state: who claims it (agent instance ids) and how its last command went.
 
-Duplicate identity (DESIGN §6): every agent process names itself with a random
-``instance_id`` in its VehicleStates. Two processes claiming one vehicle id put
-states with two instance ids on one key, interleaved. A restart is not a conflict:
-the old instance stops before the new one starts, so the ids switch once. The
-registry declares a conflict when the states switch back to an instance seen
+Duplicate identity (docs/architecture.md, "Failsafes"): every agent process names
+itself with a random ``instance_id`` in its VehicleStates. Two processes claiming one
+vehicle id put states with two instance ids on one key, interleaved. A restart is not
+a conflict: the old instance stops before the new one starts, so the ids switch once.
+The registry declares a conflict when the states switch back to an instance seen
 within ``window_s`` at least ``returns_to_conflict`` times within that window, and
 clears it once only one instance has put a state for ``window_s``. A vehicle in
 conflict is not flown (mission control) and is reported by the API.

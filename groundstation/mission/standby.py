@@ -1,4 +1,5 @@
-"""Mission control's side of the hot standby (DESIGN §5): leading or standing by.
+"""Mission control's side of the hot standby: leading or standing by
+(docs/architecture.md, "Hot standby").
 
 Who leads is decided elsewhere: ``groundstation.leadership`` runs the election
 (claims, epochs, tokens) and calls the service back, which calls

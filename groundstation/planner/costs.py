@@ -34,7 +34,7 @@ Box = tuple[float, float, float, float]
 
 @dataclass(frozen=True)
 class HoldingPatternParams:
-    """r_HP of the paper (Eq. 4, as written in DESIGN section 5), paper defaults.
+    """r_HP of the paper (Eq. 4; docs/architecture.md, "Planner"), paper defaults.
 
     r_HP = sum_i [exp(|v_i| - vmax) + exp(vmin - |v_i|) + exp(|p_i| - d)]
            + sum_{i<j} c_hit / max(|p_i - p_j|, min_distance_m)
@@ -140,9 +140,9 @@ class CatMouseParams:
     """c_mouse: weight of a 1/distance term between each cat and the mouse, like
     C_hit between cats, so that the cats surround the mouse without touching it
     (the paper: they surround it "to prevent collision"; its r_CM writes no such
-    term). Without it a cat flew into the mouse on the simulated vehicles; 20 held
-    the mouse on 5 of 6 seeds there at H = 2 s, 40 on 6 of 6, at about 7.7 m
-    (docs/planner-tuning.md, "Scenario checks") [cost x m]."""
+    term). Without it the cats fly onto the mouse and lose it; the value was chosen
+    by the closed-loop scenario checks (docs/planner-tuning.md, "Scenario checks")
+    [cost x m]."""
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.vmin_mps < self.vmax_mps:
@@ -256,8 +256,9 @@ beyond it the distance grows by the straight line to the grid's edge."""
 class DrunkenQuadrotorParams:
     """Reach a target past a building and a wall; touching either kills the sample.
 
-    Geometry of DESIGN section 5: start (0, 0), target (20, 0), building x in
-    [8, 12], y in [-4, 6], wall x in [9.5, 10.5], y in [-12, -5.5]: a 1.5 m gap.
+    Geometry (docs/architecture.md, "Planner"): start (0, 0), target (20, 0),
+    building x in [8, 12], y in [-4, 6], wall x in [9.5, 10.5], y in [-12, -5.5]:
+    a 1.5 m gap.
     r = w dist(p, target) (+ infinite cost inside an obstacle).
 
     ``dist`` is the length of the shortest path to the target that goes round the
@@ -265,10 +266,10 @@ class DrunkenQuadrotorParams:
     (``"euclidean"``). The paper gives only the hard constraints. With the straight
     line the receding 3 s horizon meets a saddle at the building's face: the target
     lies straight ahead, through the building, and north and south are equally bad,
-    so at low noise the vehicle stops there (measured: 4 of 4 seeds at
-    sigma^2 = 1e-3, docs/planner-tuning.md, "Scenario checks"). The path length
-    is what the deterministic optimum (and iLQG in the paper) minimises, so with it
-    the gap is the noise-free choice and the noise alone decides whether to take it.
+    so at low noise the vehicle stops there (docs/planner-tuning.md, "Scenario
+    checks"). The path length is what the deterministic optimum (and iLQG in the
+    paper) minimises, so with it the gap is the noise-free choice and the noise
+    alone decides whether to take it.
     """
 
     target_m: tuple[float, float] = (20.0, 0.0)
@@ -281,12 +282,11 @@ class DrunkenQuadrotorParams:
     """How the distance to the target is measured (see the class docstring)."""
     route_clearance_m: float = 0.7
     """The geodesic distance is that of the shortest path keeping this far from
-    the boxes [m]. With none the route hugs the building's face and the point
-    masses, at 4.6 m/s, cut its corner between two samples on 20 of 20 seeds at
-    sigma^2 = 1e-3 (the planner kills samples only at its steps); with 0.5 m still
-    on 19 of 20, by about 6 cm; with 0.7 m on none (closest approach 0.55-0.6 m).
-    0.7 m leaves a 0.1 m lane in the middle of the 1.5 m gap; 0.75 m or more
-    closes the gap to the route."""
+    the boxes [m]. With none the route hugs the building's face, and a fast
+    vehicle cuts its corner between two planner steps (the planner kills samples
+    only at its steps). 0.7 m is the smallest clearance the scenario checks found
+    safe (docs/planner-tuning.md, "Scenario checks"); it leaves a 0.1 m lane in the
+    middle of the 1.5 m gap, and 0.75 m or more closes the gap to the route."""
 
     def __post_init__(self) -> None:
         if self.target_weight < 0.0:

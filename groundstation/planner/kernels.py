@@ -22,7 +22,8 @@ Model (the paper's Eq. 3, discretised with semi-implicit Euler, per vehicle):
     v_{s+1} = v_s + u_s dt + dxi_s,    dxi_s ~ N(0, sigma_u^2 dt I)
     p_{s+1} = p_s + v_{s+1} dt
 
-Path cost of sample k under the importance control u (DESIGN section 5):
+Path cost of sample k under the importance control u (docs/architecture.md,
+"Planner"):
 
     S_k = sum_s [ r(x_{s+1}) dt + 1/2 u_s' R u_s dt + gamma u_s' R dxi_{k,s} ],
     R = lambda / sigma_u^2 I
@@ -104,12 +105,10 @@ def _compiled_features() -> str:
 
 LANES = 16 * simd.vector_bits(_compiled_features()) // 32
 """Samples rolled out together in SIMD lanes: sixteen float32 vectors, 128 lanes with
-AVX2 and 256 with AVX-512 (loops this long amortise their set-up; at 16 lanes the
-block loops cost more than the maths). Measured at M = 10, N = 10^4, two threads,
-AVX2 (AMD EPYC): 32 lanes 4.8 ms, 64 4.0-4.3, 128 3.4-3.7, 256 3.7; at M = 100 swarm
-45.8, 37.5, 35.3, 43.0 ms. AVX-512 (Xeon), side by side in one process with
-aligned buffers: 128 lanes 1.064 times the time of 256 (M = 100 swarm: 1.011 and
-0.994). The set of samples does not depend on it (antithetic pairs are numbered
+AVX2 and 256 with AVX-512. Loops this long amortise their set-up (at 16 lanes the
+block loops cost more than the maths), and sixteen vectors of the machine's width
+were the fastest block measured (docs/planner-tuning.md, "Speed", fifth and sixth
+passes). The set of samples does not depend on it (antithetic pairs are numbered
 across blocks)."""
 
 _H1 = np.uint32(0x7FEB352D)

@@ -1,4 +1,4 @@
-"""Key expressions of the swarm protocol (DESIGN §4).
+"""Key expressions of the swarm protocol (docs/architecture.md, "Wire protocol").
 
 Every key lives under a root ``{namespace}/v1``: the protocol version is part of the
 key space, so two incompatible versions never read each other's traffic. The

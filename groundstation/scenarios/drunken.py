@@ -1,7 +1,8 @@
 """The drunken quadrotor: one vehicle reaches a target past a building and a wall.
 
-Geometry of DESIGN section 5 (``planner.costs.DrunkenQuadrotorParams``): start at
-the origin, target (20, 0) m, a building and a wall with a 1.5 m gap between them.
+Geometry (docs/architecture.md, "Planner"; ``planner.costs.DrunkenQuadrotorParams``):
+start at the origin, target (20, 0) m, a building and a wall with a 1.5 m gap
+between them.
 At low control noise the vehicle takes the gap, at high noise it goes around: the
 noise alone decides, because the planner's temperature is R sigma_u^2 with R fixed
 (``DRUNKEN_CONTROL_COST``).

@@ -2,5 +2,5 @@
 
 ``base`` defines the ``VehicleBackend`` protocol; ``sim`` flies the in-process
 Pelican simulator (the only module of the agent that imports ``simulator``);
-``mavlink`` (issue 4) will talk to an autopilot.
+``mavlink`` flies an ArduCopter autopilot over MAVLink (docs/mavlink.md).
 """

@@ -206,7 +206,8 @@ def test_gamma_one_converges_to_lqr_whatever_the_importance_control(importance):
 
 
 def test_gamma_zero_is_biased_by_the_importance_control():
-    """The printed Algorithm 1 (gamma = 0) depends on u: DESIGN section 5."""
+    """The printed Algorithm 1 (gamma = 0) depends on u (docs/architecture.md,
+    "Planner")."""
     lam, sigma2, dt, steps = 1.0, 1.0, 0.1, 10
     cost = QuadraticCostParams(q_pos=1.0, q_vel=0.2)
     cfg = PlannerConfig(
