@@ -139,6 +139,12 @@ class AgentConfig:
     """At most one SETPOINT_REJECTED event per this interval [s]."""
     home_reached_m: float = 0.5
     """Returning without an autopilot: this close to home, land [m]."""
+    takeoff_timeout_s: float = 40.0
+    """A take-off that has not reached its height after this long lands [s] (the
+    ground station's own limit is the same; this one holds without it)."""
+    healthy_after_fault_s: float = 1.0
+    """The agent counts as in control again this long after its last failed tick
+    [s]: a tick that keeps raising keeps the autopilot's GCS heartbeat off."""
 
     def __post_init__(self) -> None:
         if not self.rate_hz > 0.0:
@@ -189,6 +195,9 @@ class VehicleAgent:
         self._last_tick_s: float | None = None
         self._ticks = 0
         self._fault = False
+        self._last_fault_s = -math.inf
+        self._mode_since_s = 0.0
+        """When the agent entered its current mode (monotonic) [s]."""
         self._brake = False
         self._tick_fence = Fence.local(self.limits)
         """The fence in force this tick (the local one and the mission's)."""
@@ -284,7 +293,9 @@ class VehicleAgent:
             except Exception:
                 _log.exception("%s: tick failed: holding", self.vehicle_id)
                 self._fault = True
+                self._last_fault_s = now_s
                 command = self._safe_command()
+            in_control = self._in_control(now_s)
             # On the ground and disarmed a fifth of the rate is enough (the ground
             # station's freshness limit is a second); any event publishes at once.
             every = self._state_every
@@ -298,14 +309,28 @@ class VehicleAgent:
             events, self._pending_events = self._pending_events, []
         try:
             self._backend.send(command)
+            if self._autopilot is not None:
+                self._autopilot.report_in_control(in_control)
         except Exception:
             _log.exception("%s: sending to the vehicle failed", self.vehicle_id)
             with self._lock:
                 self._fault = True
+                self._last_fault_s = now_s
         for event in events:
             self._link.publish_event(event)
         if state is not None:
             self._link.publish_state(state)
+
+    def _in_control(self, now_s: float) -> bool:
+        """Whether the agent is healthy and in control of its vehicle, which the
+        MAVLink backend's heartbeat says to the autopilot (whose GCS failsafe lands
+        the vehicle when it stops): the agent hears the autopilot, its ticks have
+        succeeded for ``healthy_after_fault_s``, and every mode it is in is bounded
+        by its own failsafes (a take-off by ``takeoff_timeout_s``)."""
+        reading = self._reading
+        if reading is None or not reading.link_ok:
+            return False
+        return now_s - self._last_fault_s >= self.config.healthy_after_fault_s
 
     def land_for_exit(self) -> None:
         """Land a flying vehicle because the agent process is stopping."""
@@ -533,6 +558,13 @@ class VehicleAgent:
                 self._flying_since_s = now_s
                 self._autopilot_flies = False
                 self._set_mode(FlightMode.HOVER, "take-off complete")
+            elif now_s - self._mode_since_s > self.config.takeoff_timeout_s:
+                self._begin_landing(
+                    reading,
+                    f"take-off not at {self._height_goal_m:.1f} m after "
+                    f"{self.config.takeoff_timeout_s:.0f} s (at {reading.height_m:.1f}"
+                    " m): landing",
+                )
         elif self._mode is FlightMode.LANDING and self._autopilot is None:
             at_ground = self._height_ref_m <= self.config.touchdown_height_m
             if at_ground and (
@@ -813,6 +845,7 @@ class VehicleAgent:
             "%s: mode %s -> %s (%s)", self.vehicle_id, self._mode.value, mode.value, why
         )
         self._mode = mode
+        self._mode_since_s = self._clock.monotonic_s()
         self._queue_event(EventKind.MODE_CHANGED, mode=mode, detail=why)
 
     def _set_safety(self, new_state: SafetyState) -> None:

@@ -1,7 +1,7 @@
 """The ArduCopter parameters a ground station can read, and the few it can set.
 
 Ground stations fetch the parameter list on connection (MAVProxy, QGroundControl)
-and some read single values (``FS_GCS_TIMEOUT``, ``SYSID_THISMAV``) to adapt to the
+and some read single values (``FS_GCS_TIMEOUT``, ``MAV_SYSID``) to adapt to the
 vehicle. The SITL publishes the ones that describe how it behaves, derived from its
 :class:`~simulator.sitl.config.AutopilotConfig` in ArduPilot's names and units
 (https://ardupilot.org/copter/docs/parameters.html).
@@ -46,7 +46,7 @@ FS_GCS_TIMEOUT_RANGE_S = (2.0, 120.0)
 GUID_TIMEOUT_RANGE_S = (0.1, 5.0)
 """``GUID_TIMEOUT``'s documented range [s]."""
 SYSID_MYGCS_RANGE = (1, 255)
-"""``SYSID_MYGCS``'s documented range."""
+"""``MAV_GCS_SYSID``'s documented range."""
 
 
 @dataclass(frozen=True)
@@ -76,8 +76,10 @@ def parameters_for(system_id: int, config: AutopilotConfig) -> list[Parameter]:
         return Parameter(name, float(value), PARAM_REAL32)
 
     params = [
-        i("SYSID_THISMAV", system_id),
-        i("SYSID_MYGCS", config.gcs_sysid),
+        # ArduPilot 4.7's names (SYSID_THISMAV and SYSID_MYGCS before): the old
+        # names, like any other unknown parameter, get no answer
+        i("MAV_SYSID", system_id),
+        i("MAV_GCS_SYSID", config.gcs_sysid),
         i("FRAME_CLASS", 1),
         i("FRAME_TYPE", 1),
         i("FS_GCS_ENABLE", _fs_gcs_enable(config)),
@@ -146,7 +148,7 @@ def _set_guid_options(config: AutopilotConfig, value: float) -> AutopilotConfig 
 
 
 WRITABLE: dict[str, Callable[[AutopilotConfig, float], AutopilotConfig | None]] = {
-    "SYSID_MYGCS": _set_sysid_mygcs,
+    "MAV_GCS_SYSID": _set_sysid_mygcs,
     "FS_GCS_ENABLE": _set_fs_gcs_enable,
     "FS_GCS_TIMEOUT": _set_fs_gcs_timeout,
     "GUID_TIMEOUT": _set_guid_timeout,

@@ -61,6 +61,9 @@ BODY_PITCH_RATE_IGNORE = 2
 BODY_YAW_RATE_IGNORE = 4
 THROTTLE_IGNORE = 64
 ATTITUDE_IGNORE = 128
+BODY_RATES_IGNORE = (
+    BODY_ROLL_RATE_IGNORE | BODY_PITCH_RATE_IGNORE | BODY_YAW_RATE_IGNORE
+)
 
 
 @dataclass(frozen=True)
@@ -171,20 +174,29 @@ def decode_attitude_target(
 ) -> AttitudeTarget | None:
     """Decode a SET_ATTITUDE_TARGET into an attitude target, or None.
 
-    ArduCopter's guided-attitude path needs the attitude and the thrust; the body
-    yaw rate replaces the quaternion's heading when its ignore bit is clear.
+    As ArduCopter's ``handle_message_set_attitude_target`` (4.x): the thrust must be
+    given, and the three body rates all given or all ignored; a mask that gives
+    some rates and ignores others is "ill-defined" to it and dropped (our agent once
+    sent 3, roll and pitch rates ignored, yaw rate given, and real ArduCopter never
+    flew it). With all three rates given, the body yaw rate replaces the
+    quaternion's heading (roll and pitch rates are not imitated); with none, the
+    quaternion's yaw is the heading target.
 
     Returns:
-        The target, thrust clamped to 0..1; None when the mask ignores the
-        attitude or the thrust, or for a degenerate quaternion or a non-finite
-        value.
+        The target, thrust clamped to 0..1; None (ArduCopter re-initialises GUIDED)
+        when the mask ignores the thrust or the attitude (rate-only targets are not
+        imitated), gives only some body rates, or for a degenerate quaternion or a
+        non-finite value.
     """
     if type_mask & (ATTITUDE_IGNORE | THROTTLE_IGNORE):
+        return None
+    rates_ignored = type_mask & BODY_RATES_IGNORE
+    if rates_ignored not in (0, BODY_RATES_IGNORE):
         return None
     euler = quaternion_to_euler(q_wxyz)
     if euler is None or not math.isfinite(thrust):
         return None
-    use_yaw_rate = not type_mask & BODY_YAW_RATE_IGNORE
+    use_yaw_rate = rates_ignored == 0
     if use_yaw_rate and not math.isfinite(body_yaw_rate_radps):
         return None
     roll, pitch, yaw = euler

@@ -571,8 +571,8 @@ def test_low_battery_origin_home_and_parameters(processes: Processes) -> None:
         assert _param(gcs, "GUID_TIMEOUT", 1.0) == pytest.approx(1.0)
         assert _param(gcs, "RTL_ALT", 5000) == 1500  # read-only: unchanged
         assert _param(gcs, "FS_GCS_TIMEOUT", 500) == pytest.approx(5.0)  # range
-        assert _param(gcs, "SYSID_MYGCS", 245) == 245
-        gcs.m.param_fetch_one("SYSID_MYGCS")
+        assert _param(gcs, "MAV_GCS_SYSID", 245) == 245
+        gcs.m.param_fetch_one("MAV_GCS_SYSID")
         gcs.pump(0.5)
         assert gcs.latest["PARAM_VALUE"].param_value == 245
     finally:

@@ -58,6 +58,13 @@ class Autopilot(Protocol):
         """Disarm now, in the air too: the operator's emergency only."""
         ...
 
+    def report_in_control(self, in_control: bool) -> None:
+        """Every tick, from the loop thread, without blocking: whether the agent is
+        healthy and in control. A flight controller with a GCS failsafe hears it as
+        the agent's heartbeat, sent only while True, so that the autopilot lands a
+        vehicle whose agent cannot fly it (a one-way link, a failing loop)."""
+        ...
+
     def guided(self) -> CommandResult:
         """Switch (back) to the mode in which the agent's targets are flown."""
         ...

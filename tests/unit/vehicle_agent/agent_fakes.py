@@ -125,6 +125,8 @@ class FakeAutopilot:
     calls: list[str] = field(default_factory=list)
     refuse: dict[str, str] = field(default_factory=dict)
     """Manoeuvre name -> the reason it is refused with."""
+    in_control: list[bool] = field(default_factory=list)
+    """What the agent reported every tick (``report_in_control``)."""
 
     def _answer(self, name: str) -> CommandResult:
         self.calls.append(name)
@@ -149,6 +151,9 @@ class FakeAutopilot:
 
     def kill(self) -> CommandResult:
         return self._answer("kill")
+
+    def report_in_control(self, in_control: bool) -> None:
+        self.in_control.append(in_control)
 
     def guided(self) -> CommandResult:
         return self._answer("guided")

@@ -255,3 +255,53 @@ def test_a_take_off_through_the_mission_ceiling_stops_at_it():
     hold = rig.backend.sent[-1]
     assert isinstance(hold, VelocityCommand)  # our targets now, not its take-off
     assert hold.velocity_enu_mps[2] < 0.0
+
+
+# --- the heartbeat: "this agent is healthy and in control" ---------------------
+
+
+def test_the_agent_reports_itself_in_control_only_while_it_hears_the_autopilot():
+    rig = make(autopilot_reading(3.0, armed=True))
+    run(rig, 0.5)
+    assert rig.autopilot.in_control[-1] is True
+    # one-way loss: the agent no longer hears the autopilot (its heartbeat stale)
+    rig.backend.reading = autopilot_reading(3.0, armed=True, link_ok=False)
+    run(rig, 0.5)
+    assert rig.autopilot.in_control[-5:] == [False] * 5
+    rig.backend.reading = autopilot_reading(3.0, armed=True)
+    run(rig, 0.1)
+    assert rig.autopilot.in_control[-1] is True
+
+
+def test_a_tick_that_keeps_raising_is_not_in_control(monkeypatch):
+    rig = make(autopilot_reading(3.0, armed=True))
+    run(rig, 0.5)
+    failing = True
+
+    def read():
+        if failing:
+            raise RuntimeError("a broken reading")
+        return autopilot_reading(3.0, armed=True)
+
+    monkeypatch.setattr(rig.backend, "read", read)
+    run(rig, 3.0)
+    assert not any(rig.autopilot.in_control[-100:])
+    failing = False
+    run(rig, 0.5)
+    assert rig.autopilot.in_control[-1] is False  # within healthy_after_fault_s
+    run(rig, 0.6)
+    assert rig.autopilot.in_control[-1] is True
+
+
+def test_a_take_off_that_never_reaches_its_height_lands():
+    rig = make()
+    assert rig.agent.handle_command(cmd(CommandKind.TAKEOFF, 3.0)).accepted
+    rig.backend.reading = autopilot_reading(1.2, armed=True)  # stuck at 1.2 m
+    run(rig, rig.agent.config.takeoff_timeout_s - 1.0)
+    assert rig.agent.mode is FlightMode.TAKEOFF
+    run(rig, 1.5)
+    wait_for_maneuvers(rig.agent, rig.autopilot, 2)
+    assert rig.autopilot.calls[-1] == "land"
+    assert rig.agent.mode is FlightMode.LANDING
+    changes = [e for e in rig.link.events if e.kind is EventKind.MODE_CHANGED]
+    assert "take-off not at 3.0 m after 40 s (at 1.2 m)" in changes[-1].detail

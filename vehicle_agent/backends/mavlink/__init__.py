@@ -7,14 +7,18 @@
 - it sends the agent's command every tick, as ArduCopter's GUIDED mode takes it:
   ``velocity`` (the default) as SET_POSITION_TARGET_LOCAL_NED in MAV_FRAME_LOCAL_NED
   with the velocity-only type mask (3527, or 1479 with a yaw rate), all three axes
-  set; ``attitude`` as SET_ATTITUDE_TARGET (quaternion, body yaw rate, normalised
-  thrust), which needs ``GUID_OPTIONS`` bit 3 so that ArduCopter reads the thrust
-  as thrust (``check_configuration`` refuses to fly without it). Targets are sent
-  only while the autopilot is in GUIDED; resent every tick, they outlast
-  ArduCopter's 3 s guided timeout;
-- its heartbeat goes out from ``send``, that is from the agent's loop thread, at
-  1 Hz: a stalled loop stops it, and ArduCopter's GCS failsafe (``FS_GCS_ENABLE``
-  with ``SYSID_MYGCS`` set to the agent's system id) lands the vehicle;
+  set; ``attitude`` as SET_ATTITUDE_TARGET (quaternion and normalised thrust, all
+  three body rates ignored: ArduCopter takes the rates all or none, and drops a
+  target that gives only the yaw rate), the PID's yaw rate integrated into the
+  quaternion's heading; it needs ``GUID_OPTIONS`` bit 3 so that ArduCopter reads
+  the thrust as thrust (``check_configuration`` refuses to fly without it).
+  Targets are sent only while the autopilot is in GUIDED; resent every tick, they
+  outlast ArduCopter's 3 s guided timeout;
+- its heartbeat means "this agent is healthy and in control": it goes out at 1 Hz
+  from the agent's loop thread (``report_in_control``) only while the agent hears
+  the autopilot and its ticks succeed, so a stalled loop, a failing tick or a
+  one-way link stops it, and ArduCopter's GCS failsafe (``FS_GCS_ENABLE`` with
+  ``MAV_GCS_SYSID``/``SYSID_MYGCS`` set to the agent's system id) lands the vehicle;
 - the manoeuvres are COMMAND_LONGs with acks and retries (``link``): GUIDED,
   arm, MAV_CMD_NAV_TAKEOFF (param7: height above home), LAND and RTL modes, and
   the forced disarm (param2 21196) of the operator's kill.
@@ -52,6 +56,11 @@ YAW_P_PER_S = 1.5
 """Velocity interface: yaw rate per radian of heading error [1/s]."""
 MAX_YAW_RATE_RADPS = 1.0
 """Velocity interface: the yaw-rate target's clamp [rad/s]."""
+HEADING_RESTART_S = 0.5
+"""Attitude interface: a pause in the targets longer than this restarts the
+heading target at the measured heading [s]."""
+MAX_HEADING_LEAD_RAD = 0.5
+"""Attitude interface: the heading target's furthest lead over the measured [rad]."""
 
 
 class MavlinkBackend:
@@ -78,6 +87,11 @@ class MavlinkBackend:
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self._interface = interface
+        self._clock = clock
+        self._in_control = True
+        self._heading_target_ned_rad: float | None = None
+        """The attitude interface's heading, the yaw rate integrated [rad]."""
+        self._heading_target_s = -math.inf
         self._telemetry = Telemetry(mission_origin_deg, MissionFrame(origin_enu_m))
         self.link = MavlinkLink(link_config, self._telemetry, clock)
         self._last_reading: VehicleReading | None = None
@@ -109,16 +123,28 @@ class MavlinkBackend:
                     f"bit 3 ({ap.GUID_OPTIONS_THRUST_AS_THRUST}, SetAttitudeTarget "
                     "interprets thrust as thrust) set on the autopilot"
                 )
-        gcs = self.link.read_param("SYSID_MYGCS")
+        gcs_name, gcs = ap.GCS_SYSID_PARAMS[0], None
+        for gcs_name in ap.GCS_SYSID_PARAMS:
+            gcs = self.link.read_param(gcs_name)
+            if gcs is not None:
+                break
         enabled = self.link.read_param("FS_GCS_ENABLE")
         if enabled is not None and int(enabled) == 0:
             _log.warning(
                 "FS_GCS_ENABLE is 0: the autopilot will not land if this agent stops"
             )
-        elif gcs is not None and int(gcs) != agent_system_id:
+        elif gcs is None:
             _log.warning(
-                "SYSID_MYGCS is %d, not this agent's system id %d: the GCS failsafe "
+                "neither %s could be read: cannot tell whether the autopilot's GCS "
+                "failsafe watches this agent (system id %d)",
+                " nor ".join(ap.GCS_SYSID_PARAMS),
+                agent_system_id,
+            )
+        elif int(gcs) != agent_system_id:
+            _log.warning(
+                "%s is %d, not this agent's system id %d: the GCS failsafe "
                 "does not watch this agent",
+                gcs_name,
                 int(gcs),
                 agent_system_id,
             )
@@ -140,7 +166,6 @@ class MavlinkBackend:
         return reading
 
     def send(self, command: ControlCommand | None) -> None:
-        self.link.heartbeat_if_due()
         reading = self._last_reading
         target = self.link.target_system
         if (
@@ -205,8 +230,8 @@ class MavlinkBackend:
         boot_ms: int,
     ) -> None:
         # The model's convention is aviation's: negative pitch noses down (forward),
-        # positive roll right, positive yaw rate clockwise seen from above.
-        yaw_ned = yaw_enu_to_ned(reading.yaw_enu_rad)
+        # positive roll right, positive yaw rate clockwise seen from above (NED).
+        yaw_ned = self._heading_target(reading, command.yaw_rate_rad_s)
         q = euler_to_quaternion(command.roll_rad, command.pitch_rad, yaw_ned)
         thrust = min(max(command.throttle, 0.0), 1.0)
         self.link.send(
@@ -214,14 +239,35 @@ class MavlinkBackend:
                 boot_ms,
                 target,
                 ap.MAV_COMP_ID_AUTOPILOT1,
-                ap.ATTITUDE_ROLL_PITCH_RATE_IGNORE,
+                ap.ATTITUDE_BODY_RATES_IGNORE,
                 q,
                 0.0,
                 0.0,
-                command.yaw_rate_rad_s,
+                0.0,
                 thrust,
             )
         )
+
+    def _heading_target(self, reading: VehicleReading, yaw_rate_radps: float) -> float:
+        """The quaternion's heading [rad, NED]: ArduCopter flies the quaternion's
+        yaw when the body rates are ignored, so the PID's yaw rate is integrated
+        into it from tick to tick. It restarts at the measured heading after a
+        pause in the targets, and never leads the vehicle by more than
+        MAX_HEADING_LEAD_RAD (a yaw the vehicle cannot follow is not wound up)."""
+        now_s = self._clock()
+        measured = yaw_enu_to_ned(reading.yaw_enu_rad)
+        heading = self._heading_target_ned_rad
+        dt_s = now_s - self._heading_target_s
+        if heading is None or not 0.0 <= dt_s <= HEADING_RESTART_S:
+            heading = measured
+        elif math.isfinite(yaw_rate_radps):
+            heading += yaw_rate_radps * dt_s
+        lead = wrap_angle_rad(heading - measured)
+        lead = min(max(lead, -MAX_HEADING_LEAD_RAD), MAX_HEADING_LEAD_RAD)
+        heading = wrap_angle_rad(measured + lead)
+        self._heading_target_ned_rad = heading
+        self._heading_target_s = now_s
+        return heading
 
     # ---------------------------------------------------------- the autopilot
 
@@ -279,3 +325,18 @@ class MavlinkBackend:
 
     def kill(self) -> CommandResult:
         return self._arm_disarm(False, True, "forced disarm")
+
+    def report_in_control(self, in_control: bool) -> None:
+        """Our heartbeat at 1 Hz while the agent is in control, none otherwise: the
+        autopilot's GCS failsafe (FS_GCS_ENABLE, FS_GCS_TIMEOUT) then acts."""
+        if in_control != self._in_control:
+            self._in_control = in_control
+            if in_control:
+                _log.info("in control: heartbeat to the autopilot resumed")
+            else:
+                _log.warning(
+                    "not in control (autopilot unheard or ticks failing): heartbeat "
+                    "stopped, the autopilot's GCS failsafe will act"
+                )
+        if in_control:
+            self.link.heartbeat_if_due()

@@ -88,8 +88,10 @@ MAV_COMP_ID_AUTOPILOT1 = 1
 MAV_COMP_ID_ONBOARD_COMPUTER = 191
 MAV_STATE_ACTIVE = 4
 DEFAULT_AGENT_SYSTEM_ID = 245
-"""The agent's own system id unless told otherwise; set ``SYSID_MYGCS`` to it for
+"""The agent's own system id unless told otherwise; set ``MAV_GCS_SYSID`` to it for
 ArduCopter's GCS failsafe to watch the agent's heartbeat."""
+GCS_SYSID_PARAMS = ("MAV_GCS_SYSID", "SYSID_MYGCS")
+"""The GCS failsafe's system id parameter: ArduPilot 4.7's name, then the older."""
 
 # SET_POSITION_TARGET_LOCAL_NED
 MAV_FRAME_LOCAL_NED = 1
@@ -99,8 +101,9 @@ VELOCITY_YAW_RATE_MASK = 1479
 """0b0000010111000111: position, acceleration and yaw ignored; yaw rate used."""
 
 # SET_ATTITUDE_TARGET
-ATTITUDE_ROLL_PITCH_RATE_IGNORE = 3
-"""Body roll and pitch rates ignored: attitude quaternion, body yaw rate, thrust."""
+ATTITUDE_BODY_RATES_IGNORE = 7
+"""All three body rates ignored: the attitude quaternion (its yaw the heading) and
+the thrust. ArduCopter takes the rates all or none; 3 (yaw rate alone) it drops."""
 
 GUID_OPTIONS_THRUST_AS_THRUST = 8
 """GUID_OPTIONS bit 3: SET_ATTITUDE_TARGET's thrust is thrust, not a climb rate."""

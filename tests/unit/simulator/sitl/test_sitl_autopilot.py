@@ -23,7 +23,7 @@ from simulator.vehicle import AttitudeCommand
 
 DT_S = 0.02
 GCS = 255
-"""SYSID_MYGCS's default: the system id of "the" ground station."""
+"""MAV_GCS_SYSID's default: the system id of "the" ground station."""
 
 
 class Flight:

@@ -1,6 +1,6 @@
 """ArduCopter behaviours a companion computer relies on, flown in process.
 
-The GCS failsafe keyed on ``SYSID_MYGCS``, SET_ATTITUDE_TARGET's thrust as
+The GCS failsafe keyed on ``MAV_GCS_SYSID``, SET_ATTITUDE_TARGET's thrust as
 ``GUID_OPTIONS`` reads it, parameters changed in flight, LAND on the ground.
 """
 

@@ -339,7 +339,7 @@ def _params(link: Link) -> dict[str, Any]:
 def test_parameter_list(link: Link) -> None:
     link.send(link.client.param_request_list_encode(SYSID, 1))
     params = _params(link)
-    assert params["SYSID_THISMAV"].param_value == SYSID
+    assert params["MAV_SYSID"].param_value == SYSID
     assert params["FS_GCS_TIMEOUT"].param_value == pytest.approx(5.0)
     assert params["FS_GCS_ENABLE"].param_value == 5  # land
     assert params["GUID_TIMEOUT"].param_value == pytest.approx(3.0)
@@ -461,7 +461,7 @@ def test_writable_parameters_change_the_autopilot_and_tell_every_client(
         seen = link.client.parse_buffer(theirs.recv(65536)) or []
         assert [(m.param_id, m.param_value) for m in seen] == [("GUID_TIMEOUT", 1.5)]
         for name, value in (
-            (b"SYSID_MYGCS", 245.0),
+            (b"MAV_GCS_SYSID", 245.0),
             (b"FS_GCS_TIMEOUT", 2.0),
             (b"GUID_OPTIONS", 8.0),
             (b"FS_GCS_ENABLE", 1.0),
@@ -474,8 +474,8 @@ def test_writable_parameters_change_the_autopilot_and_tell_every_client(
         assert config.thrust_as_thrust
         assert config.gcs_failsafe_action == 1
         # What a later read or list returns is the new value.
-        link.send(link.client.param_request_read_encode(SYSID, 1, b"SYSID_MYGCS", -1))
-        assert _params(link)["SYSID_MYGCS"].param_value == 245
+        link.send(link.client.param_request_read_encode(SYSID, 1, b"MAV_GCS_SYSID", -1))
+        assert _params(link)["MAV_GCS_SYSID"].param_value == 245
     finally:
         other.close()
         theirs.close()
@@ -488,8 +488,8 @@ def test_writable_parameters_change_the_autopilot_and_tell_every_client(
         (b"GUID_TIMEOUT", math.nan),
         (b"FS_GCS_TIMEOUT", 1.0),
         (b"FS_GCS_TIMEOUT", math.inf),
-        (b"SYSID_MYGCS", 0.0),
-        (b"SYSID_MYGCS", 256.0),
+        (b"MAV_GCS_SYSID", 0.0),
+        (b"MAV_GCS_SYSID", 256.0),
         (b"FS_GCS_ENABLE", 3.0),  # SmartRTL: not flown here
         (b"GUID_OPTIONS", -1.0),
         (b"GUID_OPTIONS", 1e9),
@@ -508,7 +508,7 @@ def test_bad_parameter_values_are_answered_unchanged(
 
 def test_heartbeats_count_by_system_id_not_type(link: Link) -> None:
     agent: Any = mavlink2.MAVLink(None, srcSystem=245, srcComponent=191)
-    link.send(link.client.param_set_encode(SYSID, 1, b"SYSID_MYGCS", 245, 6))
+    link.send(link.client.param_set_encode(SYSID, 1, b"MAV_GCS_SYSID", 245, 6))
     link.send(link.client.param_set_encode(SYSID, 1, b"FS_GCS_TIMEOUT", 2, 9))
     link.command(MAV.MAV_CMD_DO_SET_MODE, 1, 4)
     link.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)
@@ -520,7 +520,7 @@ def test_heartbeats_count_by_system_id_not_type(link: Link) -> None:
         assert msgs is not None
         link.endpoint.handle(link.channel, msgs, now)
 
-    beat(link.client, MAV.MAV_TYPE_GCS, 0.0)  # 255: not SYSID_MYGCS
+    beat(link.client, MAV.MAV_TYPE_GCS, 0.0)  # 255: not MAV_GCS_SYSID
     link.ap.update(estimate(0.0, 0.0, 0.0), 3.0, 0.02)
     assert link.ap.armed  # no GCS seen yet: no failsafe
     beat(agent, MAV.MAV_TYPE_ONBOARD_CONTROLLER, 3.0)

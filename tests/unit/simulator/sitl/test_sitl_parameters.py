@@ -21,7 +21,7 @@ def test_published_values_follow_the_configuration() -> None:
         gcs_failsafe_action=GcsFailsafeAction.RTL,
     )
     values = _values(config)
-    assert values["SYSID_MYGCS"] == 245
+    assert values["MAV_GCS_SYSID"] == 245
     assert values["GUID_OPTIONS"] == 8
     assert values["FS_GCS_ENABLE"] == 1
     assert _values(AutopilotConfig(gcs_failsafe=False))["FS_GCS_ENABLE"] == 0
@@ -34,9 +34,9 @@ def test_every_writable_parameter_is_published() -> None:
 @pytest.mark.parametrize(
     ("name", "value", "field", "expected"),
     [
-        ("SYSID_MYGCS", 245.0, "gcs_sysid", 245),
-        ("SYSID_MYGCS", 244.999, "gcs_sysid", 245),  # AP_Param's nudge
-        ("SYSID_MYGCS", 1.0, "gcs_sysid", 1),
+        ("MAV_GCS_SYSID", 245.0, "gcs_sysid", 245),
+        ("MAV_GCS_SYSID", 244.999, "gcs_sysid", 245),  # AP_Param's nudge
+        ("MAV_GCS_SYSID", 1.0, "gcs_sysid", 1),
         ("GUID_OPTIONS", 8.0, "guided_options", 8),
         ("GUID_OPTIONS", 8.7, "guided_options", 8),  # truncated
         ("FS_GCS_TIMEOUT", 2.0, "gcs_timeout_s", 2.0),
@@ -65,8 +65,8 @@ def test_land_action_switches_the_failsafe_back_on() -> None:
 @pytest.mark.parametrize(
     ("name", "value"),
     [
-        ("SYSID_MYGCS", 0.0),
-        ("SYSID_MYGCS", 256.0),
+        ("MAV_GCS_SYSID", 0.0),
+        ("MAV_GCS_SYSID", 256.0),
         ("GUID_OPTIONS", -1.0),
         ("GUID_OPTIONS", 256.0),
         ("FS_GCS_TIMEOUT", 1.9),
@@ -78,7 +78,7 @@ def test_land_action_switches_the_failsafe_back_on() -> None:
         ("FS_GCS_ENABLE", -1.0),
         ("GUID_TIMEOUT", math.nan),
         ("FS_GCS_TIMEOUT", math.inf),
-        ("SYSID_MYGCS", -math.inf),
+        ("MAV_GCS_SYSID", -math.inf),
         ("RTL_ALT", 3000.0),  # read-only here
         ("SYSID_THISMAV", 7.0),
         ("NO_SUCH_PARAM", 1.0),
@@ -86,3 +86,10 @@ def test_land_action_switches_the_failsafe_back_on() -> None:
 )
 def test_refused_values(name: str, value: float) -> None:
     assert apply_parameter(AutopilotConfig(), name, value) is None
+
+
+def test_the_names_are_arducopter_4_7s():
+    """As the reference ArduCopter (4.7): the old names are unknown parameters."""
+    values = set(_values(AutopilotConfig()))
+    assert {"MAV_SYSID", "MAV_GCS_SYSID"} <= values
+    assert not {"SYSID_THISMAV", "SYSID_MYGCS"} & values

@@ -120,10 +120,27 @@ def test_attitude_target() -> None:
     [
         (sp.ATTITUDE_IGNORE, [1.0, 0, 0, 0], 0.5),
         (sp.THROTTLE_IGNORE, [1.0, 0, 0, 0], 0.5),
-        (sp.BODY_YAW_RATE_IGNORE, [0.0, 0, 0, 0], 0.5),
-        (sp.BODY_YAW_RATE_IGNORE, [math.nan, 0, 0, 0], 0.5),
-        (sp.BODY_YAW_RATE_IGNORE, [1.0, 0, 0, 0], math.nan),
+        (sp.BODY_RATES_IGNORE, [0.0, 0, 0, 0], 0.5),
+        (sp.BODY_RATES_IGNORE, [math.nan, 0, 0, 0], 0.5),
+        (sp.BODY_RATES_IGNORE, [1.0, 0, 0, 0], math.nan),
     ],
 )
 def test_attitude_targets_ignored(mask: int, q: list[float], thrust: float) -> None:
     assert sp.decode_attitude_target(mask, q, 0.0, thrust) is None
+
+
+@pytest.mark.parametrize(
+    "mask",
+    [
+        sp.BODY_ROLL_RATE_IGNORE | sp.BODY_PITCH_RATE_IGNORE,  # 3: the yaw rate alone
+        sp.BODY_YAW_RATE_IGNORE,
+        sp.BODY_ROLL_RATE_IGNORE,
+    ],
+)
+def test_some_body_rates_without_the_others_are_dropped_as_arducopter_does(
+    mask: int,
+) -> None:
+    """ArduCopter takes the body rates all or none; any other mix is ill-defined."""
+    assert sp.decode_attitude_target(mask, _q(0.1, 0.0, 0.0), 0.2, 0.5) is None
+    assert sp.decode_attitude_target(sp.BODY_RATES_IGNORE, _q(0.1, 0, 0), 0.2, 0.5)
+    assert sp.decode_attitude_target(0, _q(0.1, 0.0, 0.0), 0.2, 0.5)
