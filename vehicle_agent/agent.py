@@ -790,14 +790,16 @@ class VehicleAgent:
             return self._reply(
                 command.kind, False, f"command for {command.vehicle_id!r}"
             )
+        kill = command.kind is CommandKind.KILL
         with self._lock:
-            if self._command_busy:
+            if self._command_busy and not kill:
+                # a kill is never refused: it preempts what is in flight
                 outcome: Outcome = (False, "busy with the previous command")
             elif not self._attached:
                 outcome = (False, "no link to the vehicle yet")
             else:
                 outcome = commands.HANDLERS[command.kind](self, command)
-                if isinstance(outcome, Pending):
+                if isinstance(outcome, Pending) and not kill:
                     self._command_busy = True
         if isinstance(outcome, Pending):
             try:
@@ -806,7 +808,8 @@ class VehicleAgent:
                 _log.exception("%s: %s failed", self.vehicle_id, command.kind.value)
                 result = CommandResult(False, f"{type(exc).__name__}: {exc}")
             with self._lock:
-                self._command_busy = False
+                if not kill:
+                    self._command_busy = False
                 accepted, reason = outcome.done(result)
         else:
             accepted, reason = outcome

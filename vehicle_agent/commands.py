@@ -169,6 +169,9 @@ def cmd_takeoff(agent: "VehicleAgent", command: Command) -> Outcome:
     agent._set_mode(FlightMode.TAKEOFF, why)
 
     def climbing(result: CommandResult) -> tuple[bool, str]:
+        if result.accepted and agent._mode is not FlightMode.TAKEOFF:
+            # overtaken meanwhile (a kill): the agent follows the autopilot's state
+            return False, f"overtaken while taking off ({agent._mode.value})"
         if result.accepted:
             agent._armed = True
             return True, f"taking off to {height_m:.2f} m: {result.reason}"

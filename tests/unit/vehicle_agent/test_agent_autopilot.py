@@ -305,3 +305,42 @@ def test_a_take_off_that_never_reaches_its_height_lands():
     assert rig.agent.mode is FlightMode.LANDING
     changes = [e for e in rig.link.events if e.kind is EventKind.MODE_CHANGED]
     assert "take-off not at 3.0 m after 40 s (at 1.2 m)" in changes[-1].detail
+
+
+def test_kill_is_never_refused_for_a_command_in_flight():
+    """A take-off the autopilot has not answered yet does not hold up a kill."""
+    import threading
+
+    rig = make()
+    release = threading.Event()
+    answers: list = []
+
+    def slow_takeoff(height_m: float):
+        release.wait(5.0)
+        return rig.autopilot._answer("takeoff")
+
+    rig.autopilot.takeoff = slow_takeoff  # type: ignore[method-assign]
+    worker = threading.Thread(
+        target=lambda: answers.append(
+            rig.agent.handle_command(cmd(CommandKind.TAKEOFF, 3.0))
+        )
+    )
+    worker.start()
+    wait_until = time.monotonic() + 2.0
+    while rig.agent.mode is not FlightMode.TAKEOFF and time.monotonic() < wait_until:
+        time.sleep(0.01)
+    busy = rig.agent.handle_command(cmd(CommandKind.LAND))
+    assert not busy.accepted
+    assert "busy" in busy.reason
+    started = time.monotonic()
+    killed = rig.agent.handle_command(cmd(CommandKind.KILL))
+    assert time.monotonic() - started < 0.5
+    assert killed.accepted, killed.reason
+    assert rig.agent.mode is FlightMode.DISARMED
+    release.set()
+    worker.join(5.0)
+    assert rig.autopilot.calls[-2:] == ["kill", "takeoff"]
+    assert not answers[0].accepted
+    assert "overtaken" in answers[0].reason
+    assert rig.agent.mode is FlightMode.DISARMED  # the late answer changes nothing
+    assert not rig.agent.armed

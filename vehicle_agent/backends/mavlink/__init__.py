@@ -324,7 +324,14 @@ class MavlinkBackend:
         return self._set_mode(ap.CopterMode.RTL)
 
     def kill(self) -> CommandResult:
-        return self._arm_disarm(False, True, "forced disarm")
+        """The forced disarm, sent at once ahead of any manoeuvre in flight."""
+        params = (0.0, ap.FORCE_ARM_DISARM)
+        result = self.link.command_now(
+            ap.MAV_CMD_COMPONENT_ARM_DISARM, params, "forced disarm"
+        )
+        if result.accepted:
+            self.link.expect(armed=False)
+        return result
 
     def report_in_control(self, in_control: bool) -> None:
         """Our heartbeat at 1 Hz while the agent is in control, none otherwise: the

@@ -19,7 +19,10 @@ Commands (``command``) are COMMAND_LONG transactions, one at a time: each waits
 IN_PROGRESS), is resent up to ``retries`` times with ``confirmation`` counting the
 tries, and returns the result code with the autopilot's own explanation (the
 STATUSTEXTs of warning severity or worse that arrived meanwhile). A refusal is
-not retried: only silence is.
+not retried: only silence is. IN_PROGRESS extends the wait up to
+``in_progress_max_s`` in all. ``command_now`` (the forced disarm of a kill) is
+queued behind nothing: it goes out at once, and the transaction in flight, if any,
+stops waiting and is not retried (it answers "preempted").
 
 Sending (``send``) is thread-safe and never raises: without a connection the
 message is dropped and the reader's reconnection restores the link. This is the
@@ -70,6 +73,8 @@ class LinkConfig:
     """Wait for one COMMAND_ACK [s]."""
     retries: int = 2
     """Resends of a command that got no COMMAND_ACK."""
+    in_progress_max_s: float = 10.0
+    """Longest wait for a command the autopilot keeps answering IN_PROGRESS [s]."""
     reconnect_s: float = 1.0
     """Pause between connection attempts [s]."""
 
@@ -81,7 +86,12 @@ class LinkConfig:
                 raise ValueError(f"{name} must be in 1..255")
         if self.target_system is not None and not 1 <= self.target_system <= 255:
             raise ValueError("target_system must be in 1..255")
-        for name in ("link_timeout_s", "ack_timeout_s", "reconnect_s"):
+        for name in (
+            "link_timeout_s",
+            "ack_timeout_s",
+            "reconnect_s",
+            "in_progress_max_s",
+        ):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be > 0")
         if self.retries < 0:
@@ -114,6 +124,9 @@ class MavlinkLink:
         self._changed = threading.Condition(self._lock)
         self._send_lock = threading.Lock()
         self._transaction = threading.Lock()
+        self._preemptions = 0
+        self._foreign = 0
+        """Counts ``command_now`` calls: a transaction that sees it change stops."""
         self._acks: dict[int, int] = {}
         self._params: dict[str, float] = {}
         self._texts: deque[tuple[int, int, str]] = deque(maxlen=32)
@@ -217,47 +230,83 @@ class MavlinkLink:
     def command(
         self, command: int, params: tuple[float, ...], label: str
     ) -> CommandResult:
-        """A COMMAND_LONG transaction; see the module docstring.
+        """A COMMAND_LONG transaction, one at a time; see the module docstring.
 
         Args:
             command: the MAV_CMD.
             params: param1..param7 (fewer are padded with zeros).
             label: the command in words, for the result.
         """
-        padded = (tuple(float(p) for p in params) + (0.0,) * 7)[:7]
         with self._transaction:
-            target = self._target
-            if target is None or self._conn is None:
-                return CommandResult(False, f"{label}: no link to the autopilot")
-            tries = self.config.retries + 1
-            for attempt in range(tries):
-                with self._lock:
-                    self._acks.pop(command, None)
-                    texts_before = self._text_count
-                sent = self._send_command_long(target, command, padded, attempt)
-                if not sent:
-                    return CommandResult(False, f"{label}: no link to the autopilot")
-                result = self._wait_ack(command)
-                if result is None:
-                    _log.warning(
-                        "%s: no COMMAND_ACK (try %d/%d)", label, attempt + 1, tries
-                    )
-                    continue
-                accepted = result == ap.MavResult.ACCEPTED
-                reason = f"{label}: {_result_name(result)}"
-                explanation = self._texts_since(texts_before)
-                if explanation and not accepted:
-                    reason = f"{reason}: {explanation}"
-                return CommandResult(accepted, reason)
-            return CommandResult(False, f"{label}: no COMMAND_ACK in {tries} tries")
+            with self._lock:
+                generation = self._preemptions
+            return self._transact(command, params, label, generation)
 
-    def _wait_ack(self, command: int) -> int | None:
-        deadline = self._clock() + self.config.ack_timeout_s
+    def command_now(
+        self, command: int, params: tuple[float, ...], label: str
+    ) -> CommandResult:
+        """A COMMAND_LONG sent at once, ahead of any transaction in flight, which
+        stops waiting and answers "preempted": the operator's kill."""
+        with self._changed:
+            self._preemptions += 1
+            self._changed.notify_all()
+        return self._transact(command, params, label, None)
+
+    def _preempted(self, generation: int | None) -> bool:
+        return generation is not None and self._preemptions != generation
+
+    def _transact(
+        self,
+        command: int,
+        params: tuple[float, ...],
+        label: str,
+        generation: int | None,
+    ) -> CommandResult:
+        """Send, wait for the ack, retry on silence; ``generation``: the preemption
+        count a queued transaction started at (None: one that preempts)."""
+        padded = (tuple(float(p) for p in params) + (0.0,) * 7)[:7]
+        target = self._target
+        if target is None or self._conn is None:
+            return CommandResult(False, f"{label}: no link to the autopilot")
+        tries = self.config.retries + 1
+        for attempt in range(tries):
+            with self._lock:
+                if self._preempted(generation):
+                    return CommandResult(False, f"{label}: preempted by a kill")
+                self._acks.pop(command, None)
+                texts_before = self._text_count
+            sent = self._send_command_long(target, command, padded, attempt)
+            if not sent:
+                return CommandResult(False, f"{label}: no link to the autopilot")
+            result = self._wait_ack(command, generation)
+            if result is None:
+                if self._preempted(generation):
+                    return CommandResult(False, f"{label}: preempted by a kill")
+                _log.warning(
+                    "%s: no COMMAND_ACK (try %d/%d)", label, attempt + 1, tries
+                )
+                continue
+            accepted = result == ap.MavResult.ACCEPTED
+            reason = f"{label}: {_result_name(result)}"
+            explanation = self._texts_since(texts_before)
+            if explanation and not accepted:
+                reason = f"{reason}: {explanation}"
+            return CommandResult(accepted, reason)
+        return CommandResult(False, f"{label}: no COMMAND_ACK in {tries} tries")
+
+    def _wait_ack(self, command: int, generation: int | None = None) -> int | None:
+        """The ack's result, or None on silence (or preemption). IN_PROGRESS waits
+        on, ``in_progress_max_s`` at most from the first answer."""
+        now_s = self._clock()
+        deadline = now_s + self.config.ack_timeout_s
+        limit = now_s + self.config.in_progress_max_s
         with self._changed:
             while True:
+                if self._preempted(generation):
+                    return None
                 result = self._acks.pop(command, None)
                 if result == ap.MavResult.IN_PROGRESS:
-                    deadline = self._clock() + self.config.ack_timeout_s
+                    deadline = min(self._clock() + self.config.ack_timeout_s, limit)
                 elif result is not None:
                     return result
                 remaining = deadline - self._clock()
@@ -427,9 +476,15 @@ class MavlinkLink:
             source != self._target
             or msg.get_srcComponent() != ap.MAV_COMP_ID_AUTOPILOT1
         ):
+            self._count_foreign(kind, source, msg.get_srcComponent())
             return
         with self._changed:
             if kind == "COMMAND_ACK":
+                addressed = int(getattr(msg, "target_system", 0) or 0)
+                if addressed not in (0, self.config.system_id):
+                    # the autopilot's answer to another GCS on a shared link
+                    self._count_foreign(kind, addressed, 0)
+                    return
                 self._acks[int(msg.command)] = int(msg.result)
             elif kind == "PARAM_VALUE":
                 name = msg.param_id
@@ -445,6 +500,26 @@ class MavlinkLink:
                     _log.info("autopilot heartbeat (system %d)", source)
                 self._telemetry.handle(msg, now_s)
             self._changed.notify_all()
+
+    @property
+    def foreign_messages(self) -> int:
+        """Messages dropped as not the pinned autopilot's (another system or
+        component on the link, or an ack addressed to another GCS)."""
+        return self._foreign
+
+    def _count_foreign(self, kind: str, system: int, component: int) -> None:
+        self._foreign += 1
+        if self._foreign == 1 or self._foreign % 1000 == 0:
+            _log.warning(
+                "ignoring %s from system %d component %d: the link is pinned to "
+                "system %s component %d (%d foreign messages so far)",
+                kind,
+                system,
+                component,
+                self._target,
+                ap.MAV_COMP_ID_AUTOPILOT1,
+                self._foreign,
+            )
 
     def _status_text(self, msg: Any) -> None:
         text = msg.text
