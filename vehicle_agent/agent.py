@@ -68,7 +68,13 @@ from vehicle_agent.control import (
 )
 from vehicle_agent.currency import SetpointGate
 from vehicle_agent.maneuvers import ManeuverRunner
-from vehicle_agent.modes import AIRBORNE, AUTOPILOT_MANOEUVRES, FLYING, ON_GROUND
+from vehicle_agent.modes import (
+    AGENT_AUTOPILOT_MODES,
+    AIRBORNE,
+    AUTOPILOT_MANOEUVRES,
+    FLYING,
+    ON_GROUND,
+)
 from vehicle_agent.safety import FailsafeAction, FailsafeLimits, Fence, SafetyState
 from vehicle_agent.vehicle import (
     MOTORS_OFF,
@@ -196,6 +202,8 @@ class VehicleAgent:
         self._ticks = 0
         self._fault = False
         self._last_fault_s = -math.inf
+        self._manoeuvre_seen = False
+        """The autopilot was seen in LAND or RTL since the agent's mode began."""
         self._mode_since_s = 0.0
         """When the agent entered its current mode (monotonic) [s]."""
         self._brake = False
@@ -531,7 +539,7 @@ class VehicleAgent:
             self._autopilot_flies = False
             if mode in (FlightMode.LANDING, FlightMode.RETURNING):
                 self._set_mode(FlightMode.LANDED, "touchdown, disarmed")
-            elif mode in FLYING or mode is FlightMode.TAKEOFF:
+            elif mode in FLYING or mode in (FlightMode.TAKEOFF, FlightMode.PILOT):
                 self._set_mode(
                     FlightMode.LANDED if reading.on_ground else FlightMode.DISARMED,
                     "disarmed by the autopilot",
@@ -540,8 +548,50 @@ class VehicleAgent:
         if reading.armed is not True:
             return
         self._armed = True
+        pilots = reading.autopilot_mode
         if mode in ON_GROUND and not reading.on_ground:
             self._attach(reading, now_s)
+            return
+        if (
+            mode in AIRBORNE
+            and pilots is not None
+            and pilots not in AGENT_AUTOPILOT_MODES
+        ):
+            self._autopilot_flies = False
+            self._set_mode(
+                FlightMode.PILOT,
+                f"the autopilot is in {pilots}, not asked for by the agent: the "
+                "pilot flies, the agent sends nothing",
+            )
+            return
+        if mode in AUTOPILOT_MANOEUVRES and pilots in ("LAND", "RTL"):
+            self._manoeuvre_seen = True
+        if (
+            mode in (FlightMode.LANDING, FlightMode.RETURNING)
+            and self._autopilot_flies
+            and self._manoeuvre_seen
+            and pilots == "GUIDED"
+        ):
+            # switched out of its LAND or RTL into GUIDED, which then holds for
+            # ever without targets: the agent lands the vehicle itself
+            self._start_landing(
+                reading, f"the autopilot left {mode.value} for GUIDED: landing"
+            )
+        elif mode is FlightMode.PILOT and pilots in AGENT_AUTOPILOT_MODES:
+            if pilots == "GUIDED":
+                self._flying_since_s = now_s
+                position = reading.position_enu_m
+                self._start_hold(
+                    (position[0], position[1]),
+                    max(reading.height_m, self.limits.min_height_m),
+                    "given GUIDED back: holding",
+                )
+            else:
+                self._autopilot_flies = True
+                self._set_mode(
+                    FlightMode.LANDING if pilots == "LAND" else FlightMode.RETURNING,
+                    f"the autopilot is in {pilots}",
+                )
         elif mode in FLYING or mode is FlightMode.TAKEOFF:
             if reading.autopilot_mode == "LAND":
                 self._autopilot_flies = True
@@ -683,6 +733,7 @@ class VehicleAgent:
             if (
                 reading.armed is not True
                 or mode in ON_GROUND
+                or mode is FlightMode.PILOT
                 or (mode in AUTOPILOT_MANOEUVRES and self._autopilot_flies)
             ):
                 self._pid.reset()
@@ -849,6 +900,7 @@ class VehicleAgent:
         )
         self._mode = mode
         self._mode_since_s = self._clock.monotonic_s()
+        self._manoeuvre_seen = False
         self._queue_event(EventKind.MODE_CHANGED, mode=mode, detail=why)
 
     def _set_safety(self, new_state: SafetyState) -> None:

@@ -10,3 +10,5 @@ AUTOPILOT_MANOEUVRES = frozenset(
     {FlightMode.TAKEOFF, FlightMode.LANDING, FlightMode.RETURNING}
 )
 """Modes that an autopilot flies by itself once the agent started them."""
+AGENT_AUTOPILOT_MODES = frozenset({"GUIDED", "LAND", "RTL"})
+"""The autopilot modes the agent asks for; any other, in the air, is the pilot's."""

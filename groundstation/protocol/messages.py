@@ -86,6 +86,10 @@ class FlightMode(OpenEnum):
     RETURNING = "returning"
     """Flying back to its launch point to land there (battery low, operator RTL)."""
     CRASHED = "crashed"
+    PILOT = "pilot"
+    """The autopilot flies in a mode the agent did not ask for (a pilot's LOITER,
+    ALT_HOLD, another ground station's switch): the agent sends nothing and
+    switches no mode until it is given GUIDED back."""
     UNKNOWN = UNKNOWN_VALUE
     """A mode of a newer agent: read as in the air and not under the plan."""
 

@@ -344,3 +344,46 @@ def test_kill_is_never_refused_for_a_command_in_flight():
     assert "overtaken" in answers[0].reason
     assert rig.agent.mode is FlightMode.DISARMED  # the late answer changes nothing
     assert not rig.agent.armed
+
+
+# --- the pilot wins ------------------------------------------------------------
+
+
+def test_a_mode_the_agent_did_not_ask_for_is_the_pilots():
+    rig = make(autopilot_reading(3.0, armed=True))
+    run(rig, 0.5, planner=True)
+    assert rig.agent.mode is FlightMode.TRACKING
+    rig.backend.reading = autopilot_reading(3.0, armed=True, mode="LOITER")
+    rig.backend.sent.clear()
+    run(rig, 1.0, planner=True)
+    assert rig.agent.mode is FlightMode.PILOT
+    assert set(rig.backend.sent) == {None}  # nothing commanded
+    changes = [e for e in rig.link.events if e.kind is EventKind.MODE_CHANGED]
+    assert "LOITER, not asked for by the agent" in changes[-1].detail
+    # its failsafes do not switch the pilot's mode: the planner goes, low battery
+    rig.link.planner_lost_at_s = rig.clock.monotonic_s()
+    rig.backend.reading = replace(rig.backend.reading, battery_fraction=0.1)
+    run(rig, 8.0)
+    time.sleep(0.05)
+    assert rig.autopilot.calls == []
+    assert rig.agent.mode is FlightMode.PILOT
+    # GUIDED given back: the agent holds where the vehicle is
+    rig.backend.reading = autopilot_reading(3.0, armed=True, battery_fraction=0.9)
+    run(rig, 0.1)
+    assert rig.agent.mode is FlightMode.HOLD
+
+
+def test_a_landing_switched_out_of_land_into_guided_lands_on_its_own():
+    rig = make(autopilot_reading(3.0, armed=True))
+    run(rig, 0.3, planner=True)
+    assert rig.agent.handle_command(cmd(CommandKind.LAND)).accepted
+    rig.backend.reading = autopilot_reading(3.0, armed=True, mode="LAND")
+    run(rig, 0.2)
+    assert rig.agent.mode is FlightMode.LANDING
+    rig.backend.reading = autopilot_reading(2.5, armed=True, mode="GUIDED")
+    rig.backend.sent.clear()
+    run(rig, 0.5)
+    assert rig.agent.mode is FlightMode.LANDING
+    descending = [c for c in rig.backend.sent if isinstance(c, VelocityCommand)]
+    assert descending
+    assert descending[-1].velocity_enu_mps[2] < 0.0
