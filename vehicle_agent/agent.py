@@ -36,6 +36,7 @@ import logging
 import math
 import secrets
 import threading
+from collections import deque
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -148,6 +149,8 @@ class AgentConfig:
     takeoff_timeout_s: float = 40.0
     """A take-off that has not reached its height after this long lands [s] (the
     ground station's own limit is the same; this one holds without it)."""
+    autopilot_texts_per_s: int = 5
+    """The autopilot's STATUSTEXTs relayed as events, at most this many a second."""
     healthy_after_fault_s: float = 1.0
     """The agent counts as in control again this long after its last failed tick
     [s]: a tick that keeps raising keeps the autopilot's GCS heartbeat off."""
@@ -160,6 +163,10 @@ class AgentConfig:
         for name in ("takeoff_climb_mps", "landing_descent_mps", "max_climb_mps"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be > 0")
+
+
+AUTOPILOT_TEXTS_WAITING = 50
+"""The autopilot's texts waiting to be relayed, at most."""
 
 
 class VehicleAgent:
@@ -202,6 +209,10 @@ class VehicleAgent:
         self._ticks = 0
         self._fault = False
         self._last_fault_s = -math.inf
+        self._texts_window_s = -math.inf
+        self._texts_in_window = 0
+        self._texts_dropped = 0
+        self._texts_waiting: deque[str] = deque(maxlen=AUTOPILOT_TEXTS_WAITING)
         self._manoeuvre_seen = False
         """The autopilot was seen in LAND or RTL since the agent's mode began."""
         self._mode_since_s = 0.0
@@ -364,6 +375,7 @@ class VehicleAgent:
                 return None
             self._attach(reading, now_s)
         self._tick_fence = self._fence()
+        self._relay_autopilot_texts(now_s)
         self._poll_setpoint(now_s)
         self._report_maneuvers()
         self._follow_autopilot(reading, now_s)
@@ -375,6 +387,29 @@ class VehicleAgent:
         self._set_safety(decision.state)
         self._apply(decision, reading, now_s)
         return self._control(reading, dt_s)
+
+    def _relay_autopilot_texts(self, now_s: float) -> None:
+        """The autopilot's STATUSTEXTs as events, for the operator's log, in order:
+        at most ``autopilot_texts_per_s`` a second, the rest waiting (up to
+        AUTOPILOT_TEXTS_WAITING; beyond, the oldest go, counted in the next)."""
+        if self._autopilot is None:
+            return
+        for text in self._autopilot.take_status_texts():
+            if len(self._texts_waiting) == self._texts_waiting.maxlen:
+                self._texts_dropped += 1
+            self._texts_waiting.append(text)
+        if now_s - self._texts_window_s >= 1.0:
+            self._texts_window_s = now_s
+            self._texts_in_window = 0
+        while self._texts_waiting and (
+            self._texts_in_window < self.config.autopilot_texts_per_s
+        ):
+            text = self._texts_waiting.popleft()
+            self._texts_in_window += 1
+            if self._texts_dropped:
+                text = f"{text} ({self._texts_dropped} earlier texts not relayed)"
+                self._texts_dropped = 0
+            self._queue_event(EventKind.AUTOPILOT_TEXT, detail=text[:1000])
 
     def _safe_command(self) -> ControlCommand | None:
         """What a failed tick sends: a hover, never the last command."""

@@ -74,6 +74,8 @@ def vehicle_state(agent: "VehicleAgent", reading: VehicleReading) -> VehicleStat
         setpoints_not_current=agent._setpoints_not_current,
         position_valid=agent._position_valid(reading) and agent._attached,
         instance_id=agent.instance_id,
+        prearm_ok=reading.prearm_ok,
+        sensors_unhealthy=tuple(name[:128] for name in reading.sensors_unhealthy[:32]),
     )
 
 

@@ -51,6 +51,10 @@ class VehicleReading:
     """The link to the flight controller is up (its heartbeat is current)."""
     age_s: float = 0.0
     """How old the position is [s] (time since the backend last heard of it)."""
+    prearm_ok: bool | None = None
+    """The flight controller's pre-arm checks pass; None when it does not say."""
+    sensors_unhealthy: tuple[str, ...] = ()
+    """The flight controller's enabled sensors that report unhealthy, by name."""
 
     @property
     def height_m(self) -> float:

@@ -129,6 +129,9 @@ class EventKind(OpenEnum):
     COMMAND_RESULT = "command_result"
     """What the flight controller answered to a manoeuvre the agent started by
     itself (a failsafe's land or return): its result code and reason."""
+    AUTOPILOT_TEXT = "autopilot_text"
+    """A STATUSTEXT of the vehicle's autopilot (notice or more severe), in
+    ``detail`` with its severity: ``WARNING: PreArm: Need Position Estimate``."""
     UNKNOWN = UNKNOWN_VALUE
     """An event of a newer sender; its text still says what happened."""
 
@@ -258,6 +261,11 @@ class VehicleState(_Message, frozen=True, kw_only=True, tag="vehicle_state"):
     instance_id: Name = ""
     """A random id of the agent process, new at each start: two instance ids on one
     vehicle id mean two agents claim the vehicle."""
+    prearm_ok: bool | None = None
+    """The autopilot's own pre-arm checks pass (SYS_STATUS); None: not reported."""
+    sensors_unhealthy: Annotated[tuple[Name, ...], msgspec.Meta(max_length=32)] = ()
+    """The autopilot's sensors and subsystems that are enabled and report
+    unhealthy (SYS_STATUS), by their MAVLink names without the prefix."""
 
 
 class Setpoint(_Message, frozen=True, kw_only=True, tag="setpoint"):

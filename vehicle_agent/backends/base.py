@@ -58,6 +58,11 @@ class Autopilot(Protocol):
         """Disarm now, in the air too: the operator's emergency only."""
         ...
 
+    def take_status_texts(self) -> list[str]:
+        """Without blocking: what the flight controller said (notice or worse)
+        since the last call, each with its severity."""
+        ...
+
     def report_in_control(self, in_control: bool) -> None:
         """Every tick, from the loop thread, without blocking: whether the agent is
         healthy and in control. A flight controller with a GCS failsafe hears it as

@@ -22,8 +22,8 @@ def test_the_fence_leaves_room_around_each_scenario() -> None:
     assert fence("cat_mouse", 4).radius_m == pytest.approx(55.0)  # arena d = 30
     assert fence("drunken", 1).radius_m == pytest.approx(40.0)  # target 20 m east
     assert fence("drunken", 1).ceiling_m == pytest.approx(15.0)
-    # formation: goal 40 m east plus the line's half-width (6 slots 4 m apart)
-    assert fence("formation", 6).radius_m == pytest.approx(1.5 * 50.0 + 10.0)
+    # formation: goal 40 m east plus the line's half-width (6 slots 6 m apart)
+    assert fence("formation", 6).radius_m == pytest.approx(1.5 * 55.0 + 10.0)
 
 
 def test_the_fence_follows_the_parameters_and_the_start_positions() -> None:

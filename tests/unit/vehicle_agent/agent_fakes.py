@@ -126,6 +126,8 @@ class FakeAutopilot:
     refuse: dict[str, str] = field(default_factory=dict)
     """Manoeuvre name -> the reason it is refused with."""
     in_control: list[bool] = field(default_factory=list)
+    texts: list[str] = field(default_factory=list)
+    """STATUSTEXTs the agent takes at its next tick."""
     """What the agent reported every tick (``report_in_control``)."""
 
     def _answer(self, name: str) -> CommandResult:
@@ -154,6 +156,10 @@ class FakeAutopilot:
 
     def report_in_control(self, in_control: bool) -> None:
         self.in_control.append(in_control)
+
+    def take_status_texts(self) -> list[str]:
+        texts, self.texts = self.texts, []
+        return texts
 
     def guided(self) -> CommandResult:
         return self._answer("guided")

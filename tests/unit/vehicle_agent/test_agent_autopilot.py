@@ -387,3 +387,28 @@ def test_a_landing_switched_out_of_land_into_guided_lands_on_its_own():
     descending = [c for c in rig.backend.sent if isinstance(c, VelocityCommand)]
     assert descending
     assert descending[-1].velocity_enu_mps[2] < 0.0
+
+
+def test_the_autopilots_texts_reach_the_operator_as_events_at_a_bounded_rate():
+    rig = make(autopilot_reading(0.0))
+    rig.autopilot.texts = [f"WARNING: PreArm: check {i}" for i in range(8)]
+    run(rig, 0.1)
+    relayed = [e.detail for e in rig.link.events if e.kind is EventKind.AUTOPILOT_TEXT]
+    assert relayed == [f"WARNING: PreArm: check {i}" for i in range(5)]
+    rig.autopilot.texts = ["CRITICAL: EKF3 IMU0 emergency yaw reset"]
+    run(rig, 1.1)
+    relayed = [e.detail for e in rig.link.events if e.kind is EventKind.AUTOPILOT_TEXT]
+    assert relayed[5:] == [
+        "WARNING: PreArm: check 5",
+        "WARNING: PreArm: check 6",
+        "WARNING: PreArm: check 7",
+        "CRITICAL: EKF3 IMU0 emergency yaw reset",
+    ]
+
+
+def test_the_autopilots_health_is_in_the_state():
+    rig = make(autopilot_reading(0.0, prearm_ok=False, sensors_unhealthy=("GPS",)))
+    run(rig, 0.5)
+    state = rig.link.states[-1]
+    assert state.prearm_ok is False
+    assert state.sensors_unhealthy == ("GPS",)

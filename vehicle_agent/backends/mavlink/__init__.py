@@ -333,6 +333,9 @@ class MavlinkBackend:
             self.link.expect(armed=False)
         return result
 
+    def take_status_texts(self) -> list[str]:
+        return self.link.take_status_texts()
+
     def report_in_control(self, in_control: bool) -> None:
         """Our heartbeat at 1 Hz while the agent is in control, none otherwise: the
         autopilot's GCS failsafe (FS_GCS_ENABLE, FS_GCS_TIMEOUT) then acts."""

@@ -100,6 +100,10 @@ VELOCITY_ONLY_MASK = 3527
 VELOCITY_YAW_RATE_MASK = 1479
 """0b0000010111000111: position, acceleration and yaw ignored; yaw rate used."""
 
+SYS_STATUS_PREARM_CHECK = 1 << 28
+"""SYS_STATUS sensor bit MAV_SYS_STATUS_PREARM_CHECK: healthy while the autopilot's
+pre-arm checks pass."""
+
 # SET_ATTITUDE_TARGET
 ATTITUDE_BODY_RATES_IGNORE = 7
 """All three body rates ignored: the attitude quaternion (its yaw the heading) and
@@ -130,6 +134,8 @@ MAV_LANDED_STATE_ON_GROUND = 1
 
 # MAV_SEVERITY (STATUSTEXT.severity): up to WARNING explains a refusal.
 MAV_SEVERITY_WARNING = 4
+MAV_SEVERITY_NOTICE = 5
+"""STATUSTEXT severities up to this one reach the operator as events."""
 
 # Message ids the agent streams with MAV_CMD_SET_MESSAGE_INTERVAL, at [Hz].
 MSG_HEARTBEAT = 0

@@ -115,6 +115,7 @@ class MavlinkLink:
     ) -> None:
         self.config = config
         self._telemetry = telemetry
+        telemetry.sensor_names = _enum_names("MAV_SYS_STATUS_SENSOR")
         self._clock = clock
         self._conn: Any = None
         self._connected_s = 0.0
@@ -131,6 +132,7 @@ class MavlinkLink:
         self._params: dict[str, float] = {}
         self._texts: deque[tuple[int, int, str]] = deque(maxlen=32)
         self._text_count = 0
+        self._texts_taken = 0
         self._streams_requested_s = -1.0e9
         self._outage_logged = False
         self._last_heartbeat_sent_s = -1.0e9
@@ -501,6 +503,19 @@ class MavlinkLink:
                 self._telemetry.handle(msg, now_s)
             self._changed.notify_all()
 
+    def take_status_texts(self) -> list[str]:
+        """The autopilot's STATUSTEXTs of notice severity or worse since the last
+        call, as ``WARNING: PreArm: Need Position Estimate`` (at most the last 32)."""
+        with self._lock:
+            new = [t for t in self._texts if t[0] > self._texts_taken]
+            self._texts_taken = self._text_count
+        return [
+            f"{_SEVERITIES.get(severity, str(severity)).removeprefix('MAV_SEVERITY_')}"
+            f": {text}"
+            for _, severity, text in new
+            if severity <= ap.MAV_SEVERITY_NOTICE
+        ]
+
     @property
     def foreign_messages(self) -> int:
         """Messages dropped as not the pinned autopilot's (another system or
@@ -531,6 +546,18 @@ class MavlinkLink:
         self._texts.append((self._text_count, severity, text))
         level = logging.WARNING if severity <= ap.MAV_SEVERITY_WARNING else logging.INFO
         _log.log(level, "autopilot: %s", text)
+
+
+def _enum_names(enum: str) -> dict[int, str]:
+    """A MAVLink enum's values and names, from pymavlink's ArduPilot dialect."""
+    from pymavlink.dialects.v20 import ardupilotmega
+
+    return {
+        int(value): entry.name for value, entry in ardupilotmega.enums[enum].items()
+    }
+
+
+_SEVERITIES = _enum_names("MAV_SEVERITY")
 
 
 def _result_name(result: int) -> str:

@@ -71,6 +71,10 @@ class Telemetry:
     ekf_flags: int = 0
     gps_fix: int = 0
     landed_state: int = ap.MAV_LANDED_STATE_UNDEFINED
+    sensors: tuple[int, int, int] | None = None
+    """SYS_STATUS: present, enabled and healthy bits."""
+    sensor_names: dict[int, str] = field(default_factory=dict)
+    """SYS_STATUS bit -> name (MAV_SYS_STATUS_SENSOR, from the link's dialect)."""
     home_up_m: float = 0.0
     """Home's height above the EKF origin [m] (HOME_POSITION's -z)."""
     origin_from_gps: bool = False
@@ -116,6 +120,11 @@ class Telemetry:
 
     def _sys_status(self, msg: Any, now_s: float) -> None:
         del now_s
+        self.sensors = (
+            int(msg.onboard_control_sensors_present),
+            int(msg.onboard_control_sensors_enabled),
+            int(msg.onboard_control_sensors_health),
+        )
         if not self.battery_from_status:
             self.battery_fraction = self._battery(int(msg.battery_remaining))
 
@@ -184,6 +193,28 @@ class Telemetry:
             and not flags & ap.EKF_POSITION_BAD
         )
 
+    def _prearm_ok(self) -> bool | None:
+        if self.sensors is None or not self.sensors[0] & ap.SYS_STATUS_PREARM_CHECK:
+            return None
+        return bool(self.sensors[2] & ap.SYS_STATUS_PREARM_CHECK)
+
+    def _unhealthy(self) -> tuple[str, ...]:
+        """Enabled, present, not healthy (the pre-arm bit apart)."""
+        if self.sensors is None:
+            return ()
+        present, enabled, health = self.sensors
+        bad = present & enabled & ~health & ~ap.SYS_STATUS_PREARM_CHECK
+        names = []
+        for bit in range(32):
+            if bad >> bit & 1:
+                name = self.sensor_names.get(1 << bit, f"BIT_{bit}")
+                names.append(
+                    name.removeprefix("MAV_SYS_STATUS_SENSOR_").removeprefix(
+                        "MAV_SYS_STATUS_"
+                    )
+                )
+        return tuple(names)
+
     def reading(self, now_s: float, link_timeout_s: float) -> VehicleReading:
         """The agent's reading now (mission frame, ENU)."""
         frame = self.frame
@@ -225,6 +256,8 @@ class Telemetry:
             autopilot_mode=self.mode_name,
             link_ok=self.link_ok(now_s, link_timeout_s),
             age_s=age_s,
+            prearm_ok=self._prearm_ok(),
+            sensors_unhealthy=self._unhealthy(),
         )
 
 

@@ -198,3 +198,41 @@ def test_non_finite_telemetry_is_ignored():
     r = t.reading(1.0, 3.0)
     assert r.position_enu_m == pytest.approx((2.0, 1.0, 3.0))
     assert r.age_s == pytest.approx(1.0)
+
+
+def test_sys_status_gives_the_pre_arm_verdict_and_the_unhealthy_sensors():
+    assert ap.SYS_STATUS_PREARM_CHECK == mav.MAV_SYS_STATUS_PREARM_CHECK
+    assert ap.MAV_SEVERITY_NOTICE == mav.MAV_SEVERITY_NOTICE
+    t = Telemetry()
+    t.sensor_names = {
+        int(k): v.name for k, v in mav.enums["MAV_SYS_STATUS_SENSOR"].items()
+    }
+    assert t.reading(0.0, 3.0).prearm_ok is None
+    gps, mag = mav.MAV_SYS_STATUS_SENSOR_GPS, mav.MAV_SYS_STATUS_SENSOR_3D_MAG
+    prearm = mav.MAV_SYS_STATUS_PREARM_CHECK
+    present = gps | mag | prearm
+    status = {"battery_remaining": 80, "onboard_control_sensors_present": present}
+    t.handle(
+        msg(
+            "SYS_STATUS",
+            onboard_control_sensors_enabled=gps | prearm,  # the compass not enabled
+            onboard_control_sensors_health=0,
+            **status,
+        ),
+        0.0,
+    )
+    reading = t.reading(0.0, 3.0)
+    assert reading.prearm_ok is False
+    assert reading.sensors_unhealthy == ("GPS",)
+    t.handle(
+        msg(
+            "SYS_STATUS",
+            onboard_control_sensors_enabled=present,
+            onboard_control_sensors_health=present,
+            **status,
+        ),
+        0.0,
+    )
+    reading = t.reading(0.0, 3.0)
+    assert reading.prearm_ok is True
+    assert reading.sensors_unhealthy == ()
