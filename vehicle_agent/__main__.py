@@ -42,6 +42,7 @@ from groundstation.protocol.settings import add_zenoh_arguments, given_flags
 from vehicle_agent.agent import AgentConfig, VehicleAgent
 from vehicle_agent.backends.base import VehicleBackend
 from vehicle_agent.clock import MonotonicClock
+from vehicle_agent.control import PidGains
 from vehicle_agent.runner import AgentLoop
 from vehicle_agent.safety import FailsafeAction, FailsafeLimits
 from vehicle_agent.settings import AgentSettings
@@ -231,7 +232,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--mavlink-system-id",
         dest="mavlink_system_id",
         type=int,
-        help="the agent's own system id (245); set SYSID_MYGCS to it",
+        help="the agent's own system id (245); set MAV_GCS_SYSID to it",
+    )
+    mav.add_argument(
+        "--accept-autopilot-params",
+        dest="accept_autopilot_params",
+        action="store_true",
+        help="fly although the audit of the autopilot's failsafe parameters "
+        "refuses (its reasons are logged as warnings)",
     )
     mav.add_argument(
         "--mavlink-wait-s",
@@ -287,6 +295,8 @@ class _Backends:
         self.steppers: list[Callable[[float], None]] = []
         self.backends: list[VehicleBackend] = []
         self._closers: list[Callable[[], None]] = []
+        self.gains: PidGains | None = None
+        """The PID's gains where the vehicle's own differ from the defaults."""
         if settings.backend == "mavlink":
             self._mavlink(settings)
         else:
@@ -328,6 +338,8 @@ class _Backends:
             ControlInterface(settings.mavlink_control),
             mission_origin_deg=None if origin is None else (origin[0], origin[1]),
             origin_enu_m=start,
+            accept_autopilot_params=settings.accept_autopilot_params,
+            max_height_m=failsafe_limits(settings).max_height_m,
         )
         self._closers.append(backend.close)
         if not backend.start(settings.mavlink_wait_s):
@@ -341,6 +353,17 @@ class _Backends:
             if refusal is not None:
                 backend.close()
                 raise _Refused(refusal)
+            if backend.interface is ControlInterface.ATTITUDE:
+                hover = backend.hover_throttle()
+                if hover is None:
+                    _log.warning(
+                        "MOT_THST_HOVER unread: the PID hovers at the Pelican's "
+                        "throttle, %.2f",
+                        PidGains().hover_throttle,
+                    )
+                else:
+                    _log.info("hover throttle %.3f (MOT_THST_HOVER)", hover)
+                    self.gains = PidGains(hover_throttle=hover)
         self.backends = [backend]
 
     def close(self) -> None:
@@ -401,6 +424,7 @@ def run(settings: AgentSettings) -> int:
                     backend,
                     bus,
                     clock,
+                    gains=vehicles.gains,
                     limits=limits,
                     config=config,
                     instance_id=instance_id,

@@ -306,7 +306,11 @@ def step(
     throttle = _clamp(throttle, 0.0, 1.0)
 
     command = AttitudeCommand(
-        pitch_rad=pitch, roll_rad=roll, throttle=throttle, yaw_rate_rad_s=yaw_rate
+        pitch_rad=pitch,
+        roll_rad=roll,
+        throttle=throttle,
+        yaw_rate_rad_s=yaw_rate,
+        heading_enu_rad=_finite(target.yaw_enu_rad),
     )
     return command, PidMemory(
         velocity_integral_enu_m=(ie, in_),

@@ -81,7 +81,10 @@ class AgentSettings(BaseSettings, ZenohSettings):
     mavlink_target_system: int | None = Field(default=None, ge=1, le=255)
     """MAVLink backend: the autopilot's system id; default: its first heartbeat."""
     mavlink_system_id: int = Field(default=245, ge=1, le=255)
-    """MAVLink backend: the agent's own system id (set ``SYSID_MYGCS`` to it)."""
+    """MAVLink backend: the agent's own system id (set ``MAV_GCS_SYSID`` to it)."""
+    accept_autopilot_params: bool = False
+    """MAVLink backend: fly although the audit of the autopilot's parameters
+    refuses (docs/mavlink.md, "ArduCopter settings"); its reasons are logged."""
     mavlink_wait_s: float = Field(default=10.0, gt=0.0, le=600.0)
     """MAVLink backend: wait this long for the autopilot at start [s]; the agent
     runs on (reporting the link lost) if it does not answer."""

@@ -73,6 +73,9 @@ class AttitudeCommand:
     """Collective throttle, 0..1."""
     yaw_rate_rad_s: float
     """Commanded yaw rate [rad/s]; positive is clockwise seen from above."""
+    heading_enu_rad: float | None = None
+    """The heading the yaw rate steers to [rad, ENU], for a flight controller that
+    takes a heading rather than a rate (ArduCopter's attitude quaternion)."""
 
 
 @dataclass(frozen=True)

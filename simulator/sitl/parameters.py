@@ -21,6 +21,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
+from simulator.params import PelicanParams
 from simulator.sitl.config import (
     GUIDED_OPTIONS_MAX,
     AutopilotConfig,
@@ -83,6 +84,13 @@ def parameters_for(system_id: int, config: AutopilotConfig) -> list[Parameter]:
         i("FRAME_CLASS", 1),
         i("FRAME_TYPE", 1),
         i("FS_GCS_ENABLE", _fs_gcs_enable(config)),
+        # read-only, ArduCopter's defaults: an EKF failsafe lands; the battery
+        # failsafe's actions are off (the agent's own acts)
+        i("FS_EKF_ACTION", 1),
+        i("BATT_FS_LOW_ACT", 0),
+        i("BATT_FS_CRT_ACT", 0),
+        # the hover throttle ArduCopter learns; here the Pelican's, exactly
+        f("MOT_THST_HOVER", PelicanParams().hover_throttle),
         f("FS_GCS_TIMEOUT", config.gcs_timeout_s),
         f("GUID_TIMEOUT", config.guided_velocity_timeout_s),
         i("GUID_OPTIONS", config.guided_options),

@@ -31,6 +31,7 @@ from collections.abc import Callable
 
 from vehicle_agent.backends.base import Autopilot, CommandResult
 from vehicle_agent.backends.mavlink import ardupilot as ap
+from vehicle_agent.backends.mavlink import audit
 from vehicle_agent.backends.mavlink.frames import (
     MissionFrame,
     enu_to_ned,
@@ -75,6 +76,9 @@ class MavlinkBackend:
         origin_enu_m: the EKF origin in the mission frame [m], without a mission
             origin.
         clock: monotonic seconds.
+        accept_autopilot_params: fly although the parameter audit refuses (its
+            reasons are logged as warnings).
+        max_height_m: the agent's ceiling, which RTL_ALT must not exceed [m].
     """
 
     def __init__(
@@ -85,8 +89,13 @@ class MavlinkBackend:
         mission_origin_deg: tuple[float, float] | None = None,
         origin_enu_m: tuple[float, float] = (0.0, 0.0),
         clock: Callable[[], float] = time.monotonic,
+        accept_autopilot_params: bool = False,
+        max_height_m: float = 30.0,
     ) -> None:
         self._interface = interface
+        self._accept_params = accept_autopilot_params
+        self._max_height_m = max_height_m
+        self._audited = False
         self._clock = clock
         self._in_control = True
         self._heading_target_ned_rad: float | None = None
@@ -106,49 +115,38 @@ class MavlinkBackend:
     def close(self) -> None:
         self.link.close()
 
-    def check_configuration(self, agent_system_id: int) -> str | None:
-        """Why the autopilot's parameters do not allow this agent to fly, or None.
+    def hover_throttle(self) -> float | None:
+        """The autopilot's learned hover throttle (``MOT_THST_HOVER``), for the
+        attitude interface's PID, whose own default is the Pelican's; None when it
+        does not answer or the value is out of (0.1, 0.9)."""
+        value = self.link.read_param("MOT_THST_HOVER")
+        if value is None or not 0.1 < value < 0.9:
+            return None
+        return float(value)
 
-        The attitude interface needs ``GUID_OPTIONS`` bit 3 (thrust as thrust):
-        without it ArduCopter reads the PID's throttle as a climb rate. A GCS
-        failsafe that does not watch the agent's system id is logged as a warning.
-        """
-        if self._interface is ControlInterface.ATTITUDE:
-            options = self.link.read_param("GUID_OPTIONS")
-            if options is None:
-                return "GUID_OPTIONS could not be read from the autopilot"
-            if not int(options) & ap.GUID_OPTIONS_THRUST_AS_THRUST:
-                return (
-                    f"GUID_OPTIONS is {int(options)}: --mavlink-control attitude needs "
-                    f"bit 3 ({ap.GUID_OPTIONS_THRUST_AS_THRUST}, SetAttitudeTarget "
-                    "interprets thrust as thrust) set on the autopilot"
-                )
-        gcs_name, gcs = ap.GCS_SYSID_PARAMS[0], None
-        for gcs_name in ap.GCS_SYSID_PARAMS:
-            gcs = self.link.read_param(gcs_name)
-            if gcs is not None:
-                break
-        enabled = self.link.read_param("FS_GCS_ENABLE")
-        if enabled is not None and int(enabled) == 0:
-            _log.warning(
-                "FS_GCS_ENABLE is 0: the autopilot will not land if this agent stops"
-            )
-        elif gcs is None:
-            _log.warning(
-                "neither %s could be read: cannot tell whether the autopilot's GCS "
-                "failsafe watches this agent (system id %d)",
-                " nor ".join(ap.GCS_SYSID_PARAMS),
-                agent_system_id,
-            )
-        elif int(gcs) != agent_system_id:
-            _log.warning(
-                "%s is %d, not this agent's system id %d: the GCS failsafe "
-                "does not watch this agent",
-                gcs_name,
-                int(gcs),
-                agent_system_id,
-            )
-        return None
+    def check_configuration(self, agent_system_id: int) -> str | None:
+        """Why the autopilot's parameters do not let this agent fly, or None
+        (``audit``: every reason, joined; warnings are logged). Run at start-up and
+        again before the first arming; ``accept_autopilot_params`` logs the
+        refusals as warnings instead."""
+        values = {name: self.link.read_param(name) for name in audit.PARAMETERS}
+        verdict = audit.audit(
+            values,
+            agent_system_id,
+            self._interface is ControlInterface.ATTITUDE,
+            self._max_height_m,
+        )
+        for warning in verdict.warnings:
+            _log.warning("autopilot parameters: %s", warning)
+        if not verdict.refusals:
+            self._audited = True
+            return None
+        reasons = "; ".join(verdict.refusals)
+        if self._accept_params:
+            _log.warning("autopilot parameters accepted by the operator: %s", reasons)
+            self._audited = True
+            return None
+        return f"{reasons} (or start with --accept-autopilot-params)"
 
     # ---------------------------------------------------------- the backend
 
@@ -231,7 +229,7 @@ class MavlinkBackend:
     ) -> None:
         # The model's convention is aviation's: negative pitch noses down (forward),
         # positive roll right, positive yaw rate clockwise seen from above (NED).
-        yaw_ned = self._heading_target(reading, command.yaw_rate_rad_s)
+        yaw_ned = self._heading_target(reading, command)
         q = euler_to_quaternion(command.roll_rad, command.pitch_rad, yaw_ned)
         thrust = min(max(command.throttle, 0.0), 1.0)
         self.link.send(
@@ -248,20 +246,27 @@ class MavlinkBackend:
             )
         )
 
-    def _heading_target(self, reading: VehicleReading, yaw_rate_radps: float) -> float:
+    def _heading_target(
+        self, reading: VehicleReading, command: AttitudeCommand
+    ) -> float:
         """The quaternion's heading [rad, NED]: ArduCopter flies the quaternion's
-        yaw when the body rates are ignored, so the PID's yaw rate is integrated
-        into it from tick to tick. It restarts at the measured heading after a
-        pause in the targets, and never leads the vehicle by more than
-        MAX_HEADING_LEAD_RAD (a yaw the vehicle cannot follow is not wound up)."""
+        yaw when the body rates are ignored. The PID's own heading reference when
+        it gives one (its yaw rate integrated instead, on top of ArduCopter's
+        heading loop, oscillated by 20 degrees); else the yaw rate integrated from
+        tick to tick, restarting at the measured heading after a pause. Never more
+        than MAX_HEADING_LEAD_RAD ahead of the measured heading."""
         now_s = self._clock()
         measured = yaw_enu_to_ned(reading.yaw_enu_rad)
         heading = self._heading_target_ned_rad
         dt_s = now_s - self._heading_target_s
-        if heading is None or not 0.0 <= dt_s <= HEADING_RESTART_S:
+        if command.heading_enu_rad is not None and math.isfinite(
+            command.heading_enu_rad
+        ):
+            heading = yaw_enu_to_ned(command.heading_enu_rad)
+        elif heading is None or not 0.0 <= dt_s <= HEADING_RESTART_S:
             heading = measured
-        elif math.isfinite(yaw_rate_radps):
-            heading += yaw_rate_radps * dt_s
+        elif math.isfinite(command.yaw_rate_rad_s):
+            heading += command.yaw_rate_rad_s * dt_s
         lead = wrap_angle_rad(heading - measured)
         lead = min(max(lead, -MAX_HEADING_LEAD_RAD), MAX_HEADING_LEAD_RAD)
         heading = wrap_angle_rad(measured + lead)
@@ -292,6 +297,10 @@ class MavlinkBackend:
         return self._set_mode(ap.CopterMode.GUIDED)
 
     def arm(self) -> CommandResult:
+        if not self._audited:
+            refusal = self.check_configuration(self.link.config.system_id)
+            if refusal is not None:
+                return CommandResult(False, f"autopilot parameters: {refusal}")
         if self.link.reading().autopilot_mode != ap.CopterMode.GUIDED.name:
             result = self.guided()
             if not result.accepted:

@@ -385,6 +385,10 @@ class MavlinkLink:
             except Exception as exc:
                 _log.warning("link to the autopilot lost: %s", exc)
                 self._drop()
+                if self._clock() - self._connected_s < self.config.reconnect_s:
+                    # accepted, then closed at once (a port another client holds):
+                    # pause as after a refusal rather than spin
+                    self._stop.wait(self.config.reconnect_s)
                 continue
             now_s = self._clock()
             if msg is not None:

@@ -103,3 +103,83 @@ def test_the_heartbeat_goes_out_only_while_the_agent_is_in_control():
     assert link.heartbeats == 2
     backend.report_in_control(True)
     assert link.heartbeats == 3
+
+
+class _ParamLink(_Link):
+    """Answers parameter reads from a table; records the commands asked of it."""
+
+    def __init__(self, params: dict[str, float]) -> None:
+        super().__init__()
+        self.params = params
+        self.commands: list[str] = []
+        self.config = LinkConfig("tcp:127.0.0.1:1")
+
+    def read_param(self, name: str) -> float | None:
+        return self.params.get(name)
+
+    def reading(self) -> Any:
+        return autopilot_reading(0.0, mode="GUIDED")
+
+    def command(self, command: int, params: tuple[float, ...], label: str) -> Any:
+        from vehicle_agent.backends.base import CommandResult
+
+        self.commands.append(label)
+        return CommandResult(True, f"{label}: ACCEPTED")
+
+    def expect(self, **_: Any) -> None:
+        pass
+
+
+UNSAFE = {"MAV_GCS_SYSID": 245.0, "FS_GCS_ENABLE": 0.0, "GUID_TIMEOUT": 3.0}
+
+
+@pytest.mark.parametrize("accept", [False, True])
+def test_arming_is_refused_on_unsafe_autopilot_parameters_unless_accepted(accept):
+    clock = _Clock()
+    backend = MavlinkBackend(
+        LinkConfig("tcp:127.0.0.1:1"),
+        clock=clock,
+        accept_autopilot_params=accept,
+    )
+    link = _ParamLink(dict(UNSAFE))
+    backend.link = link  # type: ignore[assignment]
+    result = backend.arm()
+    if accept:
+        assert result.accepted
+        assert link.commands == ["arm"]
+    else:
+        assert not result.accepted
+        assert "FS_GCS_ENABLE is 0" in result.reason
+        assert "--accept-autopilot-params" in result.reason
+        assert link.commands == []
+        link.params["FS_GCS_ENABLE"] = 5.0  # fixed on the autopilot: it arms
+        assert backend.arm().accepted
+
+
+def test_the_pids_own_heading_reference_is_the_quaternions_heading():
+    """Given, the reference is flown as it is (integrating the PID's yaw rate on
+    top of ArduCopter's own heading loop oscillated by 20 degrees there)."""
+    backend, link, clock = _backend(ControlInterface.ATTITUDE)
+    backend._last_reading = autopilot_reading(3.0, armed=True, yaw_enu_rad=0.3)
+    steer = AttitudeCommand(
+        pitch_rad=0.0,
+        roll_rad=0.0,
+        throttle=0.5,
+        yaw_rate_rad_s=-0.6,
+        heading_enu_rad=0.4,
+    )
+    for _ in range(20):
+        clock.now_s += 0.02
+        backend.send(steer)
+        assert _yaw_of(list(link.sent[-1][1][4])) == pytest.approx(yaw_enu_to_ned(0.4))
+    far = AttitudeCommand(
+        pitch_rad=0.0,
+        roll_rad=0.0,
+        throttle=0.5,
+        yaw_rate_rad_s=-4.0,
+        heading_enu_rad=2.0,
+    )
+    backend.send(far)  # never more than the lead limit ahead of the vehicle
+    assert _yaw_of(list(link.sent[-1][1][4])) == pytest.approx(
+        yaw_enu_to_ned(0.3) - 0.5
+    )
