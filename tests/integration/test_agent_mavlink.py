@@ -30,6 +30,8 @@ pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 VEHICLE = "uav-01"
 KEYS = Keys()
+RECONNECT_S = 1.0
+"""The agent's pause between MAVLink connection attempts (``LinkConfig``) [s]."""
 
 
 def _sitl(processes: Processes, *extra: str) -> int:
@@ -82,6 +84,32 @@ def _mean_velocity(watcher: Watcher, seconds: float) -> tuple[float, float]:
     )
 
 
+def _flying(
+    watcher: Watcher,
+    velocity_mps: tuple[float, float],
+    velocity_tol_mps: float,
+    height_m: float,
+    height_tol_m: float,
+    setpoints: int = 0,
+) -> bool:
+    """Tracking at ``velocity_mps`` (the mean of the last 2 s) and ``height_m``,
+    with more than ``setpoints`` setpoints received: what the test asserts next."""
+    state = watcher.latest()
+    if state is None or state.mode is not FlightMode.TRACKING:
+        return False
+    if not watcher.states_since(time.monotonic() - 2.0):
+        return False
+    mean = _mean_velocity(watcher, 2.0)
+    return (
+        all(
+            abs(m - v) <= velocity_tol_mps
+            for m, v in zip(mean, velocity_mps, strict=True)
+        )
+        and abs(state.position_m[2] - height_m) <= height_tol_m
+        and state.setpoints_received > setpoints
+    )
+
+
 def _ready(watcher: Watcher, processes: Processes, name: str = "agent") -> None:
     wait_for(
         lambda: (s := watcher.latest()) is not None and s.position_valid,
@@ -112,11 +140,13 @@ def router_rig():
 
 def test_take_off_track_link_cut_restart_replay_and_planner_loss(processes, router_rig):
     router, watcher, locator = router_rig
-    # A GCS failsafe slower than the cut: the link's return finds it flying.
+    # A GCS failsafe slower than the cut: the link's return finds it flying (the
+    # audit refuses a 15 s GCS timeout: accepted here on purpose).
     port = _sitl(processes, "--gcs-timeout", "15")
     proxy = TcpProxy(port)
+    accept = "--accept-autopilot-params"
     try:
-        agent = _agent(processes, "agent", proxy.port, locator)
+        agent = _agent(processes, "agent", proxy.port, locator, accept)
         _ready(watcher, processes)
         _take_off(router, watcher)
 
@@ -124,7 +154,11 @@ def test_take_off_track_link_cut_restart_replay_and_planner_loss(processes, rout
         planner = Planner(router, KEYS, VEHICLE, velocity_mps=(0.8, 0.0))
         planner.start()
         wait_mode(watcher, FlightMode.TRACKING, 3.0)
-        time.sleep(4.0)
+        wait_for(
+            lambda: _flying(watcher, (0.8, 0.0), 0.3, 3.0, 0.4, 40),
+            20.0,
+            "the setpoint stream flown",
+        )
         state = watcher.latest()
         assert state is not None
         assert state.mode is FlightMode.TRACKING
@@ -141,7 +175,9 @@ def test_take_off_track_link_cut_restart_replay_and_planner_loss(processes, rout
             8.0,
             "the autopilot link reported lost",
         )
-        time.sleep(1.0)
+        # A window, not a condition: the link stays cut for one more of the
+        # agent's reconnection attempts, refused like those before the report.
+        time.sleep(RECONNECT_S)
         proxy.restore()
         wait_for(
             lambda: Failsafe.AUTOPILOT_LINK_LOST in watcher.failsafes_left(cut_s),
@@ -156,7 +192,7 @@ def test_take_off_track_link_cut_restart_replay_and_planner_loss(processes, rout
         # The agent killed and restarted mid-flight: it attaches, never disarms.
         processes.kill(agent)
         restart_s = time.monotonic()
-        _agent(processes, "agent-2", proxy.port, locator)
+        _agent(processes, "agent-2", proxy.port, locator, accept)
         wait_for(
             lambda: (
                 watcher.mode_event_after(restart_s, "attached to a vehicle in flight")
@@ -261,7 +297,11 @@ def test_attitude_interface_flies_the_agents_pid(processes, router_rig):
     planner = Planner(router, KEYS, VEHICLE, velocity_mps=(0.0, 0.8), height_m=3.5)
     planner.start()
     wait_mode(watcher, FlightMode.TRACKING, 3.0)
-    time.sleep(6.0)
+    wait_for(
+        lambda: _flying(watcher, (0.0, 0.8), 0.35, 3.5, 0.5),
+        20.0,
+        "the setpoint stream flown by attitude",
+    )
     state = watcher.latest()
     assert state is not None
     assert state.mode is FlightMode.TRACKING

@@ -187,7 +187,22 @@ def test_agent_takes_off_tracks_holds_and_lands_over_zenoh(processes):
             3.0,
             "tracking",
         )
-        time.sleep(4.0)
+
+        def tracked() -> bool:
+            """What is asserted next: the stream flown, every malformed payload
+            sent and rejected."""
+            s = watcher.latest()
+            return (
+                s is not None
+                and s.mode is FlightMode.TRACKING
+                and abs(s.velocity_mps[0] - 1.0) <= 0.3
+                and abs(s.velocity_mps[1] - 0.5) <= 0.3
+                and s.setpoints_received > 40
+                and malformed_sent == 4
+                and s.setpoints_rejected >= malformed_sent
+            )
+
+        wait_for(tracked, 15.0, "the setpoint stream flown, malformed ones rejected")
         state = watcher.latest()
         assert state is not None
         assert state.mode is FlightMode.TRACKING

@@ -2,7 +2,6 @@
 
 import signal
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -58,7 +57,17 @@ def test_the_agents_die_with_a_killed_demo(processes, tmp_path) -> None:
     )
     wait_for(lambda: len(children_of(demo.pid)) >= 2, 60, "the demo's two agents")
     agents = children_of(demo.pid)
-    time.sleep(2.0)  # let them get going
+    logs = tmp_path / "demo-logs"
+
+    def agents_running() -> bool:
+        """Both agents say they run (connected, taking commands), or one ended."""
+        running = [
+            "agent(s) running" in p.read_text(errors="replace")
+            for p in logs.glob("agent*.log")
+        ]
+        return any(gone(pid) for pid in agents) or running.count(True) >= 2
+
+    wait_for(agents_running, 60, "the demo's two agents running")  # under way
     assert not any(gone(pid) for pid in agents), processes.log("demo")
     processes.kill(demo, signal.SIGKILL)
     wait_for(

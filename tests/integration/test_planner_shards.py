@@ -27,6 +27,7 @@ from groundstation.protocol import (
     VehicleState,
     decode,
 )
+from groundstation.scenarios.holding import default_holding_params
 from tests.conftest import Processes, free_port, wait_for
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.timeout(240)]
@@ -36,6 +37,18 @@ AUTH = {"Authorization": f"Bearer {TOKEN}"}
 IDS = tuple(f"uav-{i:02d}" for i in range(1, 7))
 TTL_S = 0.5
 """The ground station's setpoint time-to-live (default settings) [s]."""
+RING_RADIUS_M = default_holding_params(len(IDS)).radius_m
+"""The holding mission's ring for six vehicles [m]."""
+RING_TOLERANCE_M = 2.0
+"""A vehicle is on the ring within this of its radius [m]; the take-off circle
+(4.5 m) is outside it."""
+RING_SETTLED_S = 2.0
+"""The ring counts as formed once every vehicle's states of this long were all on
+it [s]."""
+WATCH_S = 4 * TTL_S
+"""How long the test watches that no vehicle leaves tracking after a change of
+planner [s]: a vehicle whose setpoints stop holds within one time-to-live, and
+its next state (25 Hz) says so; four of them leave room for a late one."""
 
 
 class Watcher:
@@ -79,6 +92,15 @@ class Watcher:
     def latest_modes(self) -> dict[str, FlightMode]:
         with self.lock:
             return {s.vehicle_id: s.mode for _, s in self.states}
+
+    def on_ring(self, since_s: float) -> bool:
+        """Every vehicle put states since since_s, all of them on the ring."""
+        with self.lock:
+            recent = [s for t, s in self.states if t >= since_s]
+        return {s.vehicle_id for s in recent} == set(IDS) and all(
+            abs(np.hypot(*s.position_m[:2]) - RING_RADIUS_M) <= RING_TOLERANCE_M
+            for s in recent
+        )
 
     def close(self) -> None:
         for sub in self.subs:
@@ -178,7 +200,25 @@ def test_two_shards_fly_the_ring_and_a_killed_shards_vehicles_fly_on(
             0.2,
         )
         flying_s = time.monotonic()
-        time.sleep(12.0)  # the ring forms, planned in two shards
+
+        def border_planned() -> bool:
+            with watcher.lock:
+                return any(
+                    p.neighbour_pairs > 0 for t, p in watcher.plans if t >= flying_s
+                )
+
+        wait_for(  # the ring forms, planned in two shards
+            lambda: (
+                time.monotonic() - flying_s > 1.0 + RING_SETTLED_S
+                and watcher.on_ring(time.monotonic() - RING_SETTLED_S)
+                and len(watcher.members_since(flying_s + 1.0)) == 2
+                and border_planned()
+            ),
+            60,
+            "the ring formed, planned in two shards",
+            0.2,
+        )
+        print(f"ring formed {time.monotonic() - flying_s:.1f} s after tracking")
 
         members = watcher.members_since(flying_s + 1.0)
         assert members.keys() == {"a", "b"}, members
@@ -213,7 +253,9 @@ def test_two_shards_fly_the_ring_and_a_killed_shards_vehicles_fly_on(
             f"shard b killed: shard a planned all six {all_six - killed_s:.3f} s later"
         )
         assert all_six - killed_s < TTL_S
-        time.sleep(4.0)
+        # A window, not a condition: that no vehicle leaves tracking under shard
+        # a alone shows only by watching for a while (checked below).
+        time.sleep(WATCH_S)
 
         processes.kill(shard_a)  # type: ignore[arg-type]
         local_s = time.monotonic()
@@ -223,7 +265,10 @@ def test_two_shards_fly_the_ring_and_a_killed_shards_vehicles_fly_on(
             "the ground station without shards",
             0.1,
         )
-        time.sleep(6.0)  # planned in the ground station itself
+        # A window, not a condition: planned in the ground station itself, no
+        # vehicle leaves tracking and no shard plans (checked below) for longer
+        # than the second a shard's last plans may still take to arrive.
+        time.sleep(max(0.0, local_s + 1.0 + WATCH_S - time.monotonic()))
         with watcher.lock:
             left = {
                 (s.vehicle_id, s.mode)

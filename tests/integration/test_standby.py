@@ -20,7 +20,16 @@ import httpx
 import pytest
 import zenoh
 
-from groundstation.protocol import FlightMode, Keys, Setpoint, VehicleState, decode
+from groundstation.protocol import (
+    FlightMode,
+    Keys,
+    MissionPhase,
+    MissionState,
+    Setpoint,
+    VehicleState,
+    World,
+    decode,
+)
 from tests.conftest import Processes, free_port, wait_for
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.timeout(240)]
@@ -30,10 +39,16 @@ IDS = ("uav-01", "uav-02", "uav-03")
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
 TTL_S = 0.5
 """The ground station's setpoint time-to-live (default settings) [s]."""
+WATCH_S = 4 * TTL_S
+"""How long the test watches that no vehicle leaves tracking after a change of
+leader [s]: a vehicle whose setpoints stop (or are fenced off) holds within one
+time-to-live, and its next state (25 Hz) says so; four of them leave room for a
+late one."""
 
 
 class Watcher:
-    """The test's own session: every setpoint's fence and every state's mode."""
+    """The test's own session: every setpoint's fence, every state's mode, and
+    when the leader's mission states and worlds arrived."""
 
     def __init__(self, locator: str) -> None:
         conf = zenoh.Config()
@@ -43,10 +58,14 @@ class Watcher:
         self.lock = threading.Lock()
         self.setpoints: list[tuple[float, str, int]] = []
         self.modes: list[tuple[float, str, FlightMode]] = []
+        self.missions: list[tuple[float, str, MissionPhase]] = []
+        self.worlds: list[tuple[float, str]] = []
         keys = Keys()
         self.subs = [
             self.session.declare_subscriber(keys.all_setpoints, self._on_setpoint),
             self.session.declare_subscriber(keys.all_states, self._on_state),
+            self.session.declare_subscriber(keys.mission, self._on_mission),
+            self.session.declare_subscriber(keys.world, self._on_world),
         ]
 
     def _on_setpoint(self, sample: zenoh.Sample) -> None:
@@ -59,9 +78,36 @@ class Watcher:
         with self.lock:
             self.modes.append((time.monotonic(), s.vehicle_id, s.mode))
 
+    def _on_mission(self, sample: zenoh.Sample) -> None:
+        m = decode(sample.payload.to_bytes(), MissionState)
+        with self.lock:
+            self.missions.append((time.monotonic(), m.mission_id, m.phase))
+
+    def _on_world(self, sample: zenoh.Sample) -> None:
+        w = decode(sample.payload.to_bytes(), World)
+        with self.lock:
+            self.worlds.append((time.monotonic(), w.mission_id))
+
     def latest_modes(self) -> dict[str, FlightMode]:
         with self.lock:
             return {v: m for _, v, m in self.modes}
+
+    def mirrored_since(self, since_s: float, mission_id: str) -> bool:
+        """The leader put a running mission state of ``mission_id`` and its world
+        since ``since_s``, twice: a standby subscribed before then has the first
+        by the time the second arrives here."""
+        with self.lock:
+            running = [
+                t
+                for t, m, phase in self.missions
+                if t >= since_s and m == mission_id and phase == MissionPhase.RUNNING
+            ]
+            worlds = [t for t, m in self.worlds if t >= since_s and m == mission_id]
+        return len(running) >= 2 and len(worlds) >= 2
+
+    def sends_since(self, since_s: float, leader: str) -> bool:
+        with self.lock:
+            return any(t >= since_s and who == leader for t, who, _ in self.setpoints)
 
     def close(self) -> None:
         for sub in self.subs:
@@ -132,7 +178,12 @@ def test_the_standby_takes_over_a_killed_leader_with_no_vehicle_holding(
             "every vehicle tracking gs-a's setpoints",
             0.2,
         )
-        time.sleep(5.0)  # gs-b mirrors at least one periodic mission state
+        wait_for(  # gs-b mirrors the running mission (subscribed before it began)
+            lambda: watcher.mirrored_since(0.0, mission_id),
+            10,
+            "two running mission states and worlds from gs-a",
+            0.1,
+        )
 
         processes.kill(leader)  # type: ignore[arg-type]
         killed_s = time.monotonic()
@@ -142,7 +193,9 @@ def test_the_standby_takes_over_a_killed_leader_with_no_vehicle_holding(
                 return any(who == "gs-b" for _, who, _ in watcher.setpoints)
 
         wait_for(gs_b_sends, 10, "setpoints from gs-b")
-        time.sleep(8.0)  # the vehicles fly on under gs-b
+        # A window, not a condition: that the vehicles fly on under gs-b (none
+        # leaves tracking, checked below) shows only by watching for a while.
+        time.sleep(WATCH_S)
 
         with watcher.lock:
             setpoints = list(watcher.setpoints)
@@ -177,10 +230,16 @@ def test_the_standby_takes_over_a_killed_leader_with_no_vehicle_holding(
         # gs-a again, as gs-b's standby; gs-b stopped on purpose hands over
         _serve(processes, "gs-a", router_locator, port_a)
         wait_for(lambda: _health(a) is not None, 120, "gs-a's API again", 0.5)
+        standby_up_s = time.monotonic()
         again = a.post("/api/v1/missions", json={"scenario": "holding"}, headers=AUTH)
         assert again.status_code == 409, again.text
         assert "gs-b" in again.text
-        time.sleep(2.0)
+        wait_for(  # gs-a mirrors gs-b's mission (subscribed before its API was up)
+            lambda: watcher.mirrored_since(standby_up_s, mission_id),
+            10,
+            "two running mission states and worlds from gs-b",
+            0.1,
+        )
         second = next(p for name, p in processes.children if name == "gs-b")
         processes.kill(second, signal.SIGTERM)
         stopped_s = time.monotonic()
@@ -193,7 +252,14 @@ def test_the_standby_takes_over_a_killed_leader_with_no_vehicle_holding(
             "gs-a flying the mission again",
             0.2,
         )
-        time.sleep(5.0)
+        wait_for(
+            lambda: watcher.sends_since(stopped_s, "gs-a"),
+            10,
+            "setpoints from gs-a again",
+        )
+        # A window, not a condition: that no vehicle leaves tracking after the
+        # handover (checked below) shows only by watching for a while.
+        time.sleep(WATCH_S)
         with watcher.lock:
             after = [(v, m) for t, v, m in watcher.modes if t >= stopped_s]
         assert {m for _, m in after} == {FlightMode.TRACKING}, set(after)

@@ -72,6 +72,30 @@ class Observer:
         self.session.close()
 
 
+RING_BAND_M = (5.0, 10.0)
+"""Distance from the origin of a vehicle on the 7 m ring [m]: the bound the test
+asserts on the mean radius; the take-off circle (2.6 m) is well outside it."""
+RING_SETTLED_S = 3.0
+"""The ring counts as formed once every vehicle's states of this long were all on
+the band [s]."""
+RING_TIMEOUT_S = 90.0
+"""Longest wait for the ring after every vehicle tracks [s]."""
+
+
+def ring_positions(observer: Observer, since: float) -> np.ndarray:
+    """(T, M, 2): the horizontal positions since ``since``, the last T states of
+    each vehicle, T the fewest any vehicle has."""
+    with observer.lock:
+        series = {
+            v: [s.position_m for t, s in observer.states[v] if t >= since] for v in IDS
+        }
+    n = min(len(s) for s in series.values())
+    if n == 0:
+        return np.zeros((0, len(IDS), 2))
+    positions = np.array([[p[:2] for p in series[v][-n:]] for v in IDS])
+    return positions.transpose(1, 0, 2)
+
+
 def test_ring_then_planner_killed(router_locator, processes):
     api_port = free_port()
     api = f"http://127.0.0.1:{api_port}"
@@ -130,21 +154,43 @@ def test_ring_then_planner_killed(router_locator, processes):
 
         wait_for(all_tracking, 60, "every vehicle tracking the planner")
         tracking_since = time.monotonic()
-        time.sleep(35.0)
 
-        # The ring: positions of the last 10 s, and separation since tracking.
-        with observer.lock:
-            series = {
-                v: [
-                    (t, s.position_m)
+        def ring_formed() -> bool:
+            """Every vehicle on the ring band for the last RING_SETTLED_S, the
+            mean radius of the last third of the positions in it, and more than
+            100 setpoints received by each."""
+            if time.monotonic() - tracking_since < RING_SETTLED_S:
+                return False
+            latest = observer.latest()
+            if len(latest) < 3 or any(
+                s.setpoints_received <= 100 for s in latest.values()
+            ):
+                return False
+            positions = ring_positions(observer, tracking_since)
+            if len(positions) < 3:
+                return False
+            recent_s = time.monotonic() - RING_SETTLED_S
+            with observer.lock:
+                recent = [
+                    s.position_m
+                    for v in IDS
                     for t, s in observer.states[v]
-                    if t >= tracking_since
+                    if t >= recent_s
                 ]
-                for v in IDS
-            }
-        n = min(len(s) for s in series.values())
-        positions = np.array([[p[:2] for _, p in series[v][-n:]] for v in IDS])
-        positions = positions.transpose(1, 0, 2)  # (T, M, 2)
+            settled = bool(recent) and all(
+                RING_BAND_M[0] <= np.hypot(p[0], p[1]) <= RING_BAND_M[1] for p in recent
+            )
+            last = positions[-len(positions) // 3 :]
+            mean = np.hypot(last[..., 0], last[..., 1]).mean()
+            return settled and RING_BAND_M[0] <= mean <= RING_BAND_M[1]
+
+        wait_for(ring_formed, RING_TIMEOUT_S, "the ring formed")
+        print(f"ring formed {time.monotonic() - tracking_since:.1f} s after tracking")
+
+        # The ring: the last third of the positions since tracking on it, and
+        # separation since tracking.
+        positions = ring_positions(observer, tracking_since)  # (T, M, 2)
+        n = len(positions)
         diffs = positions[:, :, None, :] - positions[:, None, :, :]
         dist = np.hypot(diffs[..., 0], diffs[..., 1])
         iu = np.triu_indices(3, 1)

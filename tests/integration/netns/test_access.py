@@ -44,8 +44,11 @@ INTRUDER = "intruder"
 IMPOSTOR_ENU = (-20.0, -20.0)
 """Where the impostor of ``uav-02`` sits, on the ground, 28 m from the origin: far
 off the 7 m ring the real one flies [m]."""
-WATCH_S = 10.0
-"""How long the intruders run while the ground station is watched [s]."""
+WATCH_S = 4.0
+"""How long the intruders run while the ground station is watched [s]: longer
+than the registry's 3 s window within which the impostor's states, interleaved
+with the live vehicle's, would be declared a conflict, and many state periods
+(25 Hz) for a spare's state to show."""
 _PASSWORD = re.compile(r'password: "[^"]*"')
 
 
@@ -122,6 +125,8 @@ def test_wrong_password_and_impostors_are_kept_out(swarm: Swarm) -> None:
         0.25,
     )
     running_s = time.time()
+    # A window, not a condition: that nothing of the intruders gets through
+    # shows only by watching the ground station while they run.
     time.sleep(WATCH_S)
     end_s = time.time()
     assert impostor_spare.poll() is None, swarm.topo.log("impostor-uav-05")

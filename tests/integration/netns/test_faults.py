@@ -39,17 +39,51 @@ from the fault: a planner period (1/15 s) and the log's millisecond stamp [s].""
 OTHERS = tuple(v for v in IDS if v != SOLO)
 AIRBORNE = {"takeoff", "hover", "tracking", "hold", "landing", "returning"}
 LAND_FAILSAFES = {"link_lost", "planner_lost"}
+WATCH_S = 4 * TTL_S
+"""How long a test watches that nothing more happens after a fault has settled
+[s]: a vehicle whose setpoints stop again holds within one time-to-live."""
+SHORT_CUT_S = 2.0
+"""The short cut: longer than the setpoint TTL (the vehicle holds), shorter than
+``link_lost_s`` (it does not land) [s]."""
+LONG_CUT_S = 10.0
+"""The long cut: past ``link_lost_s`` (the vehicle lands), and the link returns
+while it is still landing from its 6 m [s]."""
+ROUTER_DOWN_S = 1.0
+"""How long the router stays dead before it is started again: with its start,
+longer than the setpoint TTL (every vehicle holds) [s]."""
 
 
 def fly(swarm: Swarm, *, token_file: bool = False) -> None:
-    """Start everything, start a holding mission, wait until all vehicles track."""
+    """Start everything, start a holding mission, wait until all vehicles track
+    on the ring (the GET /vehicles poller running)."""
     swarm.start_all(token_file=token_file)
     wait_for(swarm.api_ready, 60, "the API with three live vehicles", 0.5)
     r = swarm.start_mission()
     assert r.status == 201, r.body
     wait_for(swarm.all_tracking, 60, "every vehicle tracking", 0.5)
+    polled_s = time.time()
     swarm.start_polling()
-    time.sleep(2.0)
+    wait_for(
+        lambda: any(
+            _on_the_ring(sample) for sample in swarm.samples_between(polled_s, math.inf)
+        ),
+        30,
+        "a polled GET /vehicles answer with every vehicle tracking on the ring",
+        0.1,
+    )
+
+
+def _on_the_ring(sample: Sample) -> bool:
+    """Every vehicle tracking within RING_TOLERANCE_M of the holding ring."""
+    radius_m = default_holding_params(len(IDS)).radius_m
+    for v in IDS:
+        seen = sample.vehicles.get(v)
+        if seen is None or seen["mode"] != "tracking" or seen["position_m"] is None:
+            return False
+        east_m, north_m, _ = seen["position_m"]
+        if abs(math.hypot(east_m, north_m) - radius_m) > RING_TOLERANCE_M:
+            return False
+    return True
 
 
 def assert_tracking_throughout(samples: list[Sample], ids: tuple[str, ...]) -> None:
@@ -81,7 +115,7 @@ def test_link_cut_2s_solo_holds_then_tracks(swarm: Swarm) -> None:
     fly(swarm)
     cut_s = time.time()
     swarm.topo.cut("solo")
-    time.sleep(2.0)
+    time.sleep(SHORT_CUT_S)  # the fault itself, not a wait
     swarm.topo.restore("solo")
 
     def solo_back() -> bool:
@@ -92,7 +126,10 @@ def test_link_cut_2s_solo_holds_then_tracks(swarm: Swarm) -> None:
 
     wait_for(solo_back, 20, f"{SOLO} tracking again with fresh states", 0.25)
     back_s = time.time()
-    time.sleep(2.0)
+    # A window, not a condition: that uav-03 does not land and the others do
+    # not leave tracking shows only by watching, until a link_lost counted from
+    # the cut would have fired (and a state of it reached the poller).
+    time.sleep(max(0.0, cut_s + LIMITS.link_lost_s + SLACK_S - time.time()))
 
     log = swarm.agent_log()
     held_after_s = assert_held_within_ttl(swarm, SOLO, cut_s)
@@ -110,7 +147,8 @@ def test_link_cut_2s_solo_holds_then_tracks(swarm: Swarm) -> None:
     assert swarm.mission_phase() == "running"
     print(
         f"\n2 s cut: {SOLO} held {held_after_s:.2f} s after the cut, "
-        f"tracking again {back_s - cut_s - 2.0:.2f} s after the link returned"
+        f"tracking again {back_s - cut_s - SHORT_CUT_S:.2f} s after the link "
+        "returned"
     )
 
 
@@ -118,7 +156,7 @@ def test_link_cut_10s_solo_lands_by_link_lost(swarm: Swarm) -> None:
     fly(swarm)
     cut_s = time.time()
     swarm.topo.cut("solo")
-    time.sleep(10.0)
+    time.sleep(LONG_CUT_S)  # the fault itself, not a wait
     swarm.topo.restore("solo")
     restored_s = time.time()
 
@@ -310,7 +348,7 @@ def test_router_restart_sessions_reconnect(swarm: Swarm) -> None:
     router = next(p for name, p in swarm.topo.children if name == "router")
     kill_s = time.time()
     swarm.topo.kill(router)
-    time.sleep(1.0)
+    time.sleep(ROUTER_DOWN_S)  # the fault itself, not a wait
     swarm.start_router()
     restarted_s = time.time()
 
@@ -328,7 +366,9 @@ def test_router_restart_sessions_reconnect(swarm: Swarm) -> None:
         return all(vehicles[v]["mode"] in ("tracking", "landed") for v in IDS)
 
     wait_for(settled, 30, "every vehicle tracking again or landed", 0.25)
-    time.sleep(2.0)
+    # A window, not a condition: that every process stays up without a
+    # traceback and no vehicle changes mode again shows only by watching.
+    time.sleep(WATCH_S)
 
     log = swarm.agent_log()
     outcome: dict[str, str] = {}

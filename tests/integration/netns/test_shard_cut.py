@@ -15,6 +15,7 @@ its token, the ground station lists both shards again and a plans its part.
 """
 
 import json
+import math
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -34,6 +35,9 @@ SHARDS = ("a", "b")
 LEASE_S = SESSION_LEASE_MS / 1000.0
 TTL_S = 0.5
 """The ground station's setpoint time-to-live (default settings) [s]."""
+WATCH_S = TTL_S
+"""How long b is watched planning alone after a's token went [s]: a gap in its
+plans longer than this would leave a vehicle holding."""
 
 PROBE = r"""
 import json, sys, time
@@ -139,8 +143,27 @@ def test_a_shard_cut_off_its_vehicles_go_to_the_other_and_it_comes_back(
     wait_for(swarm.all_tracking, 60, "every vehicle tracking", 0.5)
     flying_s = time.time()
     swarm.start_polling()
-    time.sleep(2.0)
 
+    def partitioned(since_s: float) -> bool:
+        """Both shards planned in the last second, their vehicles split between
+        them, and (``since_s``) the second began after ``since_s``."""
+        now = time.time()
+        members = _members(swarm, now - 1.0, now)
+        return (
+            now - 1.0 >= since_s
+            and members.keys() == set(SHARDS)
+            and members["a"].isdisjoint(members["b"])
+            and members["a"] | members["b"] == set(IDS)
+        )
+
+    wait_for(
+        lambda: (
+            partitioned(flying_s) and bool(swarm.samples_between(flying_s, math.inf))
+        ),
+        20,
+        "both shards planning, the vehicles split between them",
+        0.1,
+    )
     before = _members(swarm, time.time() - 1.0)
     assert before.keys() == set(SHARDS), before
     assert before["a"].isdisjoint(before["b"]), before
@@ -170,7 +193,9 @@ def test_a_shard_cut_off_its_vehicles_go_to_the_other_and_it_comes_back(
         0.25,
     )
     token_gone_s = time.time()
-    time.sleep(1.0)
+    # A window, not a condition: with a's token gone too, b goes on planning
+    # every vehicle alone (checked next) for a few ticks more.
+    time.sleep(WATCH_S)
     isolated = _members(swarm, all_by_b_s, time.time())
     assert isolated == {"b": set(IDS)}, isolated
 
@@ -189,7 +214,13 @@ def test_a_shard_cut_off_its_vehicles_go_to_the_other_and_it_comes_back(
         "shard a planning again",
         0.1,
     )
-    time.sleep(2.0)
+    a_back_s = min(p["t"] for p in _plans(swarm, listed_s) if p["shard"] == "a")
+    wait_for(  # a full second of plans since a's return, split again
+        lambda: partitioned(a_back_s),
+        10,
+        "both shards planning again, the vehicles split between them",
+        0.1,
+    )
     end_s = time.time()
     after = _members(swarm, end_s - 1.0, end_s)
     assert after.keys() == set(SHARDS), after

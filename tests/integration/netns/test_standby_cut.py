@@ -16,6 +16,7 @@ import time
 import pytest
 
 from groundstation.deploy.init import SESSION_LEASE_MS
+from groundstation.mission.control import BROADCAST_PERIOD_S
 from tests.conftest import wait_for
 from tests.integration.netns.swarm import IDS, Swarm
 from tests.integration.netns.test_faults import LAND_FAILSAFES, fly
@@ -24,6 +25,15 @@ pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.timeout(240
 
 LEASE_S = SESSION_LEASE_MS / 1000.0
 """How long the router keeps a silent ground station's session [s]."""
+TTL_S = 0.5
+"""The ground station's setpoint time-to-live (default settings) [s]."""
+MIRROR_S = BROADCAST_PERIOD_S + 0.5
+"""How long the leader is left to put its periodic mission state to the standby
+[s]: one broadcast period, and slack for the message's way."""
+WATCH_S = 4 * TTL_S
+"""How long the test watches that no vehicle leaves tracking after the deposed
+leader stepped down [s]: a vehicle whose setpoints stop (or are fenced off) holds
+within one time-to-live, and its next state says so."""
 
 
 def test_leader_cut_off_the_standby_takes_over_and_the_leader_steps_down(
@@ -40,7 +50,10 @@ def test_leader_cut_off_the_standby_takes_over_and_the_leader_steps_down(
     refused = swarm.post("/api/v1/missions", {"scenario": "holding"}, host="gs2")
     assert refused.status == 409, refused.body
     assert "gs-main" in str(refused.body)
-    time.sleep(1.5)  # a periodic mission state reaches the standby
+    # A window, not a condition: what the standby mirrors shows in none of its
+    # answers, so the leader is left one broadcast period (and slack) to put a
+    # periodic mission state to it.
+    time.sleep(MIRROR_S)
     mission = swarm.get("/api/v1/missions/current").body
     assert isinstance(mission, dict)
 
@@ -78,7 +91,10 @@ def test_leader_cut_off_the_standby_takes_over_and_the_leader_steps_down(
         "the deposed leader stepping down",
         0.5,
     )
-    time.sleep(3.0)
+    stepped_down_s = time.time()
+    # A window, not a condition: that nothing leaves tracking (checked below)
+    # shows only by watching.
+    time.sleep(WATCH_S)
 
     log = swarm.agent_log()
     for v in IDS:
@@ -96,6 +112,6 @@ def test_leader_cut_off_the_standby_takes_over_and_the_leader_steps_down(
     print(
         f"\nleader cut off: the standby flew the mission {took_over_s - cut_s:.1f} s "
         f"after the cut, every vehicle tracked it {tracking_s - cut_s:.1f} s after; "
-        f"the old leader stepped down within {time.time() - restored_s - 3.0:.1f} s "
+        f"the old leader stepped down within {stepped_down_s - restored_s:.1f} s "
         "of the link's return"
     )
