@@ -4,7 +4,7 @@ The test process holds a Zenoh router (its own port, scouting off), watches one
 vehicle's states and events, plays the planner (a liveliness token and setpoints
 at 15 Hz, recorded so that a test can replay them) and mission control (command
 queries). ``TcpProxy`` sits between the agent and the SITL so a test can cut the
-MAVLink link and restore it.
+MAVLink link (both ways, or only the autopilot's replies) and restore it.
 """
 
 import contextlib
@@ -202,7 +202,7 @@ class Planner:
 
 class TcpProxy:
     """A loopback TCP relay that a test can cut (drop every connection, refuse new
-    ones) and restore."""
+    ones), cut one way (``drop_replies``) and restore."""
 
     def __init__(self, target_port: int) -> None:
         self.target_port = target_port
@@ -213,6 +213,7 @@ class TcpProxy:
         self._listener.settimeout(0.2)
         self.port = int(self._listener.getsockname()[1])
         self._cut = threading.Event()
+        self._replies_dropped = threading.Event()
         self._closed = threading.Event()
         self._lock = threading.Lock()
         self._sockets: list[socket.socket] = []
@@ -234,16 +235,19 @@ class TcpProxy:
                 continue
             with self._lock:
                 self._sockets += [client, upstream]
-            for a, b in ((client, upstream), (upstream, client)):
-                threading.Thread(target=self._pipe, args=(a, b), daemon=True).start()
+            for a, b, reply in ((client, upstream, False), (upstream, client, True)):
+                threading.Thread(
+                    target=self._pipe, args=(a, b, reply), daemon=True
+                ).start()
 
-    def _pipe(self, source: socket.socket, sink: socket.socket) -> None:
+    def _pipe(self, source: socket.socket, sink: socket.socket, reply: bool) -> None:
         with contextlib.suppress(OSError):
             while not self._cut.is_set():
                 data = source.recv(65536)
                 if not data:
                     break
-                sink.sendall(data)
+                if not (reply and self._replies_dropped.is_set()):
+                    sink.sendall(data)
         for s in (source, sink):
             with contextlib.suppress(OSError):
                 s.shutdown(socket.SHUT_RDWR)
@@ -260,7 +264,14 @@ class TcpProxy:
             with contextlib.suppress(OSError):
                 s.close()
 
+    def drop_replies(self) -> None:
+        """A one-way cut: what the client sends still reaches the target, what the
+        target sends is read and dropped. Connections stay up and new ones are made
+        (cut the same way) until ``restore``."""
+        self._replies_dropped.set()
+
     def restore(self) -> None:
+        self._replies_dropped.clear()
         self._cut.clear()
 
     def close(self) -> None:
