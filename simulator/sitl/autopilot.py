@@ -60,6 +60,9 @@ __all__ = ["CopterAutopilot"]
 _log = logging.getLogger(__name__)
 
 
+LAND_WITH_DELAY_S = 4.0
+"""ArduCopter's LAND_WITH_DELAY_MS: a failsafe's landing pauses this long first."""
+
 class _Guidance(enum.Enum):
     """What the vehicle is doing inside its mode."""
 
@@ -120,6 +123,8 @@ class CopterAutopilot:
         self._gcs_seen = False
         self._gcs_last_s = -math.inf
         self._gcs_failsafe = False
+        self._land_pause_until_s = -math.inf
+        """A failsafe's LAND holds until then before descending [s]."""
         self._origin: Vec3 | None = None
 
     # ---------------------------------------------------------------- read-outs
@@ -280,6 +285,7 @@ class CopterAutopilot:
 
     def _enter(self, mode: CopterMode) -> None:
         self._mode = mode
+        self._land_pause_until_s = -math.inf
         self._velocity_target = None
         self._attitude_target = None
         est = self._est
@@ -414,6 +420,10 @@ class CopterAutopilot:
             return
         if self._mode != CopterMode.LAND:
             self._enter(CopterMode.LAND)
+            # ArduCopter's set_mode_land_with_pause: a failsafe's landing holds
+            # LAND_WITH_DELAY_S before it descends (seen on the real SITL: 3.60 m
+            # at the switch and still at 4.2 s)
+            self._land_pause_until_s = now_s + LAND_WITH_DELAY_S
 
     def _update_land_detector(self, est: NavEstimate, now_s: float) -> None:
         if self._guidance in (_Guidance.TAKEOFF, _Guidance.ATTITUDE) and not (
@@ -504,7 +514,7 @@ class CopterAutopilot:
             return self._fly_velocity(est, now_s, dt_s)
         if g == _Guidance.ATTITUDE:
             return self._fly_attitude(est, now_s, dt_s)
-        if g == _Guidance.LAND:
+        if g == _Guidance.LAND and now_s >= self._land_pause_until_s:
             return self._descend(est, dt_s)
         if g == _Guidance.RTL_CLIMB:
             return self._rtl_climb(est, dt_s)

@@ -134,3 +134,27 @@ def test_land_on_the_ground_disarms_at_once() -> None:
     assert f.ap.set_mode(CopterMode.LAND, f.now) == MavResult.ACCEPTED
     f.run(0.1)
     assert not f.ap.armed
+
+
+def test_the_gcs_failsafes_landing_holds_four_seconds_first() -> None:
+    """As ArduCopter's set_mode_land_with_pause (the real SITL: 3.60 m at the
+    switch, still 3.60 m 4.2 s later, then descending); an operator's LAND does not
+    pause."""
+    f = Flight(AutopilotConfig(gcs_sysid=AGENT, gcs_timeout_s=2.0))
+    f.ready_and_flying(3.0)
+    f.run(1.0, each=lambda: f.ap.gcs_heartbeat(AGENT, f.now))
+    while not f.ap.gcs_failsafe_active:
+        f.run(0.1)
+    assert f.ap.mode == CopterMode.LAND
+    switched_m = f.position()[2]
+    f.run(3.8)
+    assert f.position()[2] == pytest.approx(switched_m, abs=0.15)
+    f.run(1.5)
+    assert f.position()[2] < switched_m - 0.3
+
+    operator = Flight()
+    operator.ready_and_flying(3.0)
+    assert operator.ap.set_mode(CopterMode.LAND, operator.now) == MavResult.ACCEPTED
+    start_m = operator.position()[2]
+    operator.run(1.5)
+    assert operator.position()[2] < start_m - 0.3
