@@ -30,6 +30,26 @@ ON_GROUND = frozenset({FlightMode.LANDED, FlightMode.DISARMED})
 ENDED = frozenset({MissionPhase.DONE, MissionPhase.ABORTED})
 
 
+INITIALISING = "initialising"
+"""How ``not_ready_reason`` begins for a vehicle whose autopilot is still aligning."""
+
+
+def not_ready_reason(state: VehicleState | None) -> str | None:
+    """Why a vehicle cannot take off for a mission now, or None when it can."""
+    if state is None:
+        return "no fresh state"
+    if state.mode not in ON_GROUND | FLYING:
+        return f"mode {state.mode.value}"
+    if state.position_valid:
+        return None
+    if state.mode in ON_GROUND and not state.armed:
+        unhealthy = ", ".join(state.sensors_unhealthy)
+        return f"{INITIALISING}: no valid position yet" + (
+            f" (unhealthy: {unhealthy})" if unhealthy else ""
+        )
+    return "no valid position"
+
+
 class MissionError(RuntimeError):
     """A mission request that cannot be carried out now (maps to HTTP 409)."""
 
@@ -41,6 +61,10 @@ class MissionTimeouts:
     preflight_s: float = 20.0
     """Vehicles must be alive, fresh, on the ground (or flying) and report a valid
     position within this [s] (a GPS fix and an EKF take seconds after boot)."""
+    initialising_s: float = 90.0
+    """Preflight waits up to this [s] while the only vehicles not ready are on the
+    ground, reporting fresh states, and still without a valid position: their
+    autopilots aligning (ArduCopter needs 18-45 s after boot on 2 cores)."""
     takeoff_s: float = 40.0
     """All vehicles must hover at their heights within this [s]."""
     landing_s: float = 40.0
@@ -185,13 +209,12 @@ class Lifecycle:
         fresh: Mapping[str, VehicleState | None],
         now_s: float,
     ) -> Step:
-        waiting = [
-            v
+        why = {
+            v: reason
             for v in mission.vehicles
-            if (s := fresh.get(v)) is None
-            or s.mode not in ON_GROUND | FLYING
-            or not s.position_valid  # the agent refuses take-off without one
-        ]
+            if (reason := not_ready_reason(fresh.get(v))) is not None
+        }
+        waiting = list(why)
         if not waiting:
             return Step(
                 change=_change(mission, MissionPhase.TAKEOFF, now_s),
@@ -200,8 +223,19 @@ class Lifecycle:
                     for v in mission.vehicles
                 ),
             )
-        if now_s - mission.phase_since_s > self.timeouts.preflight_s:
-            reason = f"preflight failed: not ready {waiting}{_conflict_note(mission)}"
+        waited_s = now_s - mission.phase_since_s
+        initialising = all(r.startswith(INITIALISING) for r in why.values())
+        limit_s = (
+            max(self.timeouts.preflight_s, self.timeouts.initialising_s)
+            if initialising
+            else self.timeouts.preflight_s
+        )
+        if waited_s > limit_s:
+            each = "; ".join(f"{v}: {r}" for v, r in why.items())
+            reason = (
+                f"preflight failed after {waited_s:.0f} s: not ready {waiting} "
+                f"({each}){_conflict_note(mission)}"
+            )
             return self._land_all(mission, now_s, reason, aborted=True)
         return NO_STEP
 

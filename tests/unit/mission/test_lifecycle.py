@@ -2,6 +2,8 @@
 
 import time
 
+import msgspec
+
 from groundstation.mission.lifecycle import (
     Lifecycle,
     Mission,
@@ -92,6 +94,36 @@ def test_preflight_waits_then_aborts_naming_who_was_not_ready():
     step = LIFE.advance(m, only_one, 3.0)
     assert step.change.phase == MissionPhase.ABORTED
     assert "preflight failed" in step.change.reason
+
+
+def test_preflight_waits_longer_for_autopilots_still_aligning_and_says_why():
+    life = Lifecycle(MissionTimeouts(preflight_s=2.0, initialising_s=6.0))
+    aligning = msgspec.structs.replace(
+        state("uav-02", FlightMode.DISARMED),
+        armed=False,
+        position_valid=False,
+        sensors_unhealthy=("GPS",),
+    )
+    m = mission()
+    states = {"uav-01": state("uav-01", FlightMode.LANDED), "uav-02": aligning}
+    assert life.advance(m, states, 5.0).change is None  # past 2 s: still waiting
+    step = life.advance(m, states, 6.5)
+    assert step.aborted
+    assert "uav-02: initialising: no valid position yet (unhealthy: GPS)" in (
+        step.change.reason
+    )
+    assert "after 6 s" in step.change.reason
+    # a vehicle that is not merely aligning gets the short limit
+    m = mission()
+    gone = {"uav-01": None, "uav-02": aligning}
+    step = life.advance(m, gone, 2.5)
+    assert step.aborted
+    assert "uav-01: no fresh state" in step.change.reason
+    # aligned in time: the mission takes off
+    m = mission()
+    ready = {v: state(v, FlightMode.LANDED) for v in VEHICLES}
+    assert life.advance(m, states, 5.0).change is None
+    assert life.advance(m, ready, 5.5).change.phase == MissionPhase.TAKEOFF
 
 
 def test_landing_ends_after_its_timeout_naming_who_is_still_airborne():
