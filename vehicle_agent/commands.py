@@ -15,6 +15,7 @@ reason.
 """
 
 import logging
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -34,6 +35,10 @@ if TYPE_CHECKING:
     from vehicle_agent.agent import VehicleAgent
 
 _log = logging.getLogger(__name__)
+
+AUTOPILOT_FENCE_MARGIN_M = 5.0
+"""The autopilot's fence lies this far outside the agent's (its radius and ceiling),
+so that it acts only where the agent's own fence has failed [m]."""
 
 
 @dataclass(frozen=True)
@@ -180,7 +185,20 @@ def cmd_takeoff(agent: "VehicleAgent", command: Command) -> Outcome:
             agent._set_mode(previous, f"take-off refused: {result.reason}")
         return False, result.reason
 
-    return Pending(lambda: autopilot.takeoff(height_m), climbing)
+    # The autopilot's own fence first, around the agent's (the circle around this
+    # vehicle's home contains the fence's cylinder round the mission origin), so
+    # that it holds if the agent dies or its telemetry lies.
+    home_m = math.hypot(reading.position_enu_m[0], reading.position_enu_m[1])
+    fence_radius_m = fence.radius_m + home_m + AUTOPILOT_FENCE_MARGIN_M
+    fence_ceiling_m = fence.ceiling_m + AUTOPILOT_FENCE_MARGIN_M
+
+    def fence_then_takeoff() -> CommandResult:
+        fenced = autopilot.set_fence(fence_radius_m, fence_ceiling_m)
+        if not fenced.accepted:
+            return fenced
+        return autopilot.takeoff(height_m)
+
+    return Pending(fence_then_takeoff, climbing)
 
 
 def cmd_land(agent: "VehicleAgent", command: Command) -> Outcome:

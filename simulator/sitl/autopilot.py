@@ -63,6 +63,7 @@ _log = logging.getLogger(__name__)
 LAND_WITH_DELAY_S = 4.0
 """ArduCopter's LAND_WITH_DELAY_MS: a failsafe's landing pauses this long first."""
 
+
 class _Guidance(enum.Enum):
     """What the vehicle is doing inside its mode."""
 
@@ -125,6 +126,7 @@ class CopterAutopilot:
         self._gcs_failsafe = False
         self._land_pause_until_s = -math.inf
         """A failsafe's LAND holds until then before descending [s]."""
+        self._fence_breached = False
         self._origin: Vec3 | None = None
 
     # ---------------------------------------------------------------- read-outs
@@ -425,6 +427,37 @@ class CopterAutopilot:
             # at the switch and still at 4.2 s)
             self._land_pause_until_s = now_s + LAND_WITH_DELAY_S
 
+    @property
+    def fence_breached(self) -> bool:
+        """The autopilot's own fence is breached (SYS_STATUS's geofence bit)."""
+        return self._fence_breached
+
+    def _check_fence(self, est: NavEstimate, now_s: float) -> None:
+        """ArduCopter's fence: a ceiling above home and a circle around it; a
+        breach in the air lands or returns once, as FENCE_ACTION says."""
+        cfg = self._cfg
+        home = self._home
+        if not (cfg.fence_enabled and self._armed and home is not None):
+            self._fence_breached = False
+            return
+        east, north, up = est.position_enu_m
+        above = up - home[2] > cfg.fence_alt_max_m and bool(cfg.fence_type & 1)
+        out = math.hypot(east - home[0], north - home[1]) > cfg.fence_radius_m and bool(
+            cfg.fence_type & 2
+        )
+        breached = above or out
+        if breached and not self._fence_breached and not self._landed:
+            what = "altitude" if above else "circle"
+            self._say(Severity.CRITICAL, f"Fence Breach: {what}")
+            if cfg.fence_action == 1 and (
+                self.set_mode(CopterMode.RTL, now_s) == MavResult.ACCEPTED
+            ):
+                pass
+            elif cfg.fence_action in (1, 2) and self._mode != CopterMode.LAND:
+                self._enter(CopterMode.LAND)  # with its pause, as a failsafe's
+                self._land_pause_until_s = now_s + LAND_WITH_DELAY_S
+        self._fence_breached = breached
+
     def _update_land_detector(self, est: NavEstimate, now_s: float) -> None:
         if self._guidance in (_Guidance.TAKEOFF, _Guidance.ATTITUDE) and not (
             est.on_ground
@@ -478,6 +511,7 @@ class CopterAutopilot:
             self._say(Severity.CRITICAL, "Crash: Disarming")
             self._disarm_now()
         self._check_gcs(now_s)
+        self._check_fence(estimate, now_s)
         self._update_land_detector(estimate, now_s)
         if self._armed and self._landed and self._mode == CopterMode.LAND:
             self._disarm_now()

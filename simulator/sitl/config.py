@@ -78,6 +78,17 @@ class AutopilotConfig:
     """Take-off climb rate (``PILOT_TKOFF``/``WPNAV_SPEED_UP``) [m/s]."""
     max_altitude_m: float = 120.0
     """Take-off heights above this are refused (a fence ceiling) [m]."""
+    fence_enabled: bool = False
+    """The autopilot's own geofence (``FENCE_ENABLE``)."""
+    fence_type: int = 3
+    """``FENCE_TYPE`` bits: 1 a ceiling (``FENCE_ALT_MAX``), 2 a circle around home
+    (``FENCE_RADIUS``); others are not imitated."""
+    fence_radius_m: float = 300.0
+    """``FENCE_RADIUS``, around home [m]."""
+    fence_alt_max_m: float = 100.0
+    """``FENCE_ALT_MAX``, above home [m]."""
+    fence_action: int = 1
+    """``FENCE_ACTION``: 0 report only, 1 RTL (else land), 2 land."""
     limits: FlightLimits = field(default_factory=FlightLimits)
     """Speeds, accelerations and lean of the flight controller."""
     gains: ControllerGains = field(default_factory=ControllerGains)

@@ -89,6 +89,11 @@ def parameters_for(system_id: int, config: AutopilotConfig) -> list[Parameter]:
         i("FS_EKF_ACTION", 1),
         i("BATT_FS_LOW_ACT", 0),
         i("BATT_FS_CRT_ACT", 0),
+        i("FENCE_ENABLE", 1 if config.fence_enabled else 0),
+        i("FENCE_TYPE", config.fence_type),
+        f("FENCE_RADIUS", config.fence_radius_m),
+        f("FENCE_ALT_MAX", config.fence_alt_max_m),
+        i("FENCE_ACTION", config.fence_action),
         # the hover throttle ArduCopter learns; here the Pelican's, exactly
         f("MOT_THST_HOVER", PelicanParams().hover_throttle),
         f("FS_GCS_TIMEOUT", config.gcs_timeout_s),
@@ -155,12 +160,40 @@ def _set_guid_options(config: AutopilotConfig, value: float) -> AutopilotConfig 
     return replace(config, guided_options=options)
 
 
+def _set_fence_enable(config: AutopilotConfig, value: float) -> AutopilotConfig | None:
+    number = _as_int(value)
+    return replace(config, fence_enabled=number == 1) if number in (0, 1) else None
+
+
+def _set_fence_type(config: AutopilotConfig, value: float) -> AutopilotConfig | None:
+    number = _as_int(value)
+    return replace(config, fence_type=number) if 0 <= number <= 15 else None
+
+
+def _set_fence_radius(config: AutopilotConfig, value: float) -> AutopilotConfig | None:
+    return replace(config, fence_radius_m=value) if 30.0 <= value <= 10000.0 else None
+
+
+def _set_fence_alt_max(config: AutopilotConfig, value: float) -> AutopilotConfig | None:
+    return replace(config, fence_alt_max_m=value) if 10.0 <= value <= 1000.0 else None
+
+
+def _set_fence_action(config: AutopilotConfig, value: float) -> AutopilotConfig | None:
+    number = _as_int(value)
+    return replace(config, fence_action=number) if number in (0, 1, 2) else None
+
+
 WRITABLE: dict[str, Callable[[AutopilotConfig, float], AutopilotConfig | None]] = {
     "MAV_GCS_SYSID": _set_sysid_mygcs,
     "FS_GCS_ENABLE": _set_fs_gcs_enable,
     "FS_GCS_TIMEOUT": _set_fs_gcs_timeout,
     "GUID_TIMEOUT": _set_guid_timeout,
     "GUID_OPTIONS": _set_guid_options,
+    "FENCE_ENABLE": _set_fence_enable,
+    "FENCE_TYPE": _set_fence_type,
+    "FENCE_RADIUS": _set_fence_radius,
+    "FENCE_ALT_MAX": _set_fence_alt_max,
+    "FENCE_ACTION": _set_fence_action,
 }
 """Parameters PARAM_SET can change at run time, and how each changes the
 configuration (None: the value is out of range or not flown here)."""

@@ -72,6 +72,8 @@ _SENSOR_MOTORS = 32768
 _SENSOR_AHRS = 2097152
 _SENSOR_BATTERY = 33554432
 _SENSOR_PREARM = 268435456
+_SENSOR_GEOFENCE = 1048576
+"""Present, enabled while FENCE_ENABLE, unhealthy while breached (as ArduCopter)."""
 _SENSORS = (
     _SENSOR_GYRO
     | _SENSOR_ACCEL
@@ -258,6 +260,11 @@ class TelemetrySource:
             health &= ~_SENSOR_AHRS
         if ap.prearm_failure(snap.now_s) is not None:
             health &= ~_SENSOR_PREARM
+        present = enabled = _SENSORS | _SENSOR_GEOFENCE
+        if not ap.config.fence_enabled:
+            enabled &= ~_SENSOR_GEOFENCE
+        if not ap.fence_breached:
+            health |= _SENSOR_GEOFENCE
         bat = snap.battery
         current_ca = (
             -1
@@ -265,8 +272,8 @@ class TelemetrySource:
             else _clamp_int(bat.current_a * 100.0, 0, 32767)
         )
         return mav.sys_status_encode(
-            _SENSORS,
-            _SENSORS,
+            present,
+            enabled,
             health,
             100,
             _clamp_int(bat.voltage_v * 1000.0, 0, 65535),

@@ -58,6 +58,11 @@ class Autopilot(Protocol):
         """Disarm now, in the air too: the operator's emergency only."""
         ...
 
+    def set_fence(self, radius_m: float, ceiling_m: float) -> CommandResult:
+        """Set the flight controller's own fence (a circle of ``radius_m`` around
+        home under ``ceiling_m`` above it, landing on a breach) and verify it."""
+        ...
+
     def take_status_texts(self) -> list[str]:
         """Without blocking: what the flight controller said (notice or worse)
         since the last call, each with its severity."""

@@ -127,6 +127,8 @@ class FakeAutopilot:
     """Manoeuvre name -> the reason it is refused with."""
     in_control: list[bool] = field(default_factory=list)
     texts: list[str] = field(default_factory=list)
+    fences: list[tuple[float, float]] = field(default_factory=list)
+    """The autopilot fences set: (radius around home, ceiling) [m]."""
     """STATUSTEXTs the agent takes at its next tick."""
     """What the agent reported every tick (``report_in_control``)."""
 
@@ -156,6 +158,10 @@ class FakeAutopilot:
 
     def report_in_control(self, in_control: bool) -> None:
         self.in_control.append(in_control)
+
+    def set_fence(self, radius_m: float, ceiling_m: float) -> CommandResult:
+        self.fences.append((radius_m, ceiling_m))
+        return self._answer("fence")
 
     def take_status_texts(self) -> list[str]:
         texts, self.texts = self.texts, []

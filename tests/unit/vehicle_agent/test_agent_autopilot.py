@@ -89,7 +89,11 @@ def test_take_off_is_the_autopilots_and_sends_no_targets():
     reply = rig.agent.handle_command(cmd(CommandKind.TAKEOFF, 3.0))
     assert reply.accepted, reply.reason
     assert "takeoff: ACCEPTED" in reply.reason
-    assert rig.autopilot.calls == ["takeoff"]
+    assert rig.autopilot.calls == ["fence", "takeoff"]  # its own fence first
+    radius_m, ceiling_m = rig.autopilot.fences[-1]
+    fence = rig.agent._fence()
+    assert radius_m == pytest.approx(fence.radius_m + 5.0)  # home at the origin
+    assert ceiling_m == pytest.approx(fence.ceiling_m + 5.0)
     assert rig.agent.mode is FlightMode.TAKEOFF
     rig.backend.reading = autopilot_reading(1.5, armed=True)
     rig.backend.sent.clear()
@@ -104,6 +108,16 @@ def test_take_off_is_the_autopilots_and_sends_no_targets():
     assert isinstance(sent, VelocityCommand)
     assert sent.velocity_enu_mps[0] == pytest.approx(1.0)
     assert sent.velocity_enu_mps[2] > 0.0  # 2.9 m to 3.0 m: climbing
+
+
+def test_no_take_off_when_the_autopilots_fence_cannot_be_verified():
+    rig = make()
+    rig.autopilot.refuse["fence"] = "FENCE_RADIUS set to 205, read 300"
+    reply = rig.agent.handle_command(cmd(CommandKind.TAKEOFF, 3.0))
+    assert not reply.accepted
+    assert "FENCE_RADIUS set to 205, read 300" in reply.reason
+    assert rig.autopilot.calls == ["fence"]
+    assert rig.agent.mode is FlightMode.DISARMED
 
 
 def test_a_refused_take_off_names_the_autopilots_reason_and_stays_on_the_ground():

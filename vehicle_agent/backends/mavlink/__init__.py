@@ -342,6 +342,28 @@ class MavlinkBackend:
             self.link.expect(armed=False)
         return result
 
+    def set_fence(self, radius_m: float, ceiling_m: float) -> CommandResult:
+        """ArduCopter's own fence, a circle of ``radius_m`` around home under
+        ``ceiling_m`` above it, landing on a breach: set, read back and verified
+        (FENCE_ENABLE last). Raised to ArduCopter's minimums (30 m, 10 m)."""
+        wanted = (
+            ("FENCE_TYPE", float(ap.FENCE_TYPE_ALT_MAX_CIRCLE)),
+            ("FENCE_RADIUS", max(radius_m, ap.FENCE_RADIUS_MIN_M)),
+            ("FENCE_ALT_MAX", max(ceiling_m, ap.FENCE_ALT_MAX_MIN_M)),
+            ("FENCE_ACTION", float(ap.FENCE_ACTION_LAND)),
+            ("FENCE_ENABLE", 1.0),
+        )
+        for name, value in wanted:
+            held = self.link.set_param(name, value)
+            if held is None or abs(held - value) > max(0.01, 1e-3 * abs(value)):
+                got = "no answer" if held is None else f"{held:g}"
+                return CommandResult(
+                    False, f"autopilot fence: {name} set to {value:g}, read {got}"
+                )
+        summary = ", ".join(f"{name} {value:g}" for name, value in wanted)
+        _log.info("autopilot fence set and verified: %s", summary)
+        return CommandResult(True, f"autopilot fence: {summary}")
+
     def take_status_texts(self) -> list[str]:
         return self.link.take_status_texts()
 

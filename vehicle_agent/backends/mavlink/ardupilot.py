@@ -100,6 +100,16 @@ VELOCITY_ONLY_MASK = 3527
 VELOCITY_YAW_RATE_MASK = 1479
 """0b0000010111000111: position, acceleration and yaw ignored; yaw rate used."""
 
+MAV_PARAM_TYPE_REAL32 = 9
+"""PARAM_SET's type: ArduPilot converts a float to the parameter's own type."""
+FENCE_TYPE_ALT_MAX_CIRCLE = 3
+"""FENCE_TYPE bits: a ceiling (FENCE_ALT_MAX) and a circle around home."""
+FENCE_ACTION_LAND = 2
+"""FENCE_ACTION: always land on a breach."""
+FENCE_RADIUS_MIN_M = 30.0
+"""ArduCopter's smallest FENCE_RADIUS [m]."""
+FENCE_ALT_MAX_MIN_M = 10.0
+"""ArduCopter's smallest FENCE_ALT_MAX [m]."""
 SYS_STATUS_PREARM_CHECK = 1 << 28
 """SYS_STATUS sensor bit MAV_SYS_STATUS_PREARM_CHECK: healthy while the autopilot's
 pre-arm checks pass."""

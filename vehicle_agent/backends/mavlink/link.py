@@ -347,6 +347,35 @@ class MavlinkLink:
                     return self._params[name]
         return None
 
+    def set_param(self, name: str, value: float) -> float | None:
+        """PARAM_SET, then the autopilot's PARAM_VALUE echo (retried); the value
+        it now holds, or None if it never answered."""
+        target = self._target
+        if target is None:
+            return None
+        for _ in range(self.config.retries + 1):
+            with self._lock:
+                self._params.pop(name, None)
+            self.send(
+                lambda mav: mav.param_set_encode(
+                    target,
+                    ap.MAV_COMP_ID_AUTOPILOT1,
+                    name.encode(),
+                    float(value),
+                    ap.MAV_PARAM_TYPE_REAL32,
+                )
+            )
+            deadline = self._clock() + self.config.ack_timeout_s
+            with self._changed:
+                while name not in self._params:
+                    remaining = deadline - self._clock()
+                    if remaining <= 0.0:
+                        break
+                    self._changed.wait(remaining)
+                if name in self._params:
+                    return self._params[name]
+        return None
+
     # ------------------------------------------------------------- the reader
 
     def _open(self) -> Any:

@@ -158,3 +158,23 @@ def test_the_gcs_failsafes_landing_holds_four_seconds_first() -> None:
     start_m = operator.position()[2]
     operator.run(1.5)
     assert operator.position()[2] < start_m - 0.3
+
+
+def test_the_autopilots_own_fence_lands_a_vehicle_above_its_ceiling() -> None:
+    """FENCE_ENABLE with FENCE_TYPE 3 and FENCE_ACTION 2: above FENCE_ALT_MAX over
+    home it lands, once, and says so; off, nothing happens."""
+    config = AutopilotConfig(
+        fence_enabled=True, fence_type=3, fence_alt_max_m=10.0, fence_action=2
+    )
+    f = Flight(config)
+    f.ready_and_flying(12.0)
+    f.run(2.0)
+    assert f.ap.fence_breached
+    assert f.ap.mode == CopterMode.LAND
+    f.run(25.0)
+    assert f.ap.landed
+    off = Flight(replace(config, fence_enabled=False))
+    off.ready_and_flying(12.0)
+    off.run(3.0)
+    assert not off.ap.fence_breached
+    assert off.ap.mode == CopterMode.GUIDED

@@ -183,3 +183,34 @@ def test_the_pids_own_heading_reference_is_the_quaternions_heading():
     assert _yaw_of(list(link.sent[-1][1][4])) == pytest.approx(
         yaw_enu_to_ned(0.3) - 0.5
     )
+
+
+_RANGES = {"FENCE_RADIUS": (30.0, 10000.0), "FENCE_ALT_MAX": (10.0, 1000.0)}
+
+
+class _FenceLink(_ParamLink):
+    """PARAM_SET held as the autopilot would, within its ranges (``_RANGES``)."""
+
+    def set_param(self, name: str, value: float) -> float | None:
+        low, high = _RANGES.get(name, (-1e9, 1e9))
+        if low <= value <= high:
+            self.params[name] = value
+        return self.params.get(name)
+
+
+def test_the_autopilots_fence_is_set_read_back_and_verified():
+    backend, _, _ = _backend(ControlInterface.VELOCITY)
+    link = _FenceLink({"FENCE_RADIUS": 300.0})
+    backend.link = link  # type: ignore[assignment]
+    result = backend.set_fence(12.0, 35.0)  # under ArduCopter's 30 m minimum
+    assert result.accepted, result.reason
+    assert link.params == {
+        "FENCE_TYPE": 3.0,
+        "FENCE_RADIUS": 30.0,
+        "FENCE_ALT_MAX": 35.0,
+        "FENCE_ACTION": 2.0,
+        "FENCE_ENABLE": 1.0,
+    }
+    refused = backend.set_fence(50.0, 5000.0)  # a ceiling the autopilot refuses
+    assert not refused.accepted
+    assert "FENCE_ALT_MAX set to 5000, read 35" in refused.reason
