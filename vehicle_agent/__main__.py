@@ -340,6 +340,10 @@ class _Backends:
             origin_enu_m=start,
             accept_autopilot_params=settings.accept_autopilot_params,
             max_height_m=failsafe_limits(settings).max_height_m,
+            battery_fractions=(
+                settings.battery_critical_fraction,
+                settings.battery_low_fraction,
+            ),
         )
         self._closers.append(backend.close)
         if not backend.start(settings.mavlink_wait_s):

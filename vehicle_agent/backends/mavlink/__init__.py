@@ -79,6 +79,9 @@ class MavlinkBackend:
         accept_autopilot_params: fly although the parameter audit refuses (its
             reasons are logged as warnings).
         max_height_m: the agent's ceiling, which RTL_ALT must not exceed [m].
+        battery_fractions: the agent's critical and low battery fractions, which
+            a voltage-only battery reading at the autopilot's BATT_CRT_VOLT and
+            BATT_LOW_VOLT becomes.
     """
 
     def __init__(
@@ -91,7 +94,9 @@ class MavlinkBackend:
         clock: Callable[[], float] = time.monotonic,
         accept_autopilot_params: bool = False,
         max_height_m: float = 30.0,
+        battery_fractions: tuple[float, float] = (0.12, 0.25),
     ) -> None:
+        self._battery_fractions = battery_fractions
         self._interface = interface
         self._accept_params = accept_autopilot_params
         self._max_height_m = max_height_m
@@ -138,6 +143,11 @@ class MavlinkBackend:
         )
         for warning in verdict.warnings:
             _log.warning("autopilot parameters: %s", warning)
+        thresholds = audit.voltage_thresholds(values)
+        if thresholds is not None:
+            critical_v, low_v = thresholds
+            critical, low = self._battery_fractions
+            self._telemetry.voltage_scale = (critical_v, low_v, critical, low)
         if not verdict.refusals:
             self._audited = True
             return None

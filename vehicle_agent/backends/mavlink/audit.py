@@ -28,6 +28,8 @@ PARAMETERS = (
     "RTL_ALT",
     "BATT_FS_LOW_ACT",
     "BATT_FS_CRT_ACT",
+    "BATT_LOW_VOLT",
+    "BATT_CRT_VOLT",
 )
 """What the audit reads (a name the autopilot does not answer is None)."""
 
@@ -105,4 +107,19 @@ def audit(
             "BATT_FS_LOW_ACT and BATT_FS_CRT_ACT are 0: only the agent's battery "
             "failsafe acts on a low battery"
         )
+    if voltage_thresholds(values) is None:
+        warn(
+            "BATT_LOW_VOLT and BATT_CRT_VOLT unset: a battery monitor that reports "
+            "only its voltage leaves the agent's battery failsafe without a level"
+        )
     return result
+
+
+def voltage_thresholds(
+    values: Mapping[str, float | None],
+) -> tuple[float, float] | None:
+    """(critical V, low V) from the autopilot's battery failsafe, if both set."""
+    critical, low = values.get("BATT_CRT_VOLT"), values.get("BATT_LOW_VOLT")
+    if critical is None or low is None or not 0.0 < critical < low:
+        return None
+    return critical, low

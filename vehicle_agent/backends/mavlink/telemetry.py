@@ -12,7 +12,10 @@ latest values and turns them into a ``VehicleReading`` in the mission frame:
   current (``age_s``);
 - on the ground from EXTENDED_SYS_STATE.landed_state when the autopilot sends it,
   else disarmed, or armed within 0.2 m of the EKF origin's height and still;
-- the battery from BATTERY_STATUS (else SYS_STATUS) remaining percent.
+- the battery from BATTERY_STATUS (else SYS_STATUS) remaining percent; a monitor
+  that reports no percentage (-1, voltage only) is read from SYS_STATUS's voltage,
+  mapped so that the autopilot's own ``BATT_LOW_VOLT`` and ``BATT_CRT_VOLT`` are
+  the agent's low and critical fractions (``voltage_scale``).
 
 Heights are above home (where the vehicle armed, HOME_POSITION's local z), the
 reference of ArduCopter's own take-off altitude; before home is known, above the
@@ -68,6 +71,10 @@ class Telemetry:
     yaw_ned_rad: float = 0.0
     battery_fraction: float | None = None
     battery_from_status: bool = False
+    voltage_scale: tuple[float, float, float, float] | None = None
+    """(critical V, low V, critical fraction, low fraction): how a voltage-only
+    battery reading becomes a fraction; None: it stays unknown."""
+    voltage_v: float | None = None
     ekf_flags: int = 0
     gps_fix: int = 0
     landed_state: int = ap.MAV_LANDED_STATE_UNDEFINED
@@ -111,7 +118,17 @@ class Telemetry:
             self.roll_rad, self.pitch_rad, self.yaw_ned_rad = values
 
     def _battery(self, percent: int) -> float | None:
-        return None if percent < 0 else min(percent, 100) / 100.0
+        if percent >= 0:
+            return min(percent, 100) / 100.0
+        return self._battery_from_voltage()
+
+    def _battery_from_voltage(self) -> float | None:
+        scale, volts = self.voltage_scale, self.voltage_v
+        if scale is None or volts is None:
+            return None
+        critical_v, low_v, critical, low = scale
+        slope = (low - critical) / (low_v - critical_v)
+        return min(max(critical + (volts - critical_v) * slope, 0.0), 1.0)
 
     def _battery_status(self, msg: Any, now_s: float) -> None:
         del now_s
@@ -125,7 +142,9 @@ class Telemetry:
             int(msg.onboard_control_sensors_enabled),
             int(msg.onboard_control_sensors_health),
         )
-        if not self.battery_from_status:
+        millivolts = int(msg.voltage_battery)
+        self.voltage_v = None if millivolts in (0, 0xFFFF) else millivolts / 1000.0
+        if not self.battery_from_status or self.battery_fraction is None:
             self.battery_fraction = self._battery(int(msg.battery_remaining))
 
     def _ekf(self, msg: Any, now_s: float) -> None:

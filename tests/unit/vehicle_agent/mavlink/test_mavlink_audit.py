@@ -15,6 +15,8 @@ SAFE = {
     "RTL_ALT": 1500.0,
     "BATT_FS_LOW_ACT": 2.0,
     "BATT_FS_CRT_ACT": 1.0,
+    "BATT_LOW_VOLT": 10.5,
+    "BATT_CRT_VOLT": 10.0,
 }
 
 
@@ -57,8 +59,13 @@ def test_the_attitude_interface_needs_thrust_as_thrust():
 
 def test_what_cannot_be_read_or_only_weakens_a_backstop_is_a_warning():
     verdict = _audit(
-        MAV_GCS_SYSID=None, FS_GCS_ENABLE=None, BATT_FS_LOW_ACT=0.0, BATT_FS_CRT_ACT=0.0
+        MAV_GCS_SYSID=None,
+        FS_GCS_ENABLE=None,
+        BATT_FS_LOW_ACT=0.0,
+        BATT_FS_CRT_ACT=0.0,
+        BATT_LOW_VOLT=0.0,
     )
     assert verdict.refusals == []
-    assert len(verdict.warnings) == 3
+    assert len(verdict.warnings) == 4
+    assert any("only its voltage" in w for w in verdict.warnings)
     assert any("only the agent's battery failsafe" in w for w in verdict.warnings)

@@ -211,7 +211,11 @@ def test_sys_status_gives_the_pre_arm_verdict_and_the_unhealthy_sensors():
     gps, mag = mav.MAV_SYS_STATUS_SENSOR_GPS, mav.MAV_SYS_STATUS_SENSOR_3D_MAG
     prearm = mav.MAV_SYS_STATUS_PREARM_CHECK
     present = gps | mag | prearm
-    status = {"battery_remaining": 80, "onboard_control_sensors_present": present}
+    status = {
+        "battery_remaining": 80,
+        "voltage_battery": 12000,
+        "onboard_control_sensors_present": present,
+    }
     t.handle(
         msg(
             "SYS_STATUS",
@@ -236,3 +240,36 @@ def test_sys_status_gives_the_pre_arm_verdict_and_the_unhealthy_sensors():
     reading = t.reading(0.0, 3.0)
     assert reading.prearm_ok is True
     assert reading.sensors_unhealthy == ()
+
+
+def test_a_voltage_only_battery_is_read_at_the_autopilots_own_thresholds():
+    """battery_remaining -1: the voltage, with BATT_CRT_VOLT and BATT_LOW_VOLT as
+    the agent's critical and low fractions (not an unknown battery)."""
+    t = Telemetry()
+
+    def status(millivolts: int) -> None:
+        t.handle(
+            msg(
+                "SYS_STATUS",
+                battery_remaining=-1,
+                voltage_battery=millivolts,
+                onboard_control_sensors_present=0,
+                onboard_control_sensors_enabled=0,
+                onboard_control_sensors_health=0,
+            ),
+            0.0,
+        )
+
+    status(11000)
+    assert t.reading(0.0, 3.0).battery_fraction is None  # no thresholds known
+    t.voltage_scale = (10.0, 10.5, 0.12, 0.25)
+    status(10500)
+    assert t.reading(0.0, 3.0).battery_fraction == pytest.approx(0.25)
+    status(10000)
+    assert t.reading(0.0, 3.0).battery_fraction == pytest.approx(0.12)
+    status(12600)  # extrapolated on the same line: a full 3S pack reads low (safe)
+    assert t.reading(0.0, 3.0).battery_fraction == pytest.approx(0.12 + 2.6 * 0.26)
+    status(20000)
+    assert t.reading(0.0, 3.0).battery_fraction == 1.0
+    status(0xFFFF)  # the voltage unknown: no level
+    assert t.reading(0.0, 3.0).battery_fraction is None
