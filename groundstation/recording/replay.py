@@ -12,7 +12,7 @@ it goes out; one that would not decode is skipped and logged.
 agents or a planner are alive (liveliness tokens): replayed setpoints would reach
 real vehicles. Use another namespace (``--namespace replay``) for a UI to watch.
 
-The command line, to be wired into ``groundstation/cli.py``::
+The command line (``groundstation/cli.py``)::
 
     groundstation replay FILE [--speed X] [--namespace NS]
                               [--connect LOCATOR ...] [--mode peer|client]
