@@ -7,13 +7,16 @@ vehicle's home. The two kinds:
 
 - ``"imitation"``: ``python -m simulator.sitl`` (``start_sitl``), one process for
   all vehicles, vehicle i on ``base + 10 i`` (several clients share a port, so the
-  watcher's port is the agent's), homes 5 m apart eastwards;
+  watcher's port and the spare one are the agent's), homes 5 m apart eastwards;
 - ``"arducopter"``: ArduPilot's Copter SITL binary named by ``PI_SWARM_ARDUCOPTER``
   (``shared/sitl/README.md`` beside the clone), one process per vehicle in a fresh
   directory of its own, with ``copter.parm`` (beside the binary) and the extra
   parameters appended; instance ``-I i`` serves the agent on TCP ``5760 + 10 i``
   (SERIAL0: its clock starts at the first connection) and the watcher on
-  ``5762 + 10 i`` (SERIAL1, listening once SERIAL0 has been connected). Instances
+  ``5762 + 10 i`` (SERIAL1, listening once SERIAL0 has been connected), with
+  ``5763 + 10 i`` (SERIAL2) spare for a third client and the pilot's sticks on UDP
+  ``5501 + 10 i`` (SITL's RC input: 8 or 16 little-endian PWM values, 0 leaves a
+  channel as it was; by default the throttle stick is low, 1000). Instances
   (1..199: the binary keeps ``-I`` in a byte) are drawn whose ports are free; homes
   5 m apart eastwards from CMAC, as the imitation's.
 
@@ -27,26 +30,35 @@ optional piece (``tests/optional.py``).
 system id other than the agent's (it never beats as 245, which would keep the
 GCS failsafe quiet), that records the autopilot's heartbeats (armed, mode), its
 land detector (EXTENDED_SYS_STATE), height and readiness (the pre-arm checks'
-health bit of SYS_STATUS, with the EKF and GPS); it reads in a thread of its own.
+health bit of SYS_STATUS, with the EKF and GPS); it reads in a thread of its own,
+and sends what a test asks (a pilot's mode switch) from it.
+
+:class:`ForeignSystem` is another vehicle's autopilot, as a misconfigured radio
+network would put it on the link: a pymavlink client on the spare port that
+claims a system id of its own. :func:`centre_sticks` gives ArduCopter's SITL a
+pilot who holds the sticks centred.
 """
 
 from __future__ import annotations
 
 import contextlib
+import itertools
 import os
+import queue
 import random
 import shutil
 import socket
+import struct
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
 from pymavlink import mavutil
 
-from simulator.sitl.geodetic import GeodeticPoint, enu_to_geodetic
+from simulator.sitl.geodetic import GeodeticPoint, enu_to_geodetic, geodetic_to_enu
 from tests.conftest import Processes
 from tests.integration.test_sitl import start_sitl
 from tests.optional import skip_without
@@ -107,9 +119,12 @@ class Autopilot:
     port: int
     """The agent's TCP port (in ``endpoint``)."""
     watch_port: int
-    """A second client's TCP port (ArduCopter's ports take one client each: its
-    SERIAL2, ``watch_port + 1``, is left for a third)."""
+    """A second client's TCP port (ArduCopter's ports take one client each)."""
+    spare_port: int
+    """A third client's TCP port (ArduCopter's SERIAL2, ``watch_port + 1``)."""
     home: GeodeticPoint
+    rc_port: int | None = None
+    """SITL's UDP RC input (ArduCopter's; the imitation has no pilot's sticks)."""
 
     @property
     def home_text(self) -> str:
@@ -193,6 +208,7 @@ def _start_imitation(
             endpoint=f"tcp:127.0.0.1:{base + 10 * i}",
             port=base + 10 * i,
             watch_port=base + 10 * i,
+            spare_port=base + 10 * i,
             home=h,
         )
         for i, h in enumerate(homes(count))
@@ -272,10 +288,45 @@ def _start_arducopter(
                 endpoint=f"tcp:127.0.0.1:{port}",
                 port=port,
                 watch_port=port + 2,
+                spare_port=port + 3,
                 home=home,
+                rc_port=5501 + 10 * instance,
             )
         )
     return autopilots
+
+
+def _connect(port: int, system_id: int, component_id: int, timeout_s: float) -> Any:
+    """A pymavlink connection to the autopilot's TCP ``port`` once it listens."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            with socket.create_connection(("127.0.0.1", port), timeout=1.0):
+                break
+        except OSError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.2)
+    return mavutil.mavlink_connection(
+        f"tcp:127.0.0.1:{port}",
+        source_system=system_id,
+        source_component=component_id,
+        autoreconnect=False,
+        dialect="ardupilotmega",
+    )
+
+
+def centre_sticks(autopilot: Autopilot) -> None:
+    """The pilot's roll, pitch, throttle and yaw sticks centred (1500), the other
+    channels as they were: what a pilot holds when switching to LOITER, which
+    would descend on SITL's default low throttle. The imitation has no sticks."""
+    if autopilot.rc_port is None:
+        return
+    packet = struct.pack("<8H", 1500, 1500, 1500, 1500, 0, 0, 0, 0)
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        for _ in range(3):  # UDP: one of them arrives
+            s.sendto(packet, ("127.0.0.1", autopilot.rc_port))
+            time.sleep(0.05)
 
 
 class AutopilotWatcher:
@@ -287,6 +338,8 @@ class AutopilotWatcher:
         heartbeat_hz: beat as a MAV_TYPE_GCS of ``system_id`` at this rate (None:
             silent). Never as the agent's id: that would keep the failsafe quiet.
         system_id: the watcher's own system id.
+        streams_hz: rates by message id beyond :attr:`STREAMS_HZ` (they win),
+            e.g. heartbeats at 10 Hz to time a disarm.
         connect_timeout_s: how long the port may take to listen (ArduCopter's
             SERIAL1 opens once the agent has connected to SERIAL0).
     """
@@ -308,34 +361,30 @@ class AutopilotWatcher:
         heartbeat_hz: float | None = None,
         system_id: int = WATCHER_SYSTEM_ID,
         connect_timeout_s: float = 30.0,
+        streams_hz: Mapping[int, float] | None = None,
     ) -> None:
         if system_id == AGENT_SYSTEM_ID:
             raise ValueError("a watcher with the agent's system id hides its death")
         self.autopilot = autopilot
         self.heartbeat_hz = heartbeat_hz
+        self.system_id = system_id
+        self.streams_hz = {**self.STREAMS_HZ, **(streams_hz or {})}
         self._lock = threading.Lock()
         self.latest: dict[str, Any] = {}
         self.heartbeats: list[tuple[float, bool, int]] = []
         """(monotonic time, armed, custom_mode) of every autopilot heartbeat."""
         self.landed_states: list[tuple[float, int]] = []
         self.texts: list[tuple[float, str]] = []
-        deadline = time.monotonic() + connect_timeout_s
-        while True:
-            try:
-                with socket.create_connection(
-                    ("127.0.0.1", autopilot.watch_port), timeout=1.0
-                ):
-                    break
-            except OSError:
-                if time.monotonic() > deadline:
-                    raise
-                time.sleep(0.2)
-        self.m: Any = mavutil.mavlink_connection(
-            f"tcp:127.0.0.1:{autopilot.watch_port}",
-            source_system=system_id,
-            source_component=MAV.MAV_COMP_ID_MISSIONPLANNER,
-            autoreconnect=False,
-            dialect="ardupilotmega",
+        self.acks: list[tuple[float, int, int]] = []
+        """(monotonic time, command, result) of the acks addressed to the watcher."""
+        self.foreign: dict[int, set[str]] = {}
+        """The message types seen per other system id (routed by the autopilot)."""
+        self._outbox: queue.SimpleQueue[Callable[[Any], None]] = queue.SimpleQueue()
+        self.m: Any = _connect(
+            autopilot.watch_port,
+            system_id,
+            MAV.MAV_COMP_ID_MISSIONPLANNER,
+            connect_timeout_s,
         )
         self._stop = threading.Event()
         self._requested_s = -1.0e9
@@ -358,6 +407,8 @@ class AutopilotWatcher:
 
     def _step(self) -> None:
         now = time.monotonic()
+        while not self._outbox.empty():
+            self._outbox.get()(self.m.mav)
         if self.heartbeat_hz and now - self._beat_s >= 1.0 / self.heartbeat_hz:
             self._beat_s = now
             self.m.mav.heartbeat_send(
@@ -368,7 +419,7 @@ class AutopilotWatcher:
             or "GLOBAL_POSITION_INT" not in self.latest
         ):
             self._requested_s = now
-            for msg_id, rate_hz in self.STREAMS_HZ.items():
+            for msg_id, rate_hz in self.streams_hz.items():
                 self.m.mav.command_long_send(
                     self.autopilot.system_id,
                     MAV.MAV_COMP_ID_AUTOPILOT1,
@@ -388,12 +439,15 @@ class AutopilotWatcher:
             msg = self.m.recv_match(blocking=False)
 
     def _remember(self, msg: Any, now: float) -> None:
+        kind = msg.get_type()
         if (
             msg.get_srcSystem() != self.autopilot.system_id
             or msg.get_srcComponent() != MAV.MAV_COMP_ID_AUTOPILOT1
         ):
-            return  # the agent's and the watcher's own, routed by ArduPilot
-        kind = msg.get_type()
+            # the agent's and other systems', routed by ArduPilot
+            with self._lock:
+                self.foreign.setdefault(msg.get_srcSystem(), set()).add(kind)
+            return
         with self._lock:
             self.latest[kind] = msg
             if kind == "HEARTBEAT":
@@ -403,6 +457,31 @@ class AutopilotWatcher:
                 self.landed_states.append((now, int(msg.landed_state)))
             elif kind == "STATUSTEXT":
                 self.texts.append((now, str(msg.text)))
+            elif kind == "COMMAND_ACK" and msg.target_system == self.system_id:
+                self.acks.append((now, int(msg.command), int(msg.result)))
+
+    # ------------------------------------------------------------ sending
+
+    def set_mode(self, custom_mode: int) -> float:
+        """Switch the autopilot to ``custom_mode`` (MAV_CMD_DO_SET_MODE), as a
+        pilot's ground station does; when it was queued (the ack: :meth:`ack`)."""
+        target = self.autopilot.system_id
+        self._outbox.put(
+            lambda mav: mav.command_long_send(
+                target,
+                MAV.MAV_COMP_ID_AUTOPILOT1,
+                MAV.MAV_CMD_DO_SET_MODE,
+                0,
+                MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                custom_mode,
+                0,
+                0,
+                0,
+                0,
+                0,
+            )
+        )
+        return time.monotonic()
 
     # ------------------------------------------------------------ reading
 
@@ -426,6 +505,45 @@ class AutopilotWatcher:
     def armed(self) -> bool | None:
         with self._lock:
             return self.heartbeats[-1][1] if self.heartbeats else None
+
+    def heartbeats_since(self, since_s: float) -> list[tuple[float, bool, int]]:
+        """(time, armed, custom_mode) of the heartbeats at or after ``since_s``."""
+        with self._lock:
+            return [h for h in self.heartbeats if h[0] >= since_s]
+
+    def heartbeat_period_s(self) -> float | None:
+        """The median interval of the last ten heartbeats [s]."""
+        with self._lock:
+            times = [t for t, _, _ in self.heartbeats[-11:]]
+        gaps = sorted(b - a for a, b in itertools.pairwise(times))
+        return gaps[len(gaps) // 2] if gaps else None
+
+    def first_disarmed_after(self, since_s: float) -> float | None:
+        """When a heartbeat first had the armed bit clear at or after ``since_s``."""
+        with self._lock:
+            return next(
+                (t for t, armed, _ in self.heartbeats if t >= since_s and not armed),
+                None,
+            )
+
+    def ack(self, command: int, since_s: float) -> int | None:
+        """The result of the first ack to the watcher for ``command`` since then."""
+        with self._lock:
+            return next(
+                (r for t, c, r in self.acks if t >= since_s and c == command), None
+            )
+
+    def position_enu_m(self) -> tuple[float, float, float] | None:
+        """East, north of home and height above it (GLOBAL_POSITION_INT) [m]: the
+        agent's frame, whose origin is the autopilot's home."""
+        with self._lock:
+            gp = self.latest.get("GLOBAL_POSITION_INT")
+        if gp is None:
+            return None
+        home = self.autopilot.home
+        point = GeodeticPoint(gp.lat / 1.0e7, gp.lon / 1.0e7, home.alt_m)
+        east, north, _ = geodetic_to_enu(home, point)
+        return (east, north, gp.relative_alt / 1000.0)
 
     def height_m(self) -> float | None:
         """Height above home (GLOBAL_POSITION_INT.relative_alt) [m]."""
@@ -477,15 +595,96 @@ class AutopilotWatcher:
         )
 
 
+class ForeignSystem:
+    """Another vehicle's autopilot on the link (system ``system_id``, component 1),
+    on the autopilot's spare port: for ``duration_s`` at ``rate_hz`` it sends what
+    would mislead a link that is not pinned to its autopilot, in a thread of its
+    own (and reads, so the autopilot never waits on it):
+
+    - HEARTBEAT: a quadrotor ArduPilot, disarmed, in LAND (custom mode 9);
+    - LOCAL_POSITION_NED: ``offset_m`` north of the EKF origin, at 3 m;
+    - COMMAND_ACK: MAV_CMD_NAV_LAND and MAV_CMD_COMPONENT_ARM_DISARM accepted,
+      addressed to the agent (routed to it by ArduPilot, which knows its port).
+    """
+
+    LAND = 9
+
+    def __init__(
+        self,
+        autopilot: Autopilot,
+        system_id: int = 77,
+        rate_hz: float = 5.0,
+        duration_s: float = 5.0,
+        offset_m: float = 50.0,
+    ) -> None:
+        if system_id in (autopilot.system_id, AGENT_SYSTEM_ID, WATCHER_SYSTEM_ID):
+            raise ValueError(f"system id {system_id} is taken on this link")
+        self.rate_hz = rate_hz
+        self.duration_s = duration_s
+        self.offset_m = offset_m
+        self.sent = 0
+        self.m: Any = _connect(
+            autopilot.spare_port, system_id, MAV.MAV_COMP_ID_AUTOPILOT1, 30.0
+        )
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def running(self) -> bool:
+        return self._thread.is_alive()
+
+    def close(self) -> None:
+        self._thread.join(self.duration_s + 5.0)
+        with contextlib.suppress(Exception):
+            self.m.close()
+
+    def _send_all(self, boot_ms: int) -> None:
+        mav = self.m.mav
+        mav.heartbeat_send(
+            MAV.MAV_TYPE_QUADROTOR,
+            MAV.MAV_AUTOPILOT_ARDUPILOTMEGA,
+            MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,  # the armed flag clear
+            self.LAND,
+            MAV.MAV_STATE_STANDBY,
+        )
+        mav.local_position_ned_send(boot_ms, self.offset_m, 0.0, -3.0, 0, 0, 0)
+        for command in (MAV.MAV_CMD_NAV_LAND, MAV.MAV_CMD_COMPONENT_ARM_DISARM):
+            mav.command_ack_send(
+                command,
+                MAV.MAV_RESULT_ACCEPTED,
+                0,
+                0,
+                AGENT_SYSTEM_ID,
+                MAV.MAV_COMP_ID_ONBOARD_COMPUTER,
+            )
+        self.sent += 4
+
+    def _run(self) -> None:
+        started = time.monotonic()
+        next_s = started
+        with contextlib.suppress(Exception):  # the autopilot went away
+            while (now := time.monotonic()) - started < self.duration_s:
+                if now >= next_s:
+                    next_s += 1.0 / self.rate_hz
+                    self._send_all(int((now - started) * 1000))
+                while self.m.recv_match(blocking=False) is not None:
+                    pass
+                time.sleep(0.01)
+
+
 __all__ = [
     "AGENT_SYSTEM_ID",
     "ARDUCOPTER_ENV",
     "CMAC",
     "KINDS",
+    "MAV",
     "READY_TIMEOUT_S",
     "Autopilot",
     "AutopilotWatcher",
+    "ForeignSystem",
     "arducopter_binary",
+    "centre_sticks",
     "homes",
     "start_autopilots",
 ]

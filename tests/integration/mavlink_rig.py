@@ -96,6 +96,15 @@ class Watcher:
                     return e
         return None
 
+    def mode_event(self, mode: FlightMode, since_s: float) -> Event | None:
+        """The first MODE_CHANGED event to ``mode`` since ``since_s`` (its detail
+        says why)."""
+        with self.lock:
+            for t, e in self.events:
+                if t >= since_s and e.kind is EventKind.MODE_CHANGED and e.mode is mode:
+                    return e
+        return None
+
     def _failsafes(self, kind: EventKind, since_s: float) -> set[Failsafe]:
         with self.lock:
             return {

@@ -12,6 +12,7 @@ printed (``pytest -s``).
 """
 
 import contextlib
+import math
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -23,9 +24,12 @@ from groundstation.protocol import CommandKind, Failsafe, FlightMode, Keys
 from tests.conftest import Processes, free_port, wait_for
 from tests.integration.autopilots import (
     KINDS,
+    MAV,
     READY_TIMEOUT_S,
     Autopilot,
     AutopilotWatcher,
+    ForeignSystem,
+    centre_sticks,
     start_autopilots,
 )
 from tests.integration.mavlink_rig import (
@@ -47,8 +51,10 @@ HEIGHT_M = 3.0
 VELOCITY_MPS = (0.8, 0.0)
 VELOCITY_TOL_MPS = 0.4
 HEIGHT_TOL_M = 0.7
+COPTER_GUIDED = 4
+COPTER_LOITER = 5
 COPTER_LAND = 9
-"""ArduCopter's LAND mode number (HEARTBEAT.custom_mode)."""
+"""ArduCopter's mode numbers (HEARTBEAT.custom_mode)."""
 FS_GCS_TIMEOUT_S = 5.0
 """ArduCopter's default GCS failsafe timeout, the imitation's too."""
 AGENT_LINK_TIMEOUT_S = 3.0
@@ -65,10 +71,29 @@ the operator's LAND, 12-14 s for the failsafe's; the imitation 6-11 s)."""
 FAILSAFE_LAND_S = FS_GCS_TIMEOUT_S + 4.0
 """The agent's last heartbeat to the autopilot's LAND: the failsafe's timeout,
 the heartbeat period, and the watcher's view of the mode (heartbeats at 1 Hz)."""
+KILL_S = 1.0
+"""KILL to the autopilot's heartbeat without the armed bit."""
+FAST_HEARTBEAT_HZ = 10.0
+"""The watcher's heartbeat rate where a bound is under a second."""
+CLIMBING_M = 0.5
+"""A take-off is under way above this height."""
+PILOT_S = 3.0
+"""A pilot's mode switch to the agent's ``pilot`` (the agent hears the autopilot's
+mode from its heartbeat, at 1 Hz)."""
+PILOT_HOLDS_S = 5.0
+"""How long the pilot's mode is watched for a switch by the agent."""
+PLANNER_LOST_S = 5.0
+"""The agent's ``planner_lost_s`` (and ``link_lost_s``): planner gone to LAND."""
+STALE_HOLD_S = 2.0
+"""The planner's last setpoint to the agent's HOLD (its ``ttl_s``, 0.5 s, and
+the state's rate)."""
+FOREIGN_SYSTEM_ID = 77
+POSITION_TOL_M = 2.0
+"""The agent's position against the autopilot's own (GLOBAL_POSITION_INT)."""
 
 
-def _say(kind: str, what: str, seconds: float) -> None:
-    print(f"[{kind}] {what}: {seconds:.1f} s")
+def _say(kind: str, what: str, seconds: float, digits: int = 1) -> None:
+    print(f"[{kind}] {what}: {seconds:.{digits}f} s")
 
 
 @dataclass
@@ -100,16 +125,22 @@ class Rig:
     def agent_log(self) -> str:
         return self.processes.log("agent")[-3000:]
 
-    def fly_up(
+    def fly_up(self, kind: str, **start: Any) -> Flight:
+        """Start (``start``'s arguments), take off to ``HEIGHT_M`` and hover."""
+        flight = self.start(kind, **start)
+        self.take_off(flight)
+        return flight
+
+    def start(
         self,
         kind: str,
         params: dict[str, float] | None = None,
         agent_args: tuple[str, ...] = (),
         proxy: bool = False,
         fcu_heartbeat_hz: float | None = None,
+        fcu_streams_hz: dict[int, float] | None = None,
     ) -> Flight:
-        """Start the autopilot and the agent, wait until it can fly, take off to
-        ``HEIGHT_M`` and hover."""
+        """Start the autopilot and the agent, and wait until it can fly."""
         autopilot = start_autopilots(kind, self.processes, 1, params)[0]
         endpoint = autopilot.endpoint
         relay = None
@@ -137,7 +168,9 @@ class Rig:
             "30",
             *agent_args,
         )
-        fcu = AutopilotWatcher(autopilot, heartbeat_hz=fcu_heartbeat_hz)
+        fcu = AutopilotWatcher(
+            autopilot, heartbeat_hz=fcu_heartbeat_hz, streams_hz=fcu_streams_hz
+        )
         self.closers.append(fcu.close)
         wait_for(
             lambda: (
@@ -152,7 +185,11 @@ class Rig:
             ),
         )
         _say(kind, "start to ready to arm", time.monotonic() - started_s)
+        return Flight(kind, autopilot, agent, fcu, relay)
 
+    def take_off(self, flight: Flight) -> None:
+        """TAKEOFF to ``HEIGHT_M``, to the agent's HOVER there."""
+        kind, fcu = flight.kind, flight.fcu
         takeoff_s = time.monotonic()
         reply = command(self.router, KEYS, VEHICLE, CommandKind.TAKEOFF, HEIGHT_M)
         assert reply.accepted, reply.reason
@@ -167,7 +204,6 @@ class Rig:
         height = fcu.height_m()
         assert height is not None
         assert height == pytest.approx(HEIGHT_M, abs=0.5)
-        return Flight(kind, autopilot, agent, fcu, relay)
 
 
 @pytest.fixture
@@ -206,8 +242,9 @@ def _tracking(watcher: Watcher) -> bool:
     )
 
 
-def _track_then_land(rig: Rig, flight: Flight) -> None:
-    """Planner setpoints at ``VELOCITY_MPS``: tracked; then LAND: disarmed."""
+def _track(rig: Rig, flight: Flight) -> Planner:
+    """Planner setpoints at ``VELOCITY_MPS``, until tracked; the planner, still
+    sending."""
     kind, watcher = flight.kind, rig.watcher
     planner = Planner(rig.router, KEYS, VEHICLE, VELOCITY_MPS, HEIGHT_M)
     rig.closers.append(planner.stop)
@@ -230,23 +267,41 @@ def _track_then_land(rig: Rig, flight: Flight) -> None:
         VELOCITY_MPS, abs=VELOCITY_TOL_MPS
     )
     assert state.position_m[2] == pytest.approx(HEIGHT_M, abs=HEIGHT_TOL_M)
+    return planner
 
+
+def _land(rig: Rig, flight: Flight) -> None:
+    """The operator's LAND: the autopilot's LAND, the agent LANDED, disarmed."""
     land_s = time.monotonic()
     reply = command(rig.router, KEYS, VEHICLE, CommandKind.LAND)
     assert reply.accepted, reply.reason
-    wait_mode(watcher, FlightMode.LANDED, LAND_S, since_s=land_s)
+    _landed(rig, flight, land_s)
+    _say(
+        flight.kind, f"LAND from {HEIGHT_M:g} m to disarmed", time.monotonic() - land_s
+    )
+
+
+def _landed(rig: Rig, flight: Flight, since_s: float) -> None:
+    """Landed since ``since_s`` in the autopilot's LAND: the agent LANDED, the
+    autopilot disarmed, the agent still running."""
+    wait_mode(rig.watcher, FlightMode.LANDED, LAND_S, since_s=since_s)
     wait_for(
         lambda: flight.fcu.armed() is False,
         5.0,
         lambda: f"the autopilot disarmed: {flight.fcu.describe()}",
     )
-    _say(kind, f"LAND from {HEIGHT_M:g} m to disarmed", time.monotonic() - land_s)
-    planner.stop()
-    state = watcher.latest()
+    state = rig.watcher.latest()
     assert state is not None
     assert not state.armed
-    assert flight.fcu.first_mode_after(COPTER_LAND, land_s) is not None
+    assert flight.fcu.first_mode_after(COPTER_LAND, since_s) is not None
     assert flight.agent.poll() is None
+
+
+def _track_then_land(rig: Rig, flight: Flight) -> None:
+    """Planner setpoints at ``VELOCITY_MPS``: tracked; then LAND: disarmed."""
+    planner = _track(rig, flight)
+    _land(rig, flight)
+    planner.stop()
 
 
 @kinds
@@ -327,3 +382,182 @@ def test_one_way_link_loss_lands(kind: str, rig: Rig) -> None:
     _say(kind, "to the agent's autopilot_link_lost", time.monotonic() - cut_s)
     _lands_by_itself(flight, cut_s, AGENT_LINK_TIMEOUT_S + FAILSAFE_LAND_S)
     assert flight.agent.poll() is None
+
+
+@kinds
+def test_kill_during_takeoff_disarms_at_once(kind: str, rig: Rig) -> None:
+    # Heartbeats at 10 Hz on the watcher's link, so that a disarm is seen within
+    # 0.1 s of the autopilot's own (the agent's link keeps its 1 Hz).
+    flight = rig.start(
+        kind, fcu_streams_hz={MAV.MAVLINK_MSG_ID_HEARTBEAT: FAST_HEARTBEAT_HZ}
+    )
+    fcu, watcher = flight.fcu, rig.watcher
+    takeoff_s = time.monotonic()
+    reply = command(rig.router, KEYS, VEHICLE, CommandKind.TAKEOFF, HEIGHT_M)
+    assert reply.accepted, reply.reason
+    wait_for(
+        lambda: (
+            watcher.mode() is FlightMode.TAKEOFF
+            and (height := fcu.height_m()) is not None
+            and height > CLIMBING_M
+        ),
+        TAKEOFF_S,
+        lambda: f"climbing in TAKEOFF: {watcher.latest()}; {fcu.describe()}",
+        interval_s=0.02,
+    )
+    height = fcu.height_m()
+    assert height is not None
+    _say(kind, f"take-off to climbing at {height:.1f} m", time.monotonic() - takeoff_s)
+    period = fcu.heartbeat_period_s()
+    assert period is not None
+    _say(kind, "the watcher's heartbeat period", period, digits=2)
+
+    kill_s = time.monotonic()
+    reply = command(rig.router, KEYS, VEHICLE, CommandKind.KILL)
+    replied_s = time.monotonic()
+    assert reply.accepted, reply.reason
+    _say(kind, "KILL to the reply", replied_s - kill_s, digits=2)
+    wait_for(
+        lambda: fcu.first_disarmed_after(kill_s) is not None,
+        KILL_S + 5.0,
+        lambda: f"the autopilot disarmed: {fcu.describe()}",
+    )
+    disarmed = fcu.first_disarmed_after(kill_s)
+    assert disarmed is not None
+    _say(
+        kind, "KILL to the autopilot's disarmed heartbeat", disarmed - kill_s, digits=2
+    )
+    assert disarmed - kill_s <= KILL_S, fcu.texts_since(kill_s)
+    wait_mode(watcher, FlightMode.DISARMED, 3.0, since_s=kill_s)
+    state = watcher.latest()
+    assert state is not None
+    assert not state.armed
+    assert flight.agent.poll() is None
+    print(f"[{kind}] autopilot said: {fcu.texts_since(kill_s)}")
+
+
+@kinds
+def test_a_foreign_system_on_the_link_changes_nothing(kind: str, rig: Rig) -> None:
+    """System 77 on the link claims to be a disarmed quadrotor in LAND, 50 m
+    away, and acks commands to the agent: the agent, pinned to its autopilot,
+    ignores it all.
+
+    What reaches the agent (found 2026-12-25): ArduCopter routes what the
+    foreign system sends on its SERIAL2 to the other ports (MAVLink routing,
+    ``MAVLink_routing.cpp``): the heartbeat and LOCAL_POSITION_NED, which have no
+    target, to every port (the watcher's SERIAL1 gets them too), and the acks,
+    addressed to the agent, to the port it learnt the agent on. The agent logs
+    the first (``ignoring HEARTBEAT from system 77 component 1: the link is
+    pinned to system 1 component 1``), then every 1000th. The imitation routes
+    nothing between its clients, so its agent never hears system 77 (which
+    cannot mislead it either): the expectation here, that the agent hears the
+    foreign system and ignores it, is the real autopilot's, and the imitation's
+    half is an expected failure at that last check.
+    """
+    flight = rig.fly_up(kind)
+    fcu, watcher = flight.fcu, rig.watcher
+    planner = _track(rig, flight)
+    log_before = len(rig.processes.log("agent"))
+    foreign = ForeignSystem(flight.autopilot, FOREIGN_SYSTEM_ID)
+    rig.closers.append(foreign.close)
+    foreign_s = time.monotonic()
+    foreign.start()
+    worst_m = 0.0
+    while foreign.running():
+        state, own = watcher.latest(), fcu.position_enu_m()
+        assert state is not None
+        assert own is not None
+        worst_m = max(worst_m, math.dist(state.position_m, own))
+        time.sleep(0.1)
+    foreign.close()
+    print(f"[{kind}] the foreign system sent {foreign.sent} messages")
+    print(f"[{kind}] the agent's position against the autopilot's: {worst_m:.2f} m")
+    print(f"[{kind}] routed to the watcher's port: {fcu.foreign}")
+    states = watcher.states_since(foreign_s)
+    assert states
+    assert all(s.mode is FlightMode.TRACKING and s.armed for s in states), {
+        (s.mode, s.armed) for s in states
+    }
+    beats = fcu.heartbeats_since(foreign_s)
+    assert beats
+    assert all(armed and mode == COPTER_GUIDED for _, armed, mode in beats), beats
+    assert worst_m <= POSITION_TOL_M
+    _land(rig, flight)
+    planner.stop()
+    said = rig.processes.log("agent")[log_before:]
+    ignored = [line for line in said.splitlines() if "ignoring" in line]
+    print(f"[{kind}] the agent said: {ignored}")
+    heard = any(f"from system {FOREIGN_SYSTEM_ID} " in line for line in ignored)
+    if not heard and kind == "imitation":
+        pytest.xfail(
+            "simulator sitl routes nothing between its clients (ArduCopter "
+            "forwards to its other ports): its agent never hears a foreign system"
+        )
+    assert heard, f"the agent never heard system {FOREIGN_SYSTEM_ID}: {said[-2000:]}"
+
+
+@kinds
+def test_a_pilots_mode_switch_is_respected(kind: str, rig: Rig) -> None:
+    # The watcher is the pilot's ground station (system 250); on ArduCopter the
+    # pilot holds the sticks centred (LOITER on SITL's low throttle descends).
+    flight = rig.fly_up(kind)
+    fcu, watcher = flight.fcu, rig.watcher
+    planner = _track(rig, flight)
+    centre_sticks(flight.autopilot)
+    switch_s = fcu.set_mode(COPTER_LOITER)
+    pilot_at = wait_mode(watcher, FlightMode.PILOT, PILOT_S, since_s=switch_s)
+    _say(kind, "LOITER to the agent's pilot", pilot_at - switch_s)
+    assert fcu.ack(MAV.MAV_CMD_DO_SET_MODE, switch_s) == MAV.MAV_RESULT_ACCEPTED
+    loiter_at = fcu.first_mode_after(COPTER_LOITER, switch_s)
+    assert loiter_at is not None
+
+    planner.stop(token=False)  # no setpoints: the agent's failsafes would land
+    stopped_s = time.monotonic()
+    lowest_m = HEIGHT_M
+    while time.monotonic() - stopped_s < PILOT_HOLDS_S:
+        height = fcu.height_m()
+        assert height is not None
+        lowest_m = min(lowest_m, height)
+        time.sleep(0.1)
+    beats = fcu.heartbeats_since(loiter_at)
+    assert len(beats) >= PILOT_HOLDS_S - 1
+    assert all(armed and mode == COPTER_LOITER for _, armed, mode in beats), beats
+    modes = {s.mode for s in watcher.states_since(pilot_at)}
+    assert modes == {FlightMode.PILOT}, modes
+    print(f"[{kind}] lowest in LOITER: {lowest_m:.1f} m")
+    assert lowest_m >= HEIGHT_M - HEIGHT_TOL_M  # the pilot's LOITER held
+
+    guided_s = fcu.set_mode(COPTER_GUIDED)
+    hold_at = wait_mode(watcher, FlightMode.HOLD, PILOT_S, since_s=guided_s)
+    _say(kind, "GUIDED to the agent's hold", hold_at - guided_s)
+    assert fcu.ack(MAV.MAV_CMD_DO_SET_MODE, guided_s) == MAV.MAV_RESULT_ACCEPTED
+    _land(rig, flight)
+
+
+@kinds
+def test_ground_station_killed_holds_then_lands(kind: str, rig: Rig) -> None:
+    # The planner's setpoints and its liveliness token gone together, as when the
+    # ground station dies: the agent holds, then lands 5 s later.
+    flight = rig.fly_up(kind)
+    watcher = rig.watcher
+    planner = _track(rig, flight)
+    planner.stop(token=True)
+    gone_s = time.monotonic()
+    hold_at = wait_mode(watcher, FlightMode.HOLD, STALE_HOLD_S, since_s=gone_s)
+    _say(kind, "ground station gone to the agent's hold", hold_at - gone_s)
+    landing_at = wait_mode(
+        watcher, FlightMode.LANDING, PLANNER_LOST_S + 2.0, since_s=gone_s
+    )
+    _say(kind, "ground station gone to the agent's landing", landing_at - gone_s)
+    landing = watcher.mode_event(FlightMode.LANDING, gone_s)
+    entered = watcher.failsafes_entered(gone_s)
+    print(f"[{kind}] landing because: {landing and landing.detail}; entered {entered}")
+    assert landing_at - gone_s >= PLANNER_LOST_S - 0.5
+    assert Failsafe.SETPOINT_STALE in entered
+    # The last setpoint arrives before the token goes (Planner.stop): link_lost
+    # (no fresh setpoint for 5 s) is due some 50 ms before planner_lost (no
+    # planner for 5 s) and lands; landing, the agent no longer weighs
+    # planner_lost (a failsafe of its flying modes), which is then never entered.
+    assert entered & {Failsafe.PLANNER_LOST, Failsafe.LINK_LOST}
+    _landed(rig, flight, gone_s)
+    _say(kind, "ground station gone to disarmed", time.monotonic() - gone_s)
