@@ -89,6 +89,8 @@ def parameters_for(system_id: int, config: AutopilotConfig) -> list[Parameter]:
         i("FS_EKF_ACTION", 1),
         i("BATT_FS_LOW_ACT", 0),
         i("BATT_FS_CRT_ACT", 0),
+        f("BATT_LOW_VOLT", 10.5),
+        f("BATT_CRT_VOLT", 0.0),
         i("FENCE_ENABLE", 1 if config.fence_enabled else 0),
         i("FENCE_TYPE", config.fence_type),
         f("FENCE_RADIUS", config.fence_radius_m),

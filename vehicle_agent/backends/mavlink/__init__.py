@@ -134,7 +134,13 @@ class MavlinkBackend:
         (``audit``: every reason, joined; warnings are logged). Run at start-up and
         again before the first arming; ``accept_autopilot_params`` logs the
         refusals as warnings instead."""
-        values = {name: self.link.read_param(name) for name in audit.PARAMETERS}
+        values: dict[str, float | None] = {}
+        for name in audit.PARAMETERS:
+            if name in ap.GCS_SYSID_PARAMS[1:] and any(
+                values.get(newer) is not None for newer in ap.GCS_SYSID_PARAMS
+            ):
+                continue  # the 4.7 name answered: the older one is not asked for
+            values[name] = self.link.read_param(name)
         verdict = audit.audit(
             values,
             agent_system_id,

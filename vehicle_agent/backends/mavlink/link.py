@@ -325,46 +325,39 @@ class MavlinkLink:
 
     def read_param(self, name: str) -> float | None:
         """A parameter's value (PARAM_REQUEST_READ, retried); None if unanswered."""
-        target = self._target
-        if target is None:
-            return None
-        for _ in range(self.config.retries + 1):
-            with self._lock:
-                self._params.pop(name, None)
-            self.send(
-                lambda mav: mav.param_request_read_encode(
-                    target, ap.MAV_COMP_ID_AUTOPILOT1, name.encode(), -1
-                )
-            )
-            deadline = self._clock() + self.config.ack_timeout_s
-            with self._changed:
-                while name not in self._params:
-                    remaining = deadline - self._clock()
-                    if remaining <= 0.0:
-                        break
-                    self._changed.wait(remaining)
-                if name in self._params:
-                    return self._params[name]
-        return None
+        return self._param_exchange(
+            name,
+            lambda mav, target: mav.param_request_read_encode(
+                target, ap.MAV_COMP_ID_AUTOPILOT1, name.encode(), -1
+            ),
+        )
 
     def set_param(self, name: str, value: float) -> float | None:
         """PARAM_SET, then the autopilot's PARAM_VALUE echo (retried); the value
         it now holds, or None if it never answered."""
+        return self._param_exchange(
+            name,
+            lambda mav, target: mav.param_set_encode(
+                target,
+                ap.MAV_COMP_ID_AUTOPILOT1,
+                name.encode(),
+                float(value),
+                ap.MAV_PARAM_TYPE_REAL32,
+            ),
+        )
+
+    def _param_exchange(
+        self, name: str, build: Callable[[Any, int], Any]
+    ) -> float | None:
+        """Send ``build``'s message and wait ``ack_timeout_s`` for the PARAM_VALUE
+        of ``name``, up to ``retries`` more times; its value, or None."""
         target = self._target
         if target is None:
             return None
         for _ in range(self.config.retries + 1):
             with self._lock:
                 self._params.pop(name, None)
-            self.send(
-                lambda mav: mav.param_set_encode(
-                    target,
-                    ap.MAV_COMP_ID_AUTOPILOT1,
-                    name.encode(),
-                    float(value),
-                    ap.MAV_PARAM_TYPE_REAL32,
-                )
-            )
+            self.send(lambda mav: build(mav, target))
             deadline = self._clock() + self.config.ack_timeout_s
             with self._changed:
                 while name not in self._params:

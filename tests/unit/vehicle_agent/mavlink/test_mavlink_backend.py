@@ -112,9 +112,11 @@ class _ParamLink(_Link):
         super().__init__()
         self.params = params
         self.commands: list[str] = []
+        self.reads: list[str] = []
         self.config = LinkConfig("tcp:127.0.0.1:1")
 
     def read_param(self, name: str) -> float | None:
+        self.reads.append(name)
         return self.params.get(name)
 
     def reading(self) -> Any:
@@ -214,3 +216,18 @@ def test_the_autopilots_fence_is_set_read_back_and_verified():
     refused = backend.set_fence(50.0, 5000.0)  # a ceiling the autopilot refuses
     assert not refused.accepted
     assert "FENCE_ALT_MAX set to 5000, read 35" in refused.reason
+
+
+def test_the_older_gcs_id_name_is_not_asked_for_when_the_newer_answers():
+    """An unanswered read costs its retries (3 s): a 4.7 autopilot, which answers
+    MAV_GCS_SYSID, is not asked for SYSID_MYGCS."""
+    backend, _, _ = _backend(ControlInterface.VELOCITY)
+    link = _ParamLink({"MAV_GCS_SYSID": 245.0, "FS_GCS_ENABLE": 5.0})
+    backend.link = link  # type: ignore[assignment]
+    assert backend.check_configuration(245) is None
+    assert "MAV_GCS_SYSID" in link.reads
+    assert "SYSID_MYGCS" not in link.reads
+    older = _ParamLink({"SYSID_MYGCS": 245.0, "FS_GCS_ENABLE": 5.0})
+    backend.link = older  # type: ignore[assignment]
+    assert backend.check_configuration(245) is None
+    assert older.reads[:2] == ["MAV_GCS_SYSID", "SYSID_MYGCS"]
