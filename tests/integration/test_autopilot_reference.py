@@ -200,10 +200,18 @@ class Rig:
         assert state is not None
         assert state.armed
         assert state.position_m[2] == pytest.approx(HEIGHT_M, abs=0.5)
-        assert fcu.armed() is True
-        height = fcu.height_m()
-        assert height is not None
-        assert height == pytest.approx(HEIGHT_M, abs=0.5)
+        # the autopilot's own word, from the watcher's slower streams (heartbeat
+        # 1 Hz, GLOBAL_POSITION_INT 5 Hz): waited for, as it may lag the agent's
+
+        def autopilot_agrees() -> bool:
+            height = fcu.height_m()
+            return (
+                fcu.armed() is True
+                and height is not None
+                and abs(height - HEIGHT_M) <= 0.5
+            )
+
+        wait_for(autopilot_agrees, 3.0, "the autopilot armed at the take-off height")
 
 
 @pytest.fixture
@@ -507,7 +515,19 @@ def test_a_pilots_mode_switch_is_respected(kind: str, rig: Rig) -> None:
     switch_s = fcu.set_mode(COPTER_LOITER)
     pilot_at = wait_mode(watcher, FlightMode.PILOT, PILOT_S, since_s=switch_s)
     _say(kind, "LOITER to the agent's pilot", pilot_at - switch_s)
+    # the agent may hear the new mode before the watcher's own thread has read
+    # its ack and heartbeat: waited for, not assumed
+    wait_for(
+        lambda: fcu.ack(MAV.MAV_CMD_DO_SET_MODE, switch_s) is not None,
+        PILOT_S,
+        "the LOITER switch's ack",
+    )
     assert fcu.ack(MAV.MAV_CMD_DO_SET_MODE, switch_s) == MAV.MAV_RESULT_ACCEPTED
+    wait_for(
+        lambda: fcu.first_mode_after(COPTER_LOITER, switch_s) is not None,
+        PILOT_S,
+        "a LOITER heartbeat",
+    )
     loiter_at = fcu.first_mode_after(COPTER_LOITER, switch_s)
     assert loiter_at is not None
 
@@ -530,6 +550,11 @@ def test_a_pilots_mode_switch_is_respected(kind: str, rig: Rig) -> None:
     guided_s = fcu.set_mode(COPTER_GUIDED)
     hold_at = wait_mode(watcher, FlightMode.HOLD, PILOT_S, since_s=guided_s)
     _say(kind, "GUIDED to the agent's hold", hold_at - guided_s)
+    wait_for(
+        lambda: fcu.ack(MAV.MAV_CMD_DO_SET_MODE, guided_s) is not None,
+        PILOT_S,
+        "the GUIDED switch's ack",
+    )
     assert fcu.ack(MAV.MAV_CMD_DO_SET_MODE, guided_s) == MAV.MAV_RESULT_ACCEPTED
     _land(rig, flight)
 
