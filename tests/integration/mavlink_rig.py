@@ -137,9 +137,17 @@ def command(
             height_m=height_m,
         )
     )
-    replies = list(
-        session.get(keys.cmd(vehicle_id), payload=payload, timeout=timeout_s)
-    )
+    # A query that no queryable matched returns at once with no reply: the agent's
+    # may not be reachable yet although its states already are. Asked again then
+    # (no agent got it), until the timeout.
+    deadline = time.monotonic() + timeout_s
+    while True:
+        replies = list(
+            session.get(keys.cmd(vehicle_id), payload=payload, timeout=timeout_s)
+        )
+        if replies or time.monotonic() > deadline:
+            break
+        time.sleep(0.2)
     assert replies, f"no reply to {kind}"
     assert replies[0].ok is not None
     return decode(replies[0].ok.payload.to_bytes(), CommandReply)
