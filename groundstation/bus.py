@@ -9,6 +9,7 @@ queries to agents. Every Zenoh callback here only decodes and stores; none block
 """
 
 import collections
+import json
 import logging
 import threading
 import time
@@ -48,9 +49,21 @@ def open_router(endpoints: ZenohEndpoints) -> Any:
     """
     if endpoints.mode != "router":
         raise ValueError("open_router needs endpoints with mode='router'")
-    session = zenoh.open(zenoh_config(endpoints))
-    _log.info("zenoh router listening on %s", ", ".join(endpoints.listen) or "default")
+    config = zenoh_config(endpoints)
+    session = zenoh.open(config)
+    _log.info("zenoh router listening on %s", listen_endpoints(config))
     return session
+
+
+def listen_endpoints(config: Any) -> str:
+    """The router's ``listen/endpoints`` of a Zenoh config, for the log: the
+    config holds a list, or a list per role, or nothing (Zenoh's default)."""
+    listening = json.loads(config.get_json("listen/endpoints"))
+    if isinstance(listening, dict):
+        listening = listening.get("router", [])
+    if isinstance(listening, list) and listening:
+        return ", ".join(str(endpoint) for endpoint in listening)
+    return "Zenoh's default endpoint"
 
 
 class CommandError(RuntimeError):

@@ -3,7 +3,6 @@ deploy, reproduce."""
 
 import argparse
 import contextlib
-import json
 import logging
 import os
 import signal
@@ -280,13 +279,13 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _run_router(args: argparse.Namespace) -> int:
-    from groundstation.bus import open_router
+    from groundstation.bus import listen_endpoints, open_router
     from groundstation.protocol.zenoh_config import zenoh_config
 
     endpoints = _router_endpoints(args)
     session = open_router(endpoints)
-    listening = json.loads(zenoh_config(endpoints).get_json("listen/endpoints"))
-    print(f"zenoh router listening on {_endpoint_list(listening)}", flush=True)
+    listening = listen_endpoints(zenoh_config(endpoints))
+    print(f"zenoh router listening on {listening}", flush=True)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     with contextlib.suppress(KeyboardInterrupt):
@@ -304,15 +303,6 @@ def _router_endpoints(args: argparse.Namespace) -> "ZenohEndpoints":
     if not listen and config_file is None:
         listen = (_ROUTER_LISTEN,)
     return ZenohEndpoints(mode="router", listen=listen, config_file=config_file)
-
-
-def _endpoint_list(listening: object) -> str:
-    """``listen/endpoints`` of a Zenoh config: a list, or a list per role."""
-    if isinstance(listening, dict):
-        listening = listening.get("router", [])
-    if isinstance(listening, list) and listening:
-        return ", ".join(str(endpoint) for endpoint in listening)
-    return "Zenoh's default endpoint"
 
 
 def _serve_settings(args: argparse.Namespace) -> "GroundstationSettings":

@@ -145,13 +145,16 @@ def _start_router(processes: Processes, directory: Path, port: int) -> None:
         "--zenoh-config",
         str(directory / "router.json5"),
     )
+    # The log line and the printed line both name the endpoints; either may
+    # come first into the log file.
     wait_for(
-        lambda: proc.poll() is not None or "listening on" in processes.log("router"),
+        lambda: (
+            proc.poll() is not None or f"127.0.0.1:{port}" in processes.log("router")
+        ),
         30,
-        "the router to listen",
+        "the router to listen on its port",
     )
     assert proc.poll() is None, processes.log("router")
-    assert f"127.0.0.1:{port}" in processes.log("router")
 
 
 @pytest.fixture(scope="module", params=["usrpwd", "tls"])
