@@ -179,31 +179,42 @@ def _parser() -> argparse.ArgumentParser:
 
     demo.add_argument(
         "--backend",
-        choices=["sim", "sitl"],
+        choices=["sim", "sitl", "arducopter"],
         default="sim",
         help="sim: agents simulate their vehicles (default); sitl: 'simulator sitl' "
-        "serves ArduCopter-like autopilots and each agent flies one over MAVLink",
+        "serves ArduCopter-like autopilots and each agent flies one over MAVLink; "
+        "arducopter: as sitl, on ArduPilot's Copter SITL binary (--arducopter), "
+        "one process per vehicle",
+    )
+    demo.add_argument(
+        "--arducopter",
+        type=Path,
+        default=None,
+        metavar="PATH",
+        help="--backend arducopter: the ArduCopter SITL binary, copter.parm beside "
+        "it (default $PI_SWARM_ARDUCOPTER)",
     )
     demo.add_argument(
         "--mavlink-control",
         choices=["attitude", "velocity"],
         default="attitude",
-        help="--backend sitl: the agents' PID as attitude targets (default) or "
-        "ArduCopter's GUIDED velocity loop",
+        help="--backend sitl or arducopter: the agents' PID as attitude targets "
+        "(default) or ArduCopter's GUIDED velocity loop",
     )
     demo.add_argument(
         "--origin",
         type=_wgs84,
         default=None,
         metavar="LAT,LON,ALT",
-        help="the mission's WGS84 origin for --backend sitl (default ArduPilot "
-        "SITL's home, CMAC)",
+        help="the mission's WGS84 origin for --backend sitl or arducopter (default "
+        "ArduPilot SITL's home, CMAC)",
     )
     demo.add_argument(
         "--sitl-base-port",
         type=int,
         default=5760,
-        help="TCP port of the SITL's vehicle 0; vehicle i on + 10 i (5760)",
+        help="TCP port of the SITL's vehicle 0; vehicle i on + 10 i (5760); for "
+        "--backend arducopter, 5760 + 10 I names the first SITL instance I",
     )
 
     replay = sub.add_parser(
@@ -361,16 +372,31 @@ def _run_serve(args: argparse.Namespace) -> int:
 
 def _run_demo(args: argparse.Namespace) -> int:
     from groundstation.demo import DemoOptions, run_demo
+    from groundstation.demo_arducopter import ArducopterBuild
     from groundstation.demo_sitl import DEFAULT_ORIGIN
     from groundstation.scenarios import get_scenario
 
     if args.vehicles < 1:
         print("--vehicles must be at least 1", file=sys.stderr)
         return 2
-    if args.origin is not None and args.backend != "sitl":
-        print("groundstation demo: --origin needs --backend sitl", file=sys.stderr)
+    if args.origin is not None and args.backend == "sim":
+        print(
+            "groundstation demo: --origin needs --backend sitl or arducopter",
+            file=sys.stderr,
+        )
+        return 2
+    if args.arducopter is not None and args.backend != "arducopter":
+        print(
+            "groundstation demo: --arducopter needs --backend arducopter",
+            file=sys.stderr,
+        )
         return 2
     try:
+        build = (
+            ArducopterBuild.find(args.arducopter)
+            if args.backend == "arducopter"
+            else None
+        )
         get_scenario(args.scenario).check_vehicle_count(args.vehicles)
         opts = DemoOptions(
             vehicles=args.vehicles,
@@ -389,6 +415,7 @@ def _run_demo(args: argparse.Namespace) -> int:
             sim_world=args.sim_world,
             planner_mode=args.planner_mode,
             backend=args.backend,
+            arducopter=build,
             origin=args.origin or DEFAULT_ORIGIN,
             sitl_base_port=args.sitl_base_port,
             mavlink_control=args.mavlink_control,

@@ -5,9 +5,10 @@ the 15 Hz planner loop) and the REST API; the operator UI and the vehicle agents
 as separate processes connected to that router, exactly as they would on separate
 machines. The agents fly simulated vehicles in-process (``backend="sim"``) or, over
 MAVLink, the simulated ArduCopters of ``simulator sitl`` (``backend="sitl"``,
-``groundstation.demo_sitl``). The demo waits for the vehicles, starts the mission, shows
-one live status line, and at the end (or on Ctrl-C) lands everyone, writes the
-report and stops every process by PID.
+``groundstation.demo_sitl``) or ArduPilot's own Copter SITL binary, one process per
+vehicle (``backend="arducopter"``, ``groundstation.demo_arducopter``). The demo
+waits for the vehicles, starts the mission, shows one live status line, and at the
+end (or on Ctrl-C) lands everyone, writes the report and stops every process by PID.
 """
 
 import json
@@ -27,8 +28,20 @@ import uvicorn
 
 from groundstation.api.app import create_app
 from groundstation.bus import open_router
+from groundstation.demo_arducopter import (
+    ArducopterBuild,
+    arducopter_command,
+    autopilot_params,
+    endpoints,
+    first_instance_of,
+    instance_port,
+    prepare_directory,
+    vehicle_homes,
+    wait_listening,
+)
 from groundstation.demo_sitl import (
     DEFAULT_ORIGIN,
+    SitlEndpoint,
     Wgs84Point,
     mavlink_agent_command,
     sitl_command,
@@ -69,24 +82,39 @@ class DemoOptions:
     """``exact`` (Algorithm 1) or ``swarm`` (neighbour cut-off, large M)."""
     sim_world: str = "realistic"
     """The agents' simulated world: ``realistic`` (wind, noisy sensors) or ``ideal``."""
-    backend: Literal["sim", "sitl"] = "sim"
+    backend: Literal["sim", "sitl", "arducopter"] = "sim"
     """``sim``: agents simulate their vehicles; ``sitl``: ``simulator sitl`` serves
-    them over MAVLink and each agent runs ``--backend mavlink``."""
+    them over MAVLink and each agent runs ``--backend mavlink``; ``arducopter``: as
+    ``sitl``, on ArduPilot's Copter SITL binary (``arducopter``)."""
+    arducopter: ArducopterBuild | None = None
+    """``arducopter``: the SITL build each vehicle runs."""
     origin: Wgs84Point = DEFAULT_ORIGIN
     """The mission's WGS84 origin (``sitl``: the agents' ``--origin``)."""
     sitl_base_port: int = 5760
-    """TCP port of the SITL's vehicle 0; vehicle i on ``+ 10 i`` (``sitl``)."""
+    """TCP port of the SITL's vehicle 0; vehicle i on ``+ 10 i`` (``sitl``; for
+    ``arducopter`` it names the first SITL instance, ``5760 + 10 I``)."""
     mavlink_control: Literal["attitude", "velocity"] = "attitude"
     """``sitl``: the agents fly attitude targets from their own PID (the paper's
     path; on three vehicles its ring is as even as the simulated backend's) or
     ArduCopter's GUIDED velocity loop (its acceleration limits tighten the ring
     and slow its spacing: a gap CV of 0.19 and 0.45 in two 60 s runs)."""
 
+    @property
+    def over_mavlink(self) -> bool:
+        """Whether the agents fly autopilots over MAVLink (``sitl``, ``arducopter``)."""
+        return self.backend in ("sitl", "arducopter")
+
     def __post_init__(self) -> None:
-        if self.backend not in ("sim", "sitl"):
-            raise ValueError(f"unknown backend {self.backend!r}: sim or sitl")
-        if self.backend == "sitl" and self.swarm_process:
+        if self.backend not in ("sim", "sitl", "arducopter"):
+            raise ValueError(
+                f"unknown backend {self.backend!r}: sim, sitl or arducopter"
+            )
+        if self.over_mavlink and self.swarm_process:
             raise ValueError("--swarm-process runs simulated agents: --backend sim")
+        if self.backend == "arducopter":
+            if self.arducopter is None:
+                raise ValueError("--backend arducopter needs the ArduCopter build")
+            first_instance_of(self.sitl_base_port, self.vehicles)
         if not 1 <= self.sitl_base_port <= 65535 - 10 * (self.vehicles - 1):
             raise ValueError(
                 f"SITL ports {self.sitl_base_port} + 10 i do not fit "
@@ -172,10 +200,22 @@ def _start_sitl_agents(
     sitl = spawn("sitl", _sitl_command(opts), log_dir)
     children.append(sitl)
     print("waiting for simulator sitl ...", flush=True)
-    endpoints = wait_for_sitl(sitl, opts.vehicles)
+    _start_mavlink_agents(
+        opts, router, log_dir, children, wait_for_sitl(sitl, opts.vehicles)
+    )
+
+
+def _start_mavlink_agents(
+    opts: DemoOptions,
+    router: str,
+    log_dir: Path,
+    children: list[Child],
+    autopilots: list[SitlEndpoint],
+) -> None:
+    """One ``vehicle-agent --backend mavlink`` per autopilot endpoint."""
     zenoh_args = _zenoh_agent_args(opts, router)
     for vehicle_id, endpoint in zip(
-        _vehicle_ids(opts.vehicles), endpoints, strict=True
+        _vehicle_ids(opts.vehicles), autopilots, strict=True
     ):
         argv = mavlink_agent_command(
             sys.executable,
@@ -184,8 +224,46 @@ def _start_sitl_agents(
             opts.origin,
             zenoh_args,
             control=opts.mavlink_control,
+            # a SITL binary under load can take seconds to its first heartbeat
+            wait_s=60.0 if opts.backend == "arducopter" else 10.0,
         )
         children.append(spawn(f"agent-{vehicle_id}", argv, log_dir))
+
+
+def _start_arducopter_agents(
+    opts: DemoOptions, router: str, log_dir: Path, children: list[Child]
+) -> None:
+    """Start one ArduCopter SITL per vehicle, then one MAVLink agent each.
+
+    Raises:
+        RuntimeError: an instance exited or did not listen; its directory exists
+            from an earlier run.
+    """
+    build = opts.arducopter
+    assert build is not None  # DemoOptions checked it
+    first = first_instance_of(opts.sitl_base_port, opts.vehicles)
+    layout = get_scenario(opts.scenario).layout_m(opts.vehicles)
+    homes = vehicle_homes(sitl_home(opts.origin, layout), opts.vehicles)
+    params = autopilot_params(opts.mavlink_control)
+    instances: list[Child] = []
+    for i, home in enumerate(homes):
+        workdir = log_dir / f"arducopter-{i + 1}"
+        try:
+            prepare_directory(workdir, build, params)
+        except FileExistsError:
+            raise RuntimeError(
+                f"{workdir} exists: an old eeprom.bin would keep its parameters"
+            ) from None
+        argv = arducopter_command(build, first + i, 1 + i, home)
+        child = spawn(f"arducopter-{i + 1}", argv, log_dir, cwd=workdir)
+        children.append(child)
+        instances.append(child)
+    ports = [instance_port(first + i) for i in range(opts.vehicles)]
+    print(f"waiting for {opts.vehicles} ArduCopter SITL instances ...", flush=True)
+    wait_listening(instances, ports)
+    _start_mavlink_agents(
+        opts, router, log_dir, children, endpoints(first, opts.vehicles)
+    )
 
 
 def agent_commands(opts: DemoOptions, router: str) -> list[tuple[str, list[str]]]:
@@ -277,6 +355,8 @@ def run_demo(opts: DemoOptions) -> int:
     try:
         if opts.backend == "sitl":
             _start_sitl_agents(opts, router_locator, log_dir, children)
+        elif opts.backend == "arducopter":
+            _start_arducopter_agents(opts, router_locator, log_dir, children)
         else:
             for name, argv in agent_commands(opts, router_locator):
                 children.append(spawn(name, argv, log_dir))

@@ -206,12 +206,14 @@ def mavlink_agent_command(
     origin: Wgs84Point,
     zenoh_args: Sequence[str],
     control: str = "attitude",
+    wait_s: float = 10.0,
 ) -> list[str]:
     """The argv of one ``vehicle-agent --backend mavlink`` for ``endpoint``.
 
     ``control`` is the agent's ``--mavlink-control``: ``attitude`` (the agents'
     velocity-height PID, the paper's path) or ``velocity`` (ArduCopter's GUIDED
-    velocity loop).
+    velocity loop). ``wait_s`` is how long it waits for the autopilot's first
+    heartbeat (``--mavlink-wait-s``).
     """
     return [
         python,
@@ -230,6 +232,8 @@ def mavlink_agent_command(
         f"--origin={origin.text()}",
         "--mavlink-control",
         control,
+        "--mavlink-wait-s",
+        f"{wait_s:g}",
         *zenoh_args,
     ]
 
@@ -243,3 +247,8 @@ def _read(path: Path) -> str:
 
 def _tail(text: str, lines: int = 15) -> str:
     return "\n".join(text.splitlines()[-lines:]) or "(no output)"
+
+
+def log_tail(path: Path, lines: int = 15) -> str:
+    """The last ``lines`` of a child's log, for an error message."""
+    return _tail(_read(path), lines)

@@ -67,9 +67,14 @@ class Child:
 
 
 def spawn(
-    name: str, argv: list[str], log_dir: Path, env: dict[str, str] | None = None
+    name: str,
+    argv: list[str],
+    log_dir: Path,
+    env: dict[str, str] | None = None,
+    cwd: Path | None = None,
 ) -> Child:
-    """Start ``argv`` in a new session, its output in ``log_dir/name.log``.
+    """Start ``argv`` in a new session, its output in ``log_dir/name.log``, in
+    ``cwd`` (None: this process's working directory).
 
     The child gets SIGTERM when the calling thread exits (see the module's
     docstring): call this from the main thread.
@@ -87,6 +92,7 @@ def spawn(
             stdin=subprocess.DEVNULL,
             start_new_session=True,
             env={**os.environ, **(env or {})},
+            cwd=cwd,
             preexec_fn=_parent_death_signal(),
         )
     return Child(name, process, log_path)
