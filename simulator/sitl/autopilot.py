@@ -582,7 +582,7 @@ class CopterAutopilot:
                 self._yaw_hold_ned_rad = None
         elif self._yaw_hold_ned_rad is None:
             self._yaw_hold_ned_rad = est.yaw_ned_rad
-        self._ctl.shape_velocity(velocity, dt_s)
+        self._ctl.shape_velocity_jerk_limited(velocity, dt_s)
         return self._ctl.command(est, dt_s, self._yaw_hold_ned_rad, yaw_rate)
 
     def _fly_attitude(

@@ -98,6 +98,10 @@ class FlightLimits:
     """Horizontal acceleration of the reference (``WPNAV_ACCEL``)."""
     accel_z_mps2: float = 2.5
     """Vertical acceleration of the reference (``PILOT_ACCEL_Z``)."""
+    jerk_xy_mps3: float = 5.0
+    """Horizontal jerk of a GUIDED velocity target's reference (``PSC_JERK_XY``):
+    with ``accel_xy_mps2`` it sets the time constant ``accel / jerk`` (0.5 s) at
+    which the reference's velocity approaches the target."""
     lean_max_rad: float = math.radians(30.0)
     """Largest tilt the controller asks for (``ANGLE_MAX``, 30°)."""
     leash_xy_m: float = 3.0
@@ -200,6 +204,39 @@ class FlightController:
         self._ref_vel[1] += dy
         self._ref_vel[2] += dz
         self._ref_acc = [dx / dt_s, dy / dt_s, dz / dt_s]
+        for k in range(3):
+            self._ref_pos[k] += self._ref_vel[k] * dt_s
+
+    def shape_velocity_jerk_limited(self, velocity_enu_mps: Vec3, dt_s: float) -> None:
+        """As :meth:`shape_velocity`, with ArduCopter's kinematic shaping of a
+        GUIDED velocity target horizontally (``AC_PosControl::input_vel_accel_xy``):
+        the velocity error asks for an acceleration ``error * jerk / accel``,
+        limited to the acceleration limit, which the reference's acceleration
+        approaches at the jerk limit. A step in the target becomes a first-order
+        approach with time constant ``accel / jerk``; the planner's 15 Hz steps are
+        smoothed as the real autopilot smooths them (its velocity follows a target
+        about 0.6 s late, measured on ArduCopter SITL). Vertically as
+        :meth:`shape_velocity`.
+        """
+        lim = self._limits
+        vx, vy = _limit_norm(velocity_enu_mps[0], velocity_enu_mps[1], lim.speed_xy_mps)
+        gain = lim.jerk_xy_mps3 / lim.accel_xy_mps2
+        ax, ay = _limit_norm(
+            gain * (vx - self._ref_vel[0]),
+            gain * (vy - self._ref_vel[1]),
+            lim.accel_xy_mps2,
+        )
+        dax, day = _limit_norm(
+            ax - self._ref_acc[0], ay - self._ref_acc[1], lim.jerk_xy_mps3 * dt_s
+        )
+        acc_x, acc_y = self._ref_acc[0] + dax, self._ref_acc[1] + day
+        vz = _clamp(velocity_enu_mps[2], -lim.descent_mps, lim.climb_mps)
+        step_z = lim.accel_z_mps2 * dt_s
+        dz = _clamp(vz - self._ref_vel[2], -step_z, step_z)
+        self._ref_vel[0] += acc_x * dt_s
+        self._ref_vel[1] += acc_y * dt_s
+        self._ref_vel[2] += dz
+        self._ref_acc = [acc_x, acc_y, dz / dt_s]
         for k in range(3):
             self._ref_pos[k] += self._ref_vel[k] * dt_s
 

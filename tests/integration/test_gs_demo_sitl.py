@@ -35,7 +35,8 @@ def test_the_demo_starts_the_sitl_and_reads_its_ports(tmp_path) -> None:
 
 @pytest.mark.slow
 @pytest.mark.timeout(420)
-def test_the_sitl_demo_forms_the_ring(processes, tmp_path) -> None:
+@pytest.mark.parametrize("control", ["attitude", "velocity"])
+def test_the_sitl_demo_forms_the_ring(processes, tmp_path, control) -> None:
     report = tmp_path / "r.json"
     demo = processes.start(
         "demo",
@@ -44,6 +45,8 @@ def test_the_sitl_demo_forms_the_ring(processes, tmp_path) -> None:
         "demo",
         "--backend",
         "sitl",
+        "--mavlink-control",
+        control,
         "--vehicles",
         "3",
         "--scenario",
@@ -63,15 +66,24 @@ def test_the_sitl_demo_forms_the_ring(processes, tmp_path) -> None:
         str(free_port()),
         "--log-dir",
         str(tmp_path / "logs"),
+        "--recordings-dir",
+        str(tmp_path / "missions"),
     )
     code = demo.wait(400)
     assert code == 0, processes.log("demo")
     r = json.loads(report.read_text())
     assert r["backend"] == "sitl"
     assert r["num_vehicles"] == 3
-    # The simulated demo's thresholds (tests/unit/benchmarks/test_virtual_flight.py)
-    # with the agents' PID flying attitude targets (the demo's default).
-    assert 6.0 <= r["radius_mean_m"] <= 10.0, r
+    # The simulated demo's thresholds (tests/unit/benchmarks/test_virtual_flight.py),
+    # the same as real ArduCopter's (test_gs_demo_arducopter.py), on both
+    # interfaces; three vehicles fly inside the 7 m ring (6.1-6.6 m measured).
+    print(
+        f"imitation {control}: radius {r['radius_mean_m']:.2f} ± "
+        f"{r['radius_std_m']:.2f} m, gap CV {r['angular_gap_cv']:.3f}, "
+        f"min separation {r['min_separation_m']:.2f} m"
+    )
+    assert r["complete"], r
+    assert 5.5 <= r["radius_mean_m"] <= 10.0, r
     assert r["radius_std_m"] < 1.0, r
     assert r["deadline_miss_ratio"] < 0.01, r
     assert not [e for e in r["failsafe_events"] if e["kind"] == "failsafe_entered"], r

@@ -147,7 +147,9 @@ def test_velocity_tracking_and_guided_timeout() -> None:
     start = f.position()
     f.run(10.0, each=lambda: f.velocity(2.0))
     moved = f.position()[1] - start[1]
-    assert moved == pytest.approx(20.0, abs=1.0)
+    # 2 m/s for 10 s, less the kinematic shaping's lag (a 0.5 s time constant
+    # and the jerk-limited start: ~0.75 s at 2 m/s)
+    assert moved == pytest.approx(18.5, abs=0.6)
     assert f.position()[2] == pytest.approx(5.0, abs=0.3)
     # The last target stands until the 3 s timeout ...
     f.run(2.8)
@@ -159,6 +161,30 @@ def test_velocity_tracking_and_guided_timeout() -> None:
     f.run(3.0)
     assert math.dist(f.position(), held) < 0.3
     assert f.ap.mode == CopterMode.GUIDED
+
+
+def test_a_velocity_step_is_shaped_as_arducopters() -> None:
+    """ArduCopter's GUIDED velocity reference approaches a target with the time
+    constant WPNAV_ACCEL / PSC_JERK_XY (2.5 / 5 = 0.5 s) and no overshoot; its
+    SITL's velocity follows the planner's targets about 0.6 s late
+    (docs/mavlink.md). The imitation's vehicle follows its reference."""
+    f = Flight()
+    f.ready_and_flying()
+    f.run(3.0)
+    started = f.now
+    speeds: list[tuple[float, float]] = []
+
+    def each() -> None:
+        f.velocity(1.0)
+        speeds.append((f.now - started, f.speed()))
+
+    f.run(4.0, each)
+    t63 = next(t for t, v in speeds if v >= 0.632)
+    t95 = next(t for t, v in speeds if v >= 0.95)
+    assert 0.45 <= t63 <= 0.9, speeds[::10]
+    assert 0.9 <= t95 <= 2.0, speeds[::10]
+    assert max(v for _, v in speeds) < 1.08
+    assert speeds[-1][1] == pytest.approx(1.0, abs=0.05)
 
 
 def test_body_frame_velocity_follows_the_heading() -> None:
