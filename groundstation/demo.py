@@ -94,10 +94,10 @@ class DemoOptions:
     """TCP port of the SITL's vehicle 0; vehicle i on ``+ 10 i`` (``sitl``; for
     ``arducopter`` it names the first SITL instance, ``5760 + 10 I``)."""
     mavlink_control: Literal["attitude", "velocity"] = "attitude"
-    """``sitl``: the agents fly attitude targets from their own PID (the paper's
-    path; on three vehicles its ring is as even as the simulated backend's) or
-    ArduCopter's GUIDED velocity loop (its acceleration limits tighten the ring
-    and slow its spacing: a gap CV of 0.19 and 0.45 in two 60 s runs)."""
+    """``sitl``, ``arducopter``: the agents fly attitude targets from their own
+    PID (the paper's path) or ArduCopter's GUIDED velocity loop (its velocity
+    follows a target about 0.6 s late); on three vehicles both form the ring
+    (docs/mavlink.md, "The whole system on real ArduCopter")."""
 
     @property
     def over_mavlink(self) -> bool:
