@@ -15,9 +15,17 @@ one of two commands, for the two control interfaces (``ControlInterface``):
 """
 
 import enum
+import math
 from dataclasses import dataclass
 
 Vec3 = tuple[float, float, float]
+
+
+def finite_vec(vector: Vec3) -> Vec3 | None:
+    """``vector`` as plain floats, or None if any component is not finite."""
+    if not all(math.isfinite(x) for x in vector):
+        return None
+    return (float(vector[0]), float(vector[1]), float(vector[2]))
 
 
 @dataclass(frozen=True)

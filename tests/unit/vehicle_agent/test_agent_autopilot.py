@@ -91,7 +91,7 @@ def test_take_off_is_the_autopilots_and_sends_no_targets():
     assert "takeoff: ACCEPTED" in reply.reason
     assert rig.autopilot.calls == ["fence", "takeoff"]  # its own fence first
     radius_m, ceiling_m = rig.autopilot.fences[-1]
-    fence = rig.agent._fence()
+    fence = rig.agent.fence()
     assert radius_m == pytest.approx(fence.radius_m + 5.0)  # home at the origin
     assert ceiling_m == pytest.approx(fence.ceiling_m + 5.0)
     assert rig.agent.mode is FlightMode.TAKEOFF

@@ -272,7 +272,7 @@ def test_flight_on_the_simulator():
     assert tracking.height_m == pytest.approx(4.0, abs=0.3)
     fly(0.6)
     assert agent.mode is FlightMode.HOLD
-    hold_point = agent._hold_enu_m
+    hold_point = agent.hold_enu_m
     fly(4.0)
     held = world.read(0)
     assert held.position_enu_m[:2] == pytest.approx(hold_point, abs=0.5)

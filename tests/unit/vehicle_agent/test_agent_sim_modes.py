@@ -7,6 +7,7 @@ from tests.unit.vehicle_agent.agent_fakes import FakeLink, setpoint
 from vehicle_agent.agent import VehicleAgent
 from vehicle_agent.backends.sim import SimWorld
 from vehicle_agent.clock import ManualClock
+from vehicle_agent.control import PidGains
 from vehicle_agent.vehicle import MOTORS_OFF, ControlInterface
 
 DT = 0.02
@@ -134,7 +135,7 @@ def test_a_failing_tick_hovers_and_raises_the_agent_fault():
     f.sent.clear()
     f.fly(DT)
     hover = f.sent[-1]
-    assert hover.throttle == pytest.approx(f.agent._pid.gains.hover_throttle)
+    assert hover.throttle == pytest.approx(PidGains().hover_throttle)
     assert hover.pitch_rad == hover.roll_rad == 0.0
     f.backend.read = real_read  # type: ignore[method-assign]
     f.fly(0.1)
