@@ -21,6 +21,10 @@ ArduCopter settings for the MAVLink backend (docs/mavlink.md):
   ``--mavlink-system-id``), with ``FS_GCS_ENABLE`` on: the autopilot then lands
   when the agent's heartbeat stops;
 - ``GUID_OPTIONS`` bit 3 (8) for ``--mavlink-control attitude``, checked at start.
+
+``--mavlink-signing-key FILE`` signs the link (MAVLink 2 signing; with
+``--mavlink-install-signing-key`` the agent sends the key to the autopilot first).
+A key file that cannot be used stops the start with exit status 2 and the reason.
 """
 
 import argparse
@@ -242,6 +246,22 @@ def build_parser() -> argparse.ArgumentParser:
         "refuses (its reasons are logged as warnings)",
     )
     mav.add_argument(
+        "--mavlink-signing-key",
+        dest="mavlink_signing_key",
+        metavar="FILE",
+        help="MAVLink 2 signing key: a file of exactly 32 raw bytes, readable by "
+        "its owner only (head -c 32 /dev/urandom > FILE; chmod 600 FILE). The "
+        "link signs everything it sends and drops unsigned or badly signed "
+        "messages; the timestamp is kept in FILE.timestamp",
+    )
+    mav.add_argument(
+        "--mavlink-install-signing-key",
+        dest="mavlink_install_signing_key",
+        action="store_true",
+        help="send the key to the autopilot (SETUP_SIGNING, disarmed only) "
+        "before anything else; otherwise it is assumed provisioned by the operator",
+    )
+    mav.add_argument(
         "--mavlink-wait-s",
         dest="mavlink_wait_s",
         type=float,
@@ -324,8 +344,28 @@ class _Backends:
 
     def _mavlink(self, settings: AgentSettings) -> None:
         from vehicle_agent.backends.mavlink import LinkConfig, MavlinkBackend
+        from vehicle_agent.backends.mavlink.signing import (
+            SigningConfig,
+            SigningKeyError,
+        )
 
         assert settings.mavlink is not None
+        signing = None
+        if settings.mavlink_signing_key is not None:
+            try:
+                signing = SigningConfig.from_file(
+                    settings.mavlink_signing_key,
+                    install=settings.mavlink_install_signing_key,
+                )
+            except SigningKeyError as exc:
+                raise _Refused(str(exc)) from None
+            _log.info(
+                "MAVLink signing on (%s): key %s",
+                "installing it on the autopilot"
+                if signing.install
+                else "provisioned by the operator",
+                settings.mavlink_signing_key,
+            )
         origin = settings.origin
         start = settings.start_enu[0] if settings.start_enu else (0.0, 0.0)
         backend = MavlinkBackend(
@@ -334,6 +374,7 @@ class _Backends:
                 baud=settings.mavlink_baud,
                 system_id=settings.mavlink_system_id,
                 target_system=settings.mavlink_target_system,
+                signing=signing,
             ),
             ControlInterface(settings.mavlink_control),
             mission_origin_deg=None if origin is None else (origin[0], origin[1]),

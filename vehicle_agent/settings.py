@@ -8,6 +8,7 @@ tunables are not here: they are the frozen ``PidGains`` and ``FailsafeLimits``.
 """
 
 import math
+from pathlib import Path
 from typing import Literal
 
 from pydantic import Field, field_validator, model_validator
@@ -85,6 +86,13 @@ class AgentSettings(BaseSettings, ZenohSettings):
     accept_autopilot_params: bool = False
     """MAVLink backend: fly although the audit of the autopilot's parameters
     refuses (docs/mavlink.md, "ArduCopter settings"); its reasons are logged."""
+    mavlink_signing_key: Path | None = None
+    """MAVLink backend: a file of 32 raw bytes, readable by its owner only: the
+    link signs all it sends and drops unsigned or badly signed messages
+    (docs/mavlink.md, "Signing")."""
+    mavlink_install_signing_key: bool = False
+    """MAVLink backend: send the key to the autopilot with SETUP_SIGNING (else
+    the operator has provisioned it)."""
     mavlink_wait_s: float = Field(default=10.0, gt=0.0, le=600.0)
     """MAVLink backend: wait this long for the autopilot at start [s]; the agent
     runs on (reporting the link lost) if it does not answer."""
@@ -107,6 +115,10 @@ class AgentSettings(BaseSettings, ZenohSettings):
                 raise ValueError(
                     "--swarm is for the sim backend: one agent per autopilot"
                 )
+        if self.mavlink_install_signing_key and self.mavlink_signing_key is None:
+            raise ValueError(
+                "--mavlink-install-signing-key needs --mavlink-signing-key FILE"
+            )
         if self.origin is not None:
             lat, lon, _ = self.origin
             if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0) or not all(

@@ -1,8 +1,11 @@
 """Command line of the SITL: ``python -m simulator.sitl`` and ``simulator sitl``.
 
 Each vehicle ``i`` is a MAVLink 2 endpoint on TCP ``--base-port + 10 i`` with system
-id ``1 + i``; connect with e.g. ``mavutil.mavlink_connection("tcp:127.0.0.1:5760")``
-or ``mavproxy.py --master tcp:127.0.0.1:5760``. Runs until SIGINT or SIGTERM (or
+id ``1 + i`` (with ``--serial-ports 3`` also on ``+ 2`` and ``+ 3``, ArduCopter
+SITL's SERIAL1 and SERIAL2; ``--signing-key FILE`` signs every vehicle's link from
+the start, as SETUP_SIGNING does at run time); connect with e.g.
+``mavutil.mavlink_connection("tcp:127.0.0.1:5760")`` or
+``mavproxy.py --master tcp:127.0.0.1:5760``. Runs until SIGINT or SIGTERM (or
 ``--duration`` sim seconds). Prints one line per endpoint on stdout once every
 port listens; logs go to stderr.
 
@@ -19,12 +22,14 @@ import signal
 import sys
 import threading
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from types import FrameType
 from typing import Any
 
 from simulator.sitl.config import DEFAULT_HOME, AutopilotConfig, SitlConfig
 from simulator.sitl.estimate import BootConfig
 from simulator.sitl.geodetic import GeodeticPoint
+from simulator.sitl.signing import load_key
 
 __all__ = [
     "add_arguments",
@@ -79,6 +84,13 @@ def _int_in(low: int, high: int) -> Callable[[str], int]:
         return value
 
     return parse
+
+
+def _signing_key(text: str) -> bytes:
+    try:
+        return load_key(Path(text))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from exc
 
 
 def _home(text: str) -> GeodeticPoint:
@@ -181,6 +193,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--land-speed", type=_positive_float, default=0.5, help="final descent m/s"
     )
     parser.add_argument(
+        "--serial-ports",
+        type=_int_in(1, 3),
+        default=1,
+        metavar="N",
+        help="MAVLink ports per vehicle, as ArduCopter SITL's SERIAL0..2: base + "
+        "10 i, then + 2 and + 3 (default 1); once signing is on only SERIAL0 takes "
+        "unsigned messages",
+    )
+    parser.add_argument(
+        "--signing-key",
+        type=_signing_key,
+        default=None,
+        metavar="FILE",
+        help="MAVLink 2 signing key of every vehicle from the start: 32 raw bytes, "
+        "owner-only (a client can also install one with SETUP_SIGNING)",
+    )
+    parser.add_argument(
         "--duration",
         type=_positive_float,
         default=None,
@@ -227,6 +256,8 @@ def config_from_args(args: argparse.Namespace) -> SitlConfig:
         process_noise=not args.no_process_noise,
         realistic=args.world == "realistic",
         battery_initial=args.battery_initial,
+        serial_ports=args.serial_ports,
+        signing_key=args.signing_key,
         boot=BootConfig(
             gps_detect_s=min(0.5, args.gps_fix),
             gps_fix_s=args.gps_fix,
@@ -264,9 +295,14 @@ def run(args: argparse.Namespace) -> int:
         sig: signal.signal(sig, _on_signal) for sig in (signal.SIGINT, signal.SIGTERM)
     }
     try:
-        for i, port in enumerate(server.ports):
+        for i, endpoint in enumerate(server.endpoints):
+            port, *others = endpoint.ports
+            serials = "".join(
+                f", SERIAL{k} on tcp:{config.host}:{other}"
+                for k, other in enumerate(others, start=1)
+            )
             print(
-                f"vehicle {i} (system id {i + 1}) on tcp:{config.host}:{port}",
+                f"vehicle {i} (system id {i + 1}) on tcp:{config.host}:{port}{serials}",
                 flush=True,
             )
         server.serve(stop, duration_s=args.duration)

@@ -123,6 +123,10 @@ class AutopilotConfig:
         return bool(self.guided_options & GUIDED_THRUST_AS_THRUST)
 
 
+SERIAL_OFFSETS = (0, 2, 3)
+"""ArduCopter SITL's SERIAL0, SERIAL1 and SERIAL2 ports, from the instance's
+first (5760, 5762, 5763 for instance 0)."""
+
 DEFAULT_HOME = GeodeticPoint(-35.363261, 149.165230, 584.0)
 """ArduPilot SITL's default home (CMAC, Canberra)."""
 
@@ -165,10 +169,23 @@ class SitlConfig:
     """GPS and EKF start-up times."""
     autopilot: AutopilotConfig = field(default_factory=AutopilotConfig)
     """ArduCopter parameters."""
+    serial_ports: int = 1
+    """MAVLink ports per vehicle, ArduCopter SITL's SERIAL0..2: ``port(i)``, then
+    ``port(i) + 2`` and ``port(i) + 3`` (``serial_port``). Only SERIAL0 takes
+    unsigned messages once signing is on (:mod:`simulator.sitl.signing`)."""
+    signing_key: bytes | None = field(default=None, repr=False)
+    """Every vehicle's MAVLink 2 signing key from the start (32 bytes), as if
+    installed with SETUP_SIGNING; None: none until one is."""
 
     def __post_init__(self) -> None:
         if self.vehicles < 1:
             raise ValueError(f"vehicles must be >= 1, got {self.vehicles}")
+        if not 1 <= self.serial_ports <= len(SERIAL_OFFSETS):
+            raise ValueError(f"serial_ports must be 1..{len(SERIAL_OFFSETS)}")
+        if self.serial_ports > 1 and self.port_step <= SERIAL_OFFSETS[-1]:
+            raise ValueError("port_step too small for the serial ports")
+        if self.signing_key is not None and len(self.signing_key) != 32:
+            raise ValueError("a signing key is 32 bytes")
         last = self.base_port + self.port_step * (self.vehicles - 1)
         if not (self.base_port >= 0 and last <= 65535 and self.port_step >= 1):
             raise ValueError("ports out of range")
@@ -201,3 +218,7 @@ class SitlConfig:
     def port(self, index: int) -> int:
         """TCP port of vehicle ``index``."""
         return self.base_port + self.port_step * index
+
+    def serial_port(self, index: int, serial: int) -> int:
+        """TCP port of vehicle ``index``'s SERIAL ``serial`` (0: ``port``)."""
+        return self.port(index) + SERIAL_OFFSETS[serial]

@@ -30,7 +30,17 @@ What a client gets for what it sends, following ArduCopter:
   the channel that asked;
 - MISSION_REQUEST_LIST: MISSION_COUNT 0 (the SITL flies no missions);
 - GPS_GLOBAL_ORIGIN: sent on every channel once the EKF origin is set, and on
-  MAV_CMD_REQUEST_MESSAGE.
+  MAV_CMD_REQUEST_MESSAGE;
+- SETUP_SIGNING: the vehicle's MAVLink 2 signing key, in force at once on every
+  channel (refused while armed, with ArduCopter's STATUSTEXT; an all-zero key with
+  timestamp 0 switches signing off). With a key every channel signs what it
+  sends, and a message without a valid signature is silence (counted in
+  ``unsigned_dropped``) except on SERIAL0 and for RADIO_STATUS
+  (:mod:`simulator.sitl.signing`).
+
+A vehicle listens on its SERIAL0 port and, with ``serial_ports``, on its SERIAL1
+and SERIAL2 ports too (ArduCopter SITL's 5760, 5762 and 5763 + 10 i); each port
+takes several clients, each a :class:`Channel` that knows its serial port.
 
 A handler that raises is logged and the message dropped: one bad message must not
 bring down the other vehicles of the process. pymavlink is used here and in
@@ -40,10 +50,12 @@ bring down the other vehicles of the process. pymavlink is used here and in
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import logging
 import math
 import socket
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
@@ -52,15 +64,16 @@ from simulator.sitl.autopilot import CopterAutopilot
 from simulator.sitl.modes import FLAG_CUSTOM_MODE_ENABLED, CopterMode
 from simulator.sitl.parameters import apply_parameter, parameters_for
 from simulator.sitl.setpoints import decode_attitude_target, decode_velocity_target
+from simulator.sitl.signing import accepts_unsigned, timestamp_now
 from simulator.sitl.telemetry import (
     REQUESTABLE,
     StreamSchedule,
     TelemetrySource,
     VehicleSnapshot,
 )
-from simulator.sitl.wire import FORCE_ARM_MAGIC, FORCE_MAGIC, MavResult
+from simulator.sitl.wire import FORCE_ARM_MAGIC, FORCE_MAGIC, MavResult, Severity
 
-__all__ = ["Channel", "VehicleEndpoint"]
+__all__ = ["Channel", "Listener", "VehicleEndpoint"]
 
 _log = logging.getLogger(__name__)
 
@@ -100,10 +113,14 @@ class Channel:
         sock: the accepted, non-blocking socket.
         system_id: the vehicle's MAVLink system id.
         now_s: sim time of the connection [s].
+        serial: the vehicle's serial port it came in on (0: SERIAL0).
     """
 
-    def __init__(self, sock: socket.socket, system_id: int, now_s: float) -> None:
+    def __init__(
+        self, sock: socket.socket, system_id: int, now_s: float, serial: int = 0
+    ) -> None:
         self.sock = sock
+        self.serial = serial
         self.fd = sock.fileno()
         self.peer = "?"
         with contextlib.suppress(OSError):
@@ -176,6 +193,15 @@ class Channel:
                 self.sock.close()
 
 
+@dataclass(frozen=True)
+class Listener:
+    """One listening port of a vehicle: its SERIAL ``serial``."""
+
+    endpoint: VehicleEndpoint
+    serial: int
+    sock: socket.socket
+
+
 class VehicleEndpoint:
     """The TCP MAVLink endpoint of one vehicle.
 
@@ -184,7 +210,10 @@ class VehicleEndpoint:
         autopilot: its autopilot.
         telemetry: its telemetry source.
         host: address to listen on.
-        port: TCP port (5760 + 10 index by convention).
+        port: TCP port (5760 + 10 index by convention): SERIAL0.
+        serial_ports: the TCP ports of SERIAL1, SERIAL2... (none by default).
+        signing_key: the signing key from the start (None: none until a
+            SETUP_SIGNING).
 
     The parameters it serves are those of ``autopilot.config``
     (:func:`~simulator.sitl.parameters.parameters_for`).
@@ -197,6 +226,8 @@ class VehicleEndpoint:
         telemetry: TelemetrySource,
         host: str,
         port: int,
+        serial_ports: Sequence[int] = (),
+        signing_key: bytes | None = None,
     ) -> None:
         self.system_id = system_id
         self.autopilot = autopilot
@@ -206,17 +237,22 @@ class VehicleEndpoint:
         self.channels: list[Channel] = []
         self._home_announced = 0
         self._origin_announced = False
-        listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        self.listeners: list[Listener] = []
         try:
-            listener.bind((host, port))
-            listener.listen(4)
+            for serial, number in enumerate((port, *serial_ports)):
+                self.listeners.append(Listener(self, serial, _listen(host, number)))
         except OSError:
-            listener.close()
+            for bound in self.listeners:
+                bound.sock.close()
             raise
-        listener.setblocking(False)
-        self.listener = listener
-        self.port = int(listener.getsockname()[1])
+        self.listener = self.listeners[0].sock
+        self.port = int(self.listener.getsockname()[1])
+        self._signing_key: bytes | None = None
+        self._signing_timestamp = 0
+        self.unsigned_dropped = 0
+        """Messages dropped for want of a valid signature."""
+        if signing_key is not None:
+            self._install_key(signing_key, timestamp_now())
         self._handlers: dict[str, Callable[[Channel, Any, float], None]] = {
             "HEARTBEAT": self._on_heartbeat,
             "COMMAND_LONG": self._on_command_long,
@@ -229,6 +265,7 @@ class VehicleEndpoint:
             "PARAM_REQUEST_READ": self._on_param_request_read,
             "PARAM_SET": self._on_param_set,
             "MISSION_REQUEST_LIST": self._on_mission_request_list,
+            "SETUP_SIGNING": self._on_setup_signing,
         }
         self._commands: dict[
             int, Callable[[Channel, list[float], float], MavResult]
@@ -244,10 +281,16 @@ class VehicleEndpoint:
         }
 
     # ------------------------------------------------------------ connections
-    def accept(self, now_s: float) -> Channel | None:
-        """Accept a waiting client; None if there was none or it was refused."""
+    @property
+    def ports(self) -> list[int]:
+        """The TCP port of each serial port, SERIAL0 first."""
+        return [int(bound.sock.getsockname()[1]) for bound in self.listeners]
+
+    def accept(self, now_s: float, serial: int = 0) -> Channel | None:
+        """Accept a waiting client on SERIAL ``serial``; None if there was none
+        or it was refused."""
         try:
-            sock, _ = self.listener.accept()
+            sock, _ = self.listeners[serial].sock.accept()
         except (BlockingIOError, InterruptedError):
             return None
         except OSError:
@@ -258,11 +301,17 @@ class VehicleEndpoint:
             return None
         sock.setblocking(False)
         sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        channel = Channel(sock, self.system_id, now_s)
+        channel = Channel(sock, self.system_id, now_s, serial)
+        self._sign(channel)
         # A new ground station learns where home is without asking.
         channel.schedule.request_once(mavlink2.MAVLINK_MSG_ID_HOME_POSITION)
         self.channels.append(channel)
-        _log.info("vehicle %d: client %s connected", self.system_id, channel.peer)
+        _log.info(
+            "vehicle %d: client %s connected on SERIAL%d",
+            self.system_id,
+            channel.peer,
+            serial,
+        )
         return channel
 
     def drop(self, channel: Channel) -> None:
@@ -276,7 +325,86 @@ class VehicleEndpoint:
         """Close every client and the listener."""
         for channel in list(self.channels):
             self.drop(channel)
-        self.listener.close()
+        for bound in self.listeners:
+            bound.sock.close()
+
+    # ----------------------------------------------------------------- signing
+    @property
+    def signing(self) -> bool:
+        """A signing key is in force."""
+        return self._signing_key is not None
+
+    def _install_key(self, key: bytes | None, timestamp: int) -> None:
+        """Put ``key`` (None: signing off) in force on every channel."""
+        self._signing_key = key
+        self._signing_timestamp = timestamp
+        for channel in self.channels:
+            self._sign(channel)
+
+    def _sign(self, channel: Channel) -> None:
+        """Sign what ``channel`` sends and check what it receives, or neither."""
+        signing = channel.mav.signing
+        if self._signing_key is None:
+            signing.secret_key = None
+            signing.sign_outgoing = False
+            signing.allow_unsigned_callback = None
+            return
+        signing.secret_key = self._signing_key
+        if channel.mav.check_signature.__name__ != "verified_first":
+            channel.mav.check_signature = _signature_first(channel.mav)
+        signing.sign_outgoing = True
+        signing.link_id = channel.serial
+        signing.timestamp = max(
+            self._signing_timestamp,
+            *(c.mav.signing.timestamp for c in self.channels if c is not channel),
+            signing.timestamp,
+        )
+        signing.allow_unsigned_callback = lambda mav, msg_id: self._take_unsigned(
+            channel, msg_id
+        )
+
+    def _take_unsigned(self, channel: Channel, msg_id: int) -> bool:
+        """pymavlink's question about a message without a valid signature."""
+        if accepts_unsigned(channel.serial, msg_id):
+            return True
+        self.unsigned_dropped += 1
+        if self.unsigned_dropped == 1 or self.unsigned_dropped % 1000 == 0:
+            _log.info(
+                "vehicle %d: dropped message id %d from %s on SERIAL%d: not signed "
+                "with the key (%d so far)",
+                self.system_id,
+                msg_id,
+                channel.peer,
+                channel.serial,
+                self.unsigned_dropped,
+            )
+        return False
+
+    def _on_setup_signing(self, channel: Channel, msg: Any, now_s: float) -> None:
+        del now_s
+        if not self._for_me(msg):
+            return
+        if self.autopilot.armed:
+            for other in self.channels:
+                other.send(
+                    other.mav.statustext_encode(
+                        int(Severity.CRITICAL), b"ERROR: Won't setup signing when armed"
+                    )
+                )
+            return
+        key = bytes(msg.secret_key)
+        timestamp = int(msg.initial_timestamp)
+        if timestamp == 0 and not any(key):
+            self._install_key(None, 0)
+            _log.info("vehicle %d: signing off (from %s)", self.system_id, channel.peer)
+            return
+        self._install_key(key, timestamp)
+        _log.info(
+            "vehicle %d: signing key installed by %s on SERIAL%d",
+            self.system_id,
+            channel.peer,
+            channel.serial,
+        )
 
     # --------------------------------------------------------------- incoming
     def handle(self, channel: Channel, msgs: list[Any], now_s: float) -> None:
@@ -562,3 +690,33 @@ class VehicleEndpoint:
                 msg = self.telemetry.build(msg_id, mav, snap)
                 if msg is not None:
                     channel.send(msg)
+
+
+def _listen(host: str, port: int) -> socket.socket:
+    """A non-blocking TCP socket listening on ``host:port``."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((host, port))
+        sock.listen(4)
+    except OSError:
+        sock.close()
+        raise
+    sock.setblocking(False)
+    return sock
+
+
+def _signature_first(mav: Any) -> Callable[[bytearray, int, int], bool]:
+    """pymavlink's signature check, the signature verified first, as ArduPilot's
+    is: pymavlink (2.4) records a message's timestamp as its stream's before it
+    verifies the signature, so one forged message with a late timestamp would
+    make it refuse the real sender's (as replays)."""
+    check = mav.check_signature
+
+    def verified_first(msgbuf: bytearray, src_system: int, src_component: int) -> bool:
+        digest = hashlib.sha256(mav.signing.secret_key + bytes(msgbuf[:-6]))
+        if digest.digest()[:6] != bytes(msgbuf[-6:]):
+            return False
+        return bool(check(msgbuf, src_system, src_component))
+
+    return verified_first

@@ -36,7 +36,7 @@ from simulator.params import PelicanParams
 from simulator.sitl.autopilot import CopterAutopilot
 from simulator.sitl.config import SitlConfig
 from simulator.sitl.control import Vec3
-from simulator.sitl.endpoint import Channel, VehicleEndpoint
+from simulator.sitl.endpoint import Channel, Listener, VehicleEndpoint
 from simulator.sitl.estimate import SensorBoot, battery_reading, estimate_from_sensed
 from simulator.sitl.geodetic import enu_to_geodetic
 from simulator.sitl.telemetry import TelemetrySource, VehicleSnapshot
@@ -99,6 +99,8 @@ class SitlServer:
                     TelemetrySource(ap, geo),
                     config.host,
                     config.port(i),
+                    [config.serial_port(i, k) for k in range(1, config.serial_ports)],
+                    config.signing_key,
                 )
                 self._autopilots.append(ap)
                 self._endpoints.append(endpoint)
@@ -107,14 +109,20 @@ class SitlServer:
             raise
         self._selector = selectors.DefaultSelector()
         for endpoint in self._endpoints:
-            self._selector.register(endpoint.listener, selectors.EVENT_READ, endpoint)
+            for listener in endpoint.listeners:
+                self._selector.register(listener.sock, selectors.EVENT_READ, listener)
         self._write_watch: set[Channel] = set()
         self._closed = False
 
     @property
     def ports(self) -> list[int]:
-        """The TCP port of each vehicle, in index order."""
+        """The TCP port of each vehicle (its SERIAL0), in index order."""
         return [e.port for e in self._endpoints]
+
+    @property
+    def endpoints(self) -> list[VehicleEndpoint]:
+        """Each vehicle's endpoint (its ports: ``VehicleEndpoint.ports``)."""
+        return list(self._endpoints)
 
     @property
     def swarm(self) -> PelicanSwarm:
@@ -173,11 +181,11 @@ class SitlServer:
 
     def _on_event(self, key: selectors.SelectorKey, mask: int) -> None:
         now = self._swarm.time_s
-        if isinstance(key.data, VehicleEndpoint):
-            channel = key.data.accept(now)
+        if isinstance(key.data, Listener):
+            channel = key.data.endpoint.accept(now, key.data.serial)
             if channel is not None:
                 self._selector.register(
-                    channel.fd, selectors.EVENT_READ, (key.data, channel)
+                    channel.fd, selectors.EVENT_READ, (key.data.endpoint, channel)
                 )
             return
         endpoint, channel = key.data

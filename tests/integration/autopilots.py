@@ -46,7 +46,6 @@ import itertools
 import os
 import queue
 import random
-import shutil
 import socket
 import struct
 import threading
@@ -58,6 +57,12 @@ from typing import Any, ClassVar
 
 from pymavlink import mavutil
 
+from groundstation.demo_arducopter import (
+    ArducopterBuild,
+    arducopter_command,
+    prepare_directory,
+)
+from groundstation.demo_sitl import Wgs84Point
 from simulator.sitl.geodetic import GeodeticPoint, enu_to_geodetic, geodetic_to_enu
 from tests.conftest import Processes
 from tests.integration.test_sitl import start_sitl
@@ -138,12 +143,10 @@ def arducopter_binary() -> Path:
     value = os.environ.get(ARDUCOPTER_ENV, "")
     if not value:
         skip_without("arducopter", f"{ARDUCOPTER_ENV} is not set")
-    path = Path(value)
-    if not (path.is_file() and os.access(path, os.X_OK)):
-        skip_without("arducopter", f"{ARDUCOPTER_ENV}={value} is not an executable")
-    if not (path.parent / "copter.parm").is_file():
-        skip_without("arducopter", f"no copter.parm beside {path}")
-    return path.resolve()
+    try:
+        return ArducopterBuild.find(Path(value)).binary
+    except ValueError as exc:
+        skip_without("arducopter", f"{ARDUCOPTER_ENV}={value}: {exc}")
 
 
 def homes(count: int) -> list[GeodeticPoint]:
@@ -156,6 +159,7 @@ def start_autopilots(
     processes: Processes,
     count: int = 1,
     params: Mapping[str, float] | None = None,
+    serials: bool = False,
 ) -> list[Autopilot]:
     """Start ``count`` vehicles' autopilots of ``kind``; see the module docstring.
 
@@ -164,17 +168,24 @@ def start_autopilots(
         processes: the test's children (logs in its tmp dir, stopped by PID).
         count: vehicles, system ids 1..count.
         params: ArduPilot parameters beyond :data:`BASE_PARAMS` (they win).
+        serials: the imitation serves SERIAL1 and SERIAL2 too, as ArduCopter
+            does (``--serial-ports 3``): its watcher's and spare ports are then
+            those, ``port + 2`` and ``port + 3``, as ArduCopter's (where signing
+            is enforced, unlike on SERIAL0).
     """
     merged = {**BASE_PARAMS, **(params or {})}
     if kind == "imitation":
-        return _start_imitation(processes, count, merged)
+        return _start_imitation(processes, count, merged, serials)
     if kind == "arducopter":
         return _start_arducopter(processes, count, merged)
     raise ValueError(f"unknown autopilot kind {kind!r}: {KINDS}")
 
 
 def _start_imitation(
-    processes: Processes, count: int, params: Mapping[str, float]
+    processes: Processes,
+    count: int,
+    params: Mapping[str, float],
+    serials: bool = False,
 ) -> list[Autopilot]:
     flags: list[str] = []
     for name, value in params.items():
@@ -199,7 +210,9 @@ def _start_imitation(
         "--ekf-settle",
         "0.5",
         *flags,
+        serial_ports=3 if serials else 1,
     )
+    serial1, serial2 = (2, 3) if serials else (0, 0)
     return [
         Autopilot(
             kind="imitation",
@@ -207,8 +220,8 @@ def _start_imitation(
             system_id=1 + i,
             endpoint=f"tcp:127.0.0.1:{base + 10 * i}",
             port=base + 10 * i,
-            watch_port=base + 10 * i,
-            spare_port=base + 10 * i,
+            watch_port=base + 10 * i + serial1,
+            spare_port=base + 10 * i + serial2,
             home=h,
         )
         for i, h in enumerate(homes(count))
@@ -244,41 +257,34 @@ def _free_instance() -> int:
     raise RuntimeError("no ArduCopter SITL instance with free ports")
 
 
+def free_instances(count: int) -> int:
+    """The first of ``count`` consecutive instances not handed out before whose
+    ports are free (``groundstation demo --backend arducopter`` numbers its
+    vehicles' instances from one)."""
+    firsts = list(range(1, 200 - count + 1))
+    random.shuffle(firsts)
+    for first in firsts:
+        block = range(first, first + count)
+        if not _instances_given.intersection(block) and all(map(_ports_free, block)):
+            _instances_given.update(block)
+            return first
+    raise RuntimeError(f"no {count} consecutive ArduCopter SITL instances free")
+
+
 def _start_arducopter(
     processes: Processes, count: int, params: Mapping[str, float]
 ) -> list[Autopilot]:
-    binary = arducopter_binary()
-    parm = binary.parent / "copter.parm"
+    build = ArducopterBuild.find(arducopter_binary())
     autopilots = []
     for i, home in enumerate(homes(count)):
         instance = _free_instance()
         system_id = 1 + i
         name = f"arducopter-{system_id}"
         workdir = processes.log_dir / name
-        workdir.mkdir()
-        shutil.copy(parm, workdir / "copter.parm")
-        with (workdir / "copter.parm").open("a") as f:
-            f.write("\n# the test's own\n")
-            for key, value in params.items():
-                f.write(f"{key} {value:g}\n")
-        processes.start(
-            name,
-            "-c",
-            _EXEC_IN,
-            str(workdir),
-            str(binary),
-            "--model",
-            "+",
-            "--speedup",
-            "1",
-            "--defaults",
-            "copter.parm",
-            "-I",
-            str(instance),
-            "--sysid",
-            str(system_id),
-            f"--home={home.lat_deg:.7f},{home.lon_deg:.7f},{home.alt_m:.1f},0",
-        )
+        prepare_directory(workdir, build, params)
+        point = Wgs84Point(home.lat_deg, home.lon_deg, home.alt_m)
+        argv = arducopter_command(build, instance, system_id, point)
+        processes.start(name, "-c", _EXEC_IN, str(workdir), *argv)
         port = 5760 + 10 * instance
         autopilots.append(
             Autopilot(
@@ -342,6 +348,9 @@ class AutopilotWatcher:
             e.g. heartbeats at 10 Hz to time a disarm.
         connect_timeout_s: how long the port may take to listen (ArduCopter's
             SERIAL1 opens once the agent has connected to SERIAL0).
+        port: the port to watch on (default ``autopilot.watch_port``).
+        signing_key: sign what it sends with this MAVLink 2 key (it reads
+            everything, signed or not), as an operator's GCS holding the key.
     """
 
     STREAMS_HZ: ClassVar[dict[int, float]] = {
@@ -362,6 +371,8 @@ class AutopilotWatcher:
         system_id: int = WATCHER_SYSTEM_ID,
         connect_timeout_s: float = 30.0,
         streams_hz: Mapping[int, float] | None = None,
+        port: int | None = None,
+        signing_key: bytes | None = None,
     ) -> None:
         if system_id == AGENT_SYSTEM_ID:
             raise ValueError("a watcher with the agent's system id hides its death")
@@ -381,11 +392,12 @@ class AutopilotWatcher:
         """The message types seen per other system id (routed by the autopilot)."""
         self._outbox: queue.SimpleQueue[Callable[[Any], None]] = queue.SimpleQueue()
         self.m: Any = _connect(
-            autopilot.watch_port,
+            autopilot.watch_port if port is None else port,
             system_id,
             MAV.MAV_COMP_ID_MISSIONPLANNER,
             connect_timeout_s,
         )
+        self._signing_key = signing_key
         self._stop = threading.Event()
         self._requested_s = -1.0e9
         self._beat_s = -1.0e9
@@ -407,6 +419,14 @@ class AutopilotWatcher:
 
     def _step(self) -> None:
         now = time.monotonic()
+        if self._signing_key is not None and self.m.mav.signing.secret_key is None:
+            # (again) after pymavlink's switch to MAVLink 2, which replaces its
+            # encoder at the first MAVLink 2 byte heard
+            self.m.setup_signing(
+                self._signing_key,
+                sign_outgoing=True,
+                allow_unsigned_callback=lambda mav, msg_id: True,
+            )
         while not self._outbox.empty():
             self._outbox.get()(self.m.mav)
         if self.heartbeat_hz and now - self._beat_s >= 1.0 / self.heartbeat_hz:
@@ -673,6 +693,100 @@ class ForeignSystem:
                 time.sleep(0.01)
 
 
+def signing_key_file(path: Path) -> bytes:
+    """A fresh MAVLink 2 signing key (32 random bytes), written to ``path``
+    (owner-only, as the agent requires); the key."""
+    key = os.urandom(32)
+    path.write_bytes(key)
+    path.chmod(0o600)
+    return key
+
+
+class UnsignedInjector:
+    """An intruder on the autopilot's spare port (SERIAL2, where ArduCopter
+    enforces signing) who sends, unsigned, as the agent itself (system 245,
+    component 191), at ``rate_hz`` until closed, in a thread of its own:
+
+    - HEARTBEAT as a GCS: would keep the GCS failsafe quiet;
+    - MAV_CMD_COMPONENT_ARM_DISARM 1, forced (21196): would arm, checks or not;
+    - MAV_CMD_DO_SET_MODE and SET_MODE to ``mode`` (LOITER by default).
+
+    ``acks`` holds the results of the acks addressed to it (none, when ignored).
+    """
+
+    def __init__(self, autopilot: Autopilot, rate_hz: float = 5.0, mode: int = 5):
+        self.autopilot = autopilot
+        self.rate_hz = rate_hz
+        self.mode = mode
+        self.sent = 0
+        self.acks: list[tuple[int, int]] = []
+        self.m: Any = _connect(
+            autopilot.spare_port,
+            AGENT_SYSTEM_ID,
+            MAV.MAV_COMP_ID_ONBOARD_COMPUTER,
+            30.0,
+        )
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(5.0)
+        with contextlib.suppress(Exception):
+            self.m.close()
+
+    def _send_all(self) -> None:
+        mav, target = self.m.mav, self.autopilot.system_id
+        mav.heartbeat_send(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        mav.command_long_send(
+            target,
+            MAV.MAV_COMP_ID_AUTOPILOT1,
+            MAV.MAV_CMD_COMPONENT_ARM_DISARM,
+            0,
+            1,
+            21196,
+            0,
+            0,
+            0,
+            0,
+            0,
+        )
+        mav.command_long_send(
+            target,
+            MAV.MAV_COMP_ID_AUTOPILOT1,
+            MAV.MAV_CMD_DO_SET_MODE,
+            0,
+            MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+            self.mode,
+            0,
+            0,
+            0,
+            0,
+            0,
+        )
+        mav.set_mode_send(target, MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, self.mode)
+        self.sent += 4
+
+    def _run(self) -> None:
+        next_s = time.monotonic()
+        with contextlib.suppress(Exception):  # the autopilot went away
+            while not self._stop.is_set():
+                # MAVLink 2 frames, unsigned (pymavlink speaks 1 until it hears 2)
+                if self.m.WIRE_PROTOCOL_VERSION == "2.0" and time.monotonic() >= next_s:
+                    next_s += 1.0 / self.rate_hz
+                    self._send_all()
+                while (msg := self.m.recv_match(blocking=False)) is not None:
+                    if (
+                        msg.get_type() == "COMMAND_ACK"
+                        and msg.target_system == AGENT_SYSTEM_ID
+                    ):
+                        self.acks.append((int(msg.command), int(msg.result)))
+                time.sleep(0.01)
+
+
 __all__ = [
     "AGENT_SYSTEM_ID",
     "ARDUCOPTER_ENV",
@@ -683,8 +797,10 @@ __all__ = [
     "Autopilot",
     "AutopilotWatcher",
     "ForeignSystem",
+    "UnsignedInjector",
     "arducopter_binary",
     "centre_sticks",
     "homes",
+    "signing_key_file",
     "start_autopilots",
 ]

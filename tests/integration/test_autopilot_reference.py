@@ -16,6 +16,7 @@ import math
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -29,7 +30,9 @@ from tests.integration.autopilots import (
     Autopilot,
     AutopilotWatcher,
     ForeignSystem,
+    UnsignedInjector,
     centre_sticks,
+    signing_key_file,
     start_autopilots,
 )
 from tests.integration.mavlink_rig import (
@@ -139,10 +142,22 @@ class Rig:
         proxy: bool = False,
         fcu_heartbeat_hz: float | None = None,
         fcu_streams_hz: dict[int, float] | None = None,
+        signing_key: bytes | None = None,
     ) -> Flight:
-        """Start the autopilot and the agent, and wait until it can fly."""
-        autopilot = start_autopilots(kind, self.processes, 1, params)[0]
+        """Start the autopilot and the agent, and wait until it can fly.
+
+        With ``signing_key`` (the agent's own signing flags go in ``agent_args``)
+        the agent is on SERIAL1, where ArduCopter checks signatures (SERIAL0, its
+        "USB", takes anything), and the watcher, signing with the key, on SERIAL0.
+        """
+        autopilot = start_autopilots(
+            kind, self.processes, 1, params, serials=signing_key is not None
+        )[0]
         endpoint = autopilot.endpoint
+        watch_port = None
+        if signing_key is not None:
+            endpoint = f"tcp:127.0.0.1:{autopilot.watch_port}"
+            watch_port = autopilot.port
         relay = None
         if proxy:
             relay = TcpProxy(autopilot.port)
@@ -169,7 +184,11 @@ class Rig:
             *agent_args,
         )
         fcu = AutopilotWatcher(
-            autopilot, heartbeat_hz=fcu_heartbeat_hz, streams_hz=fcu_streams_hz
+            autopilot,
+            heartbeat_hz=fcu_heartbeat_hz,
+            streams_hz=fcu_streams_hz,
+            port=watch_port,
+            signing_key=signing_key,
         )
         self.closers.append(fcu.close)
         wait_for(
@@ -586,3 +605,105 @@ def test_ground_station_killed_holds_then_lands(kind: str, rig: Rig) -> None:
     assert entered & {Failsafe.PLANNER_LOST, Failsafe.LINK_LOST}
     _landed(rig, flight, gone_s)
     _say(kind, "ground station gone to disarmed", time.monotonic() - gone_s)
+
+
+INJECT_S = 3.0
+"""How long the unsigned injection is watched on the ground."""
+
+
+@kinds
+def test_signed_link_flies_and_an_unsigned_injection_is_ignored(
+    kind: str, rig: Rig, processes: Processes, tmp_path: Path
+) -> None:
+    """The agent installs its key (SETUP_SIGNING) and flies on the signed link
+    (SERIAL1); an intruder on SERIAL2 sends, unsigned and as the agent's own
+    system 245, a forced ARM, LOITER and heartbeats: the autopilot stays
+    disarmed in its mode on the ground, in GUIDED in the air, and, the agent
+    killed, its GCS failsafe lands the vehicle despite the 245 heartbeats."""
+    key_path = tmp_path / "signing.key"
+    key = signing_key_file(key_path)
+    flight = rig.start(
+        kind,
+        agent_args=(
+            "--mavlink-signing-key",
+            str(key_path),
+            "--mavlink-install-signing-key",
+        ),
+        signing_key=key,
+        fcu_heartbeat_hz=1.0,
+    )
+    fcu = flight.fcu
+    wait_for(
+        lambda: "signs with the agent's key" in processes.log("agent"),
+        5.0,
+        lambda: f"the key installed: {rig.agent_log()}",
+    )
+    before = fcu.heartbeats_since(0.0)
+    assert before
+    mode_before = before[-1][2]
+    injector = UnsignedInjector(flight.autopilot, mode=COPTER_LOITER)
+    rig.closers.append(injector.close)
+    injected_s = time.monotonic()
+    injector.start()
+    time.sleep(INJECT_S)
+    beats = fcu.heartbeats_since(injected_s)
+    print(f"[{kind}] on the ground, injected {injector.sent}: heartbeats {beats}")
+    assert len(beats) >= INJECT_S - 1
+    assert all(not armed and mode == mode_before for _, armed, mode in beats), beats
+    assert injector.acks == [], injector.acks  # not even an answer
+
+    rig.take_off(flight)  # the agent's signed commands are taken
+    flying_s = time.monotonic()
+    time.sleep(INJECT_S)
+    beats = fcu.heartbeats_since(flying_s)
+    assert all(armed and mode == COPTER_GUIDED for _, armed, mode in beats), beats
+
+    processes.kill(flight.agent)
+    killed_s = time.monotonic()
+    _lands_by_itself(flight, killed_s, FAILSAFE_LAND_S)
+    entered = fcu.first_mode_after(COPTER_LAND, killed_s)
+    assert entered is not None
+    assert entered - killed_s >= FS_GCS_TIMEOUT_S - 1.5
+    time.sleep(2.0)  # the forced ARMs go on after the disarm
+    assert fcu.armed() is False
+    assert all(mode != COPTER_LOITER for _, _, mode in fcu.heartbeats_since(0.0))
+    print(f"[{kind}] injected {injector.sent} unsigned messages, acks {injector.acks}")
+    said = [
+        line for line in processes.log("agent").splitlines() if "sign" in line.lower()
+    ]
+    print(f"[{kind}] the agent said: {said}")
+
+
+@kinds
+def test_without_signing_the_same_injection_arms_and_switches_the_mode(
+    kind: str, processes: Processes
+) -> None:
+    """The control of the test above: with no key, the same unsigned intruder on
+    SERIAL2 is obeyed (its forced ARM and its LOITER), so it is the signing that
+    makes the autopilot ignore it there."""
+    autopilot = start_autopilots(kind, processes, 1, serials=True)[0]
+    fcu = AutopilotWatcher(autopilot, port=autopilot.port)  # SERIAL0
+    injector = None
+    try:
+        wait_for(fcu.ready, READY_TIMEOUT_S, lambda: f"ready: {fcu.describe()}")
+        injector = UnsignedInjector(autopilot, mode=COPTER_LOITER)
+        injected_s = time.monotonic()
+        injector.start()
+        wait_for(
+            lambda: any(
+                armed and mode == COPTER_LOITER
+                for _, armed, mode in fcu.heartbeats_since(injected_s)
+            ),
+            INJECT_S + 2.0,
+            lambda: f"armed in LOITER by the intruder: {fcu.describe()}",
+        )
+        _say(
+            kind, "unsigned injection to armed in LOITER", time.monotonic() - injected_s
+        )
+        assert (MAV.MAV_CMD_COMPONENT_ARM_DISARM, MAV.MAV_RESULT_ACCEPTED) in (
+            injector.acks
+        )
+    finally:
+        if injector is not None:
+            injector.close()
+        fcu.close()

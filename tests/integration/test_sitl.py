@@ -29,13 +29,13 @@ VELOCITY_ONLY = 0x0DC7
 EKF_POS_HORIZ_ABS = 16
 
 
-def free_base_port(vehicles: int) -> int:
-    """A base port whose ``base + 10 i`` are all free now."""
+def free_base_port(vehicles: int, offsets: tuple[int, ...] = (0,)) -> int:
+    """A base port whose ``base + 10 i + offset`` are all free now."""
     for _ in range(50):
         base = free_port()
         if base + 10 * vehicles > 65535:
             continue
-        ports = [base + 10 * i for i in range(vehicles)]
+        ports = [base + 10 * i + k for i in range(vehicles) for k in offsets]
         try:
             for port in ports[1:]:
                 with socket.socket() as s:
@@ -46,8 +46,12 @@ def free_base_port(vehicles: int) -> int:
     raise RuntimeError("no free port range")
 
 
-def start_sitl(processes: Processes, vehicles: int, *extra: str) -> int:
-    base = free_base_port(vehicles)
+def start_sitl(
+    processes: Processes, vehicles: int, *extra: str, serial_ports: int = 1
+) -> int:
+    """Start ``python -m simulator.sitl``; its base port. ``serial_ports`` 3:
+    vehicle i's SERIAL1 and SERIAL2 on ``base + 10 i + 2`` and ``+ 3`` too."""
+    base = free_base_port(vehicles, (0, 2, 3)[:serial_ports])
     processes.start(
         "sitl",
         "-m",
@@ -56,6 +60,8 @@ def start_sitl(processes: Processes, vehicles: int, *extra: str) -> int:
         str(vehicles),
         "--base-port",
         str(base),
+        "--serial-ports",
+        str(serial_ports),
         *extra,
     )
     return base

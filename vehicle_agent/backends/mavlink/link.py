@@ -27,10 +27,24 @@ stops waiting and is not retried (it answers "preempted").
 Sending (``send``) is thread-safe and never raises: without a connection the
 message is dropped and the reader's reconnection restores the link. This is the
 only module of the agent that imports pymavlink.
+
+With ``LinkConfig.signing`` (``signing.py``) the link is signed: everything it
+sends carries a MAVLink 2 signature, and every incoming message without a valid
+one (unsigned, another key, a replayed timestamp) is dropped and counted
+(``unsigned_messages``, logged on the first and every 1000th). With
+``SigningConfig.install`` it sends SETUP_SIGNING (the key and its current
+timestamp) to the autopilot as soon as it knows the autopilot's system id, before
+anything else, and again every second until the autopilot's messages arrive
+signed with the key; until then unsigned messages are taken (an autopilot
+without a key cannot sign), and from then on never again. ArduCopter refuses
+SETUP_SIGNING while armed ("Won't setup signing when armed", logged as every
+STATUSTEXT is).
 """
 
 import contextlib
+import hashlib
 import logging
+import os
 import threading
 import time
 from collections import deque
@@ -42,6 +56,12 @@ from pymavlink import mavutil
 
 from vehicle_agent.backends.base import CommandResult
 from vehicle_agent.backends.mavlink import ardupilot as ap
+from vehicle_agent.backends.mavlink.signing import (
+    LINK_ID,
+    SigningConfig,
+    TimestampRecord,
+    timestamp_at,
+)
 from vehicle_agent.backends.mavlink.telemetry import Telemetry
 from vehicle_agent.vehicle import VehicleReading
 
@@ -77,6 +97,8 @@ class LinkConfig:
     """Longest wait for a command the autopilot keeps answering IN_PROGRESS [s]."""
     reconnect_s: float = 1.0
     """Pause between connection attempts [s]."""
+    signing: SigningConfig | None = None
+    """MAVLink 2 signing (see the module docstring); None: unsigned."""
 
     def __post_init__(self) -> None:
         if not self.url:
@@ -126,8 +148,19 @@ class MavlinkLink:
         self._send_lock = threading.Lock()
         self._transaction = threading.Lock()
         self._preemptions = 0
-        self._foreign = 0
         """Counts ``command_now`` calls: a transaction that sees it change stops."""
+        self._foreign = 0
+        self._unsigned = 0
+        self._signing_confirmed = config.signing is not None and not (
+            config.signing.install
+        )
+        """The autopilot holds the key: unsigned messages are refused."""
+        self._setup_sent_s = -1.0e9
+        self._timestamps = TimestampRecord(
+            None if config.signing is None else config.signing.timestamp_path
+        )
+        self._timestamp = self._timestamps.initial() if config.signing else 0
+        """The signing timestamp reached (carried over reconnections)."""
         self._acks: dict[int, int] = {}
         self._params: dict[str, float] = {}
         self._texts: deque[tuple[int, int, str]] = deque(maxlen=32)
@@ -152,6 +185,12 @@ class MavlinkLink:
         if self._thread.is_alive():
             self._thread.join(timeout=2.0)
         self._drop()
+        if self.config.signing is not None:
+            self._timestamps.save(self._timestamp, self._clock(), force=True)
+            _log.info(
+                "signed link closed: %d unsigned or badly signed messages dropped",
+                self._unsigned,
+            )
 
     def wait_for_autopilot(self, timeout_s: float, settle_s: float = 3.0) -> bool:
         """Block until the autopilot's heartbeat is current; False on timeout.
@@ -373,6 +412,12 @@ class MavlinkLink:
 
     def _open(self) -> Any:
         cfg = self.config
+        if cfg.signing is not None:
+            # Signatures are MAVLink 2's. pymavlink starts a connection in MAVLink
+            # 1 and, at the first MAVLink 2 byte heard, replaces its encoder, and
+            # the signing set up with it, unless told MAVLink 2 from the start
+            # (what it tells itself, process-wide, on that first switch).
+            os.environ["MAVLINK20"] = "1"
         conn = mavutil.mavlink_connection(
             cfg.url,
             baud=cfg.baud,
@@ -389,10 +434,44 @@ class MavlinkLink:
         # pymavlink would print and retry by itself: the reader decides instead.
         conn.handle_eof = closed
         conn.handle_disconnect = closed
+        if cfg.signing is not None:
+            self._sign(conn, cfg.signing)
         return conn
+
+    def _sign(self, conn: Any, signing: SigningConfig) -> None:
+        """Sign what ``conn`` sends and check what it receives, from the
+        timestamp reached so far (or the wall clock, if later)."""
+        self._timestamp = max(self._timestamp, timestamp_at(time.time()))
+        conn.setup_signing(
+            signing.key,
+            sign_outgoing=True,
+            allow_unsigned_callback=self._accept_unsigned,
+            initial_timestamp=self._timestamp,
+            link_id=LINK_ID,
+        )
+        conn.mav.check_signature = _signature_first(conn.mav)
+
+    def _accept_unsigned(self, mav: Any, msg_id: int) -> bool:
+        """pymavlink's verdict on a message without a valid signature (the reader
+        thread): taken only while a key being installed is not yet confirmed."""
+        del mav
+        if not self._signing_confirmed:
+            return True
+        self._unsigned += 1
+        if self._unsigned == 1 or self._unsigned % 1000 == 0:
+            _log.warning(
+                "dropping message id %d without a valid signature: the link is "
+                "signed (%d unsigned or badly signed messages so far)",
+                msg_id,
+                self._unsigned,
+            )
+        return False
 
     def _drop(self) -> None:
         conn, self._conn = self._conn, None
+        if conn is not None and self.config.signing is not None:
+            with contextlib.suppress(Exception):
+                self._timestamp = max(self._timestamp, conn.mav.signing.timestamp)
         if conn is not None:
             with contextlib.suppress(Exception):
                 conn.close()
@@ -413,6 +492,12 @@ class MavlinkLink:
                     self._stop.wait(self.config.reconnect_s)
                 continue
             now_s = self._clock()
+            signing = self.config.signing
+            if signing is not None and self._conn.mav.signing.secret_key is None:
+                # a protocol switch replaced the encoder: sign the new one
+                _log.warning("MAVLink encoder replaced: signing it again")
+                self._sign(self._conn, signing)
+                continue
             if msg is not None:
                 self._dispatch(msg, now_s)
             self._keep_up(now_s)
@@ -449,13 +534,40 @@ class MavlinkLink:
             _log.warning("no autopilot heartbeat for %.1f s: reconnecting", silent_s)
             self._drop()
             return
-        if self._target is None or heard_s is None or heard_s < self._connected_s:
+        if self._target is None:
+            return
+        self._keep_signing(now_s)
+        if heard_s is None or heard_s < self._connected_s:
             return
         stale = position_s is None or now_s - position_s > 3.0
         first = self._streams_requested_s < self._connected_s
         if first or (stale and now_s - self._streams_requested_s > 3.0):
             self._streams_requested_s = now_s
             self._request_streams()
+
+    def _keep_signing(self, now_s: float) -> None:
+        """Install the key until the autopilot signs with it; record the
+        timestamp."""
+        signing, conn = self.config.signing, self._conn
+        if signing is None or conn is None:
+            return
+        with contextlib.suppress(Exception):
+            self._timestamp = max(self._timestamp, conn.mav.signing.timestamp)
+        self._timestamps.save(self._timestamp, now_s)
+        if self._signing_confirmed or now_s - self._setup_sent_s < 1.0:
+            return
+        self._setup_sent_s = now_s
+        target = self._target
+        assert target is not None
+        _log.info("installing the signing key on system %d (SETUP_SIGNING)", target)
+        self.send(
+            lambda mav: mav.setup_signing_encode(
+                target,
+                ap.MAV_COMP_ID_AUTOPILOT1,
+                signing.key,
+                mav.signing.timestamp,
+            )
+        )
 
     def _send_command_long(
         self,
@@ -506,6 +618,13 @@ class MavlinkLink:
         ):
             self._count_foreign(kind, source, msg.get_srcComponent())
             return
+        if not self._signing_confirmed and self.config.signing and msg.get_signed():
+            self._signing_confirmed = True
+            _log.info(
+                "system %d signs with the agent's key: unsigned messages are "
+                "refused from now on",
+                source,
+            )
         with self._changed:
             if kind == "COMMAND_ACK":
                 addressed = int(getattr(msg, "target_system", 0) or 0)
@@ -548,6 +667,18 @@ class MavlinkLink:
         component on the link, or an ack addressed to another GCS)."""
         return self._foreign
 
+    @property
+    def unsigned_messages(self) -> int:
+        """Messages dropped on a signed link as unsigned or badly signed (wrong
+        key, replayed or stale timestamp)."""
+        return self._unsigned
+
+    @property
+    def signing_confirmed(self) -> bool:
+        """A signed link whose autopilot holds the key (provisioned, or its
+        messages arrived signed after SETUP_SIGNING)."""
+        return self._signing_confirmed
+
     def _count_foreign(self, kind: str, system: int, component: int) -> None:
         self._foreign += 1
         if self._foreign == 1 or self._foreign % 1000 == 0:
@@ -572,6 +703,25 @@ class MavlinkLink:
         self._texts.append((self._text_count, severity, text))
         level = logging.WARNING if severity <= ap.MAV_SEVERITY_WARNING else logging.INFO
         _log.log(level, "autopilot: %s", text)
+
+
+def _signature_first(mav: Any) -> Callable[[bytearray, int, int], bool]:
+    """pymavlink's signature check, the signature verified first.
+
+    pymavlink (2.4) records a message's timestamp as its stream's before it
+    verifies the signature, so one forged message with a late timestamp would
+    make it refuse the real sender's messages for ever (as replays); ArduPilot's
+    check verifies first. A badly signed message here never touches the streams.
+    """
+    check = mav.check_signature
+
+    def verified_first(msgbuf: bytearray, src_system: int, src_component: int) -> bool:
+        digest = hashlib.sha256(mav.signing.secret_key + bytes(msgbuf[:-6]))
+        if digest.digest()[:6] != bytes(msgbuf[-6:]):
+            return False
+        return bool(check(msgbuf, src_system, src_component))
+
+    return verified_first
 
 
 def _enum_names(enum: str) -> dict[int, str]:
