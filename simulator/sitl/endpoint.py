@@ -38,6 +38,11 @@ What a client gets for what it sends, following ArduCopter:
   ``unsigned_dropped``) except on SERIAL0 and for RADIO_STATUS
   (:mod:`simulator.sitl.signing`).
 
+What one client sends goes on to the others as ArduPilot routes between its
+ports (:mod:`simulator.sitl.routing`): heartbeats to every other client,
+untargeted messages to the other clients that have spoken, addressed ones to the
+client their target was heard on.
+
 A vehicle listens on its SERIAL0 port and, with ``serial_ports``, on its SERIAL1
 and SERIAL2 ports too (ArduCopter SITL's 5760, 5762 and 5763 + 10 i); each port
 takes several clients, each a :class:`Channel` that knows its serial port.
@@ -63,6 +68,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from simulator.sitl.autopilot import CopterAutopilot
 from simulator.sitl.modes import FLAG_CUSTOM_MODE_ENABLED, CopterMode
 from simulator.sitl.parameters import apply_parameter, parameters_for
+from simulator.sitl.routing import Routes
 from simulator.sitl.setpoints import decode_attitude_target, decode_velocity_target
 from simulator.sitl.signing import accepts_unsigned, timestamp_now
 from simulator.sitl.telemetry import (
@@ -251,6 +257,10 @@ class VehicleEndpoint:
         self._signing_timestamp = 0
         self.unsigned_dropped = 0
         """Messages dropped for want of a valid signature."""
+        self.routes: Routes[Channel] = Routes(system_id, COMPONENT_ID)
+        """Which client carries which sender (:mod:`simulator.sitl.routing`)."""
+        self.forwarded = 0
+        """Messages forwarded from one client to another."""
         if signing_key is not None:
             self._install_key(signing_key, timestamp_now())
         self._handlers: dict[str, Callable[[Channel, Any, float], None]] = {
@@ -317,6 +327,7 @@ class VehicleEndpoint:
     def drop(self, channel: Channel) -> None:
         """Forget a channel whose client has gone."""
         channel.close()
+        self.routes.forget(channel)
         if channel in self.channels:
             self.channels.remove(channel)
             _log.info("vehicle %d: client %s left", self.system_id, channel.peer)
@@ -410,6 +421,9 @@ class VehicleEndpoint:
     def handle(self, channel: Channel, msgs: list[Any], now_s: float) -> None:
         """Act on messages received on ``channel`` at sim time ``now_s``."""
         for msg in msgs:
+            if msg.get_type() == "BAD_DATA":
+                continue
+            self._forward(channel, msg)
             handler = self._handlers.get(msg.get_type())
             if handler is None or msg.get_srcSystem() == self.system_id:
                 continue
@@ -419,6 +433,28 @@ class VehicleEndpoint:
                 _log.exception(
                     "vehicle %d: %s from %s dropped", self.system_id, msg, channel.peer
                 )
+
+    def _forward(self, channel: Channel, msg: Any) -> None:
+        """Learn the sender's route and pass ``msg`` on, as it came, to the
+        clients :meth:`Routes.destinations` names."""
+        source = (int(msg.get_srcSystem()), int(msg.get_srcComponent()))
+        self.routes.learn(channel, *source)
+        target = None
+        if "target_system" in msg.fieldnames:
+            target = (
+                int(msg.target_system),
+                int(getattr(msg, "target_component", 0)),
+            )
+        destinations = self.routes.destinations(
+            channel, self.channels, int(msg.get_msgId()), source, target
+        )
+        if not destinations:
+            return
+        frame = bytes(msg.get_msgbuf())
+        for other in destinations:
+            if not other.closed:
+                other.write(frame)
+                self.forwarded += 1
 
     def _for_me(self, msg: Any) -> bool:
         system = int(getattr(msg, "target_system", 0))

@@ -476,10 +476,8 @@ def test_a_foreign_system_on_the_link_changes_nothing(kind: str, rig: Rig) -> No
     addressed to the agent, to the port it learnt the agent on. The agent logs
     the first (``ignoring HEARTBEAT from system 77 component 1: the link is
     pinned to system 1 component 1``), then every 1000th. The imitation routes
-    nothing between its clients, so its agent never hears system 77 (which
-    cannot mislead it either): the expectation here, that the agent hears the
-    foreign system and ignores it, is the real autopilot's, and the imitation's
-    half is an expected failure at that last check.
+    between its clients by the same rules (``simulator.sitl.routing``), so on
+    both the agent hears system 77 and ignores it.
     """
     flight = rig.fly_up(kind)
     fcu, watcher = flight.fcu, rig.watcher
@@ -515,11 +513,6 @@ def test_a_foreign_system_on_the_link_changes_nothing(kind: str, rig: Rig) -> No
     ignored = [line for line in said.splitlines() if "ignoring" in line]
     print(f"[{kind}] the agent said: {ignored}")
     heard = any(f"from system {FOREIGN_SYSTEM_ID} " in line for line in ignored)
-    if not heard and kind == "imitation":
-        pytest.xfail(
-            "simulator sitl routes nothing between its clients (ArduCopter "
-            "forwards to its other ports): its agent never hears a foreign system"
-        )
     assert heard, f"the agent never heard system {FOREIGN_SYSTEM_ID}: {said[-2000:]}"
 
 
