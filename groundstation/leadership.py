@@ -19,8 +19,10 @@ landing the swarm, when it sees a standby's.
 
 An epoch is ``max(highest epoch seen + 1, wall clock in ms)``: it grows within a
 cluster by the rule and across restarts by the clock, which agents require to
-agree with theirs anyway (their stamp check). ``Election`` holds the rules and no
-I/O; ``Leadership`` runs them over a bus.
+agree with theirs anyway (their stamp check). A claim more than
+``CLAIM_AHEAD_LIMIT_S`` ahead of this clock is forged, and ignored: it would
+lead forever, and push every later claim's epoch above what agents follow.
+``Election`` holds the rules and no I/O; ``Leadership`` runs them over a bus.
 """
 
 import logging
@@ -31,6 +33,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from groundstation.protocol import Keys, validate_vehicle_id
+from groundstation.protocol.fence import epoch_at, epoch_refusal
 
 _log = logging.getLogger(__name__)
 
@@ -39,6 +42,11 @@ STARTUP_WAIT_S = 1.0
 claims [s]: the liveliness history's answer crosses the router in milliseconds."""
 RECHECK_PERIOD_S = 0.5
 """The election is also re-evaluated this often, whatever the tokens do [s]."""
+CLAIM_AHEAD_LIMIT_S = 30.0
+"""A claim whose epoch is further ahead of this clock is forged, and ignored [s].
+Looser than the agents' limit (``protocol.fence.MAX_EPOCH_AHEAD_S``): a leader
+whose clock is a few seconds ahead must still be followed by the standbys, or
+two instances would lead (its agents will say its stamps are off)."""
 
 
 @dataclass(frozen=True, order=True)
@@ -54,7 +62,7 @@ class Fence:
 
 def next_epoch(highest_seen: int, wall_now_s: float) -> int:
     """The epoch of a new claim: above every one seen, and the clock's ms."""
-    return max(highest_seen + 1, int(wall_now_s * 1000.0))
+    return max(highest_seen + 1, epoch_at(wall_now_s))
 
 
 class Election:
@@ -68,20 +76,32 @@ class Election:
         self.highest_epoch = 0
         self.mine: Fence | None = None
         """This instance's claim while it leads."""
+        self.claims_refused = 0
+        """Claims whose epoch was too far ahead of this clock (forged)."""
 
-    def seen(self, fence: Fence, present: bool) -> None:
-        """A claim's (or, at epoch 0, a candidate's) token appeared or went."""
+    def seen(
+        self, fence: Fence, present: bool, wall_now_s: float | None = None
+    ) -> str | None:
+        """A claim's (or, at epoch 0, a candidate's) token appeared or went.
+        Returns why a claim that appeared is not counted (its epoch is more than
+        CLAIM_AHEAD_LIMIT_S ahead of wall_now_s), or None."""
+        if present and wall_now_s is not None:
+            refusal = epoch_refusal(fence.epoch, wall_now_s, CLAIM_AHEAD_LIMIT_S)
+            if refusal is not None:
+                self.claims_refused += 1
+                return refusal
         if fence.epoch == 0:
             if present:
                 self.candidates.add(fence.instance_id)
             else:
                 self.candidates.discard(fence.instance_id)
-            return
+            return None
         if present:
             self.claims.add(fence)
             self.highest_epoch = max(self.highest_epoch, fence.epoch)
         else:
             self.claims.discard(fence)
+        return None
 
     def decide(self, wall_now_s: float, may_claim: bool) -> Fence | None:
         """Who leads now (this instance's own fence when it does), claiming when
@@ -199,7 +219,10 @@ class Leadership:
             _log.warning("ignored a leader token on %s: not <epoch>/<instance>", key)
             return
         with self._lock:
-            self._election.seen(Fence(*parsed), present)
+            refusal = self._election.seen(Fence(*parsed), present, self._wall_clock())
+            if refusal is not None:
+                _log.warning("ignored the leader claim %s: %s", key, refusal)
+                return
             self._evaluate()
 
     def _recheck(self) -> None:

@@ -27,7 +27,7 @@ from groundstation.mission.runner import PlannerLoop
 from groundstation.protocol import DecodeError, MissionState, World, decode
 from groundstation.recording.catalog import default_recordings_dir
 from groundstation.settings import GroundstationSettings
-from groundstation.sharding.planner import ShardedFactory
+from groundstation.sharding.planner import Refusals, ShardedFactory
 from groundstation.sharding.remote import RemoteShards
 
 _log = logging.getLogger(__name__)
@@ -49,6 +49,7 @@ class GroundstationService:
         )
         self.bus = GroundstationBus(settings.endpoints(), settings.keys())
         self.shards: RemoteShards | None = None
+        self.shard_refusals: Refusals | None = None
         factory: PlannerFactory = planner_factory_for(settings.planner_mode)
         if settings.planner_shards:
             self.shards = RemoteShards(
@@ -60,6 +61,7 @@ class GroundstationService:
                 fence=lambda: self.control.fence,
                 mode=settings.planner_mode,
             )
+            self.shard_refusals = factory.refusals
         self.control = MissionControl(
             self.bus,
             period_s=1.0 / settings.rate_hz,
@@ -109,6 +111,11 @@ class GroundstationService:
     def planner_shards(self) -> list[str] | None:
         """The planner shards alive (empty: this process plans); None: unsharded."""
         return None if self.shards is None else self.shards.remote_shards()
+
+    def planner_shard_refusals(self) -> dict[str, int] | None:
+        """Plans refused so far, by shard; None: unsharded."""
+        refusals = self.shard_refusals
+        return None if refusals is None else refusals.by_shard()
 
     def role(self) -> tuple[Literal["leader", "standby"], str, str | None]:
         """(leader or standby, this instance's id, who leads or None)."""

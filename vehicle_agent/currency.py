@@ -14,6 +14,12 @@ Before all three, the fence: each setpoint carries its ground station's fencing
 token (``leader_epoch``, ``leader_id``). The gate follows the highest token it has
 seen: a lower one is refused (a deposed leader that still sends), a higher one
 starts a new stream (the standby took over: same mission, its own sequence).
+Two bounds keep one forged setpoint from locking every leader out: an epoch more
+than ``max_clock_skew_s`` ahead of the agent's clock is refused (an epoch is the
+claimant's clock in ms, ``groundstation.protocol.fence``), and the fence followed
+is held only ``FENCE_HOLD_S`` past its last current setpoint; after that a lower
+fence's stream is taken (its leader is the one that still sends). The rule is
+``protocol.fence.FenceFollower``, which the planner shards follow too.
 
 A planner that has gone away is caught apart from this: its liveliness token goes
 and the planner-lost failsafe lands the vehicle, whatever setpoints still arrive.
@@ -22,9 +28,10 @@ and the planner-lost failsafe lands the vehicle, whatever setpoints still arrive
 agent calls it under its lock with its own clock.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from groundstation.protocol import Setpoint
+from groundstation.protocol.fence import FenceFollower
 
 
 @dataclass
@@ -32,11 +39,18 @@ class SetpointGate:
     """The mission, sequence and stamp of the last current setpoint taken."""
 
     max_clock_skew_s: float
-    fence: tuple[int, str] = (0, "")
-    """The highest (leader epoch, leader id) taken."""
     mission_id: str | None = None
     last_seq: int = -1
     last_stamp_s: float = float("-inf")
+    fences: FenceFollower = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.fences = FenceFollower(max_ahead_s=self.max_clock_skew_s)
+
+    @property
+    def fence(self) -> tuple[int, str]:
+        """The highest (leader epoch, leader id) taken."""
+        return self.fences.fence
 
     def refusal(self, setpoint: Setpoint, wall_now_s: float) -> str | None:
         """Why ``setpoint`` is not current, or None; takes it if it is.
@@ -52,20 +66,16 @@ class SetpointGate:
                 f"(limit {self.max_clock_skew_s:.1f} s)"
             )
         fence = (setpoint.leader_epoch, setpoint.leader_id)
-        if fence < self.fence:
-            return (
-                f"from a deposed leader: fence {fence[0]}/{fence[1] or '-'} "
-                f"below {self.fence[0]}/{self.fence[1] or '-'}"
-            )
-        if fence > self.fence:
-            self.fence = fence
-            self.last_seq = -1  # the new leader's own sequence
-        elif setpoint.mission_id == self.mission_id:
+        refusal = self.fences.refusal(fence, wall_now_s)
+        if refusal is not None:
+            return refusal
+        if fence == self.fence and setpoint.mission_id == self.mission_id:
             if setpoint.seq <= self.last_seq:
                 return f"sequence {setpoint.seq} not above {self.last_seq}"
-        elif setpoint.stamp_s <= self.last_stamp_s:
+        elif fence == self.fence and setpoint.stamp_s <= self.last_stamp_s:
             return f"mission {setpoint.mission_id!r} is older than {self.mission_id!r}"
         self.mission_id = setpoint.mission_id
         self.last_seq = setpoint.seq
         self.last_stamp_s = setpoint.stamp_s
+        self.fences.take(fence, wall_now_s)
         return None

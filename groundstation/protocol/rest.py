@@ -77,6 +77,12 @@ class Health(BaseModel):
         description="The planner-shard processes alive (serve --planner-shards; "
         "empty: this ground station plans itself); None: no sharding.",
     )
+    planner_shard_refusals: dict[str, int] | None = Field(
+        default=None,
+        description="Plans refused so far, by shard (a plan that did not answer "
+        "its tick exactly: this ground station planned that shard's vehicles "
+        "instead); None: no sharding.",
+    )
 
 
 class VehicleOut(BaseModel):

@@ -10,16 +10,24 @@ another: the virtual-time bench), or ``remote.RemoteShards`` over Zenoh.
 
 Warm starts live in the shards, by vehicle id (the planner slot copies none
 between ShardedPlanners).
+
+No shard's plan is taken on trust (``validate``): a plan that does not answer its
+tick exactly is refused whole, counted and logged (once per shard), and that
+shard's vehicles are planned for the tick by a shard of this process
+(``FALLBACK_SHARD``), against the good shards' new paths. One bad shard never
+costs the tick, or another shard's vehicles their setpoints.
 """
 
 import dataclasses
 import logging
 import math
+import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Literal, Protocol
 
+import msgspec
 import numpy as np
 import numpy.typing as npt
 
@@ -28,11 +36,15 @@ from groundstation.planner.mppi import PathIntegralPlanner, PlannerConfig, PlanO
 from groundstation.protocol import ShardPlan, ShardTick, ShardVehicle, decode, encode
 from groundstation.sharding.assign import Assignment
 from groundstation.sharding.neighbours import plan_paths_m
+from groundstation.sharding.validate import RefusedPlan, validated_paths_m
 from groundstation.sharding.worker import ShardWorker, config_to_wire
 
 FloatArray = npt.NDArray[np.float64]
 
 _log = logging.getLogger(__name__)
+
+FALLBACK_SHARD = "gs-fallback"
+"""The shard of this process that plans the vehicles of a refused plan."""
 
 
 class ShardBackend(Protocol):
@@ -63,6 +75,52 @@ class ShardStats:
     neighbour_pairs: dict[str, int] = field(default_factory=dict)
     missing: tuple[str, ...] = ()
     """Shards assigned vehicles that did not answer in time."""
+    refused: dict[str, str] = field(default_factory=dict)
+    """Shards whose plan was refused, with the reason (their vehicles were
+    planned by FALLBACK_SHARD)."""
+
+
+class Refusals:
+    """The shard plans refused, counted by shard over the process's life. A shard
+    is logged when its plans start being refused and when one is taken again, not
+    at every tick it is refused. Shared by the ShardedPlanners of one factory."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._count: dict[str, int] = {}
+        self._refusing: set[str] = set()
+
+    def refused(self, shard: str, tick: int, reason: str) -> None:
+        with self._lock:
+            self._count[shard] = self._count.get(shard, 0) + 1
+            first = shard not in self._refusing
+            self._refusing.add(shard)
+        if first:
+            _log.warning(
+                "tick %d: refused shard %s's plan: %s; this process plans its "
+                "vehicles until it sends a plan that answers its tick",
+                tick,
+                shard,
+                reason,
+            )
+
+    def accepted(self, shard: str, tick: int) -> None:
+        with self._lock:
+            if shard not in self._refusing:
+                return
+            self._refusing.discard(shard)
+            count = self._count[shard]
+        _log.warning(
+            "tick %d: shard %s's plan taken again (%d refused so far)",
+            tick,
+            shard,
+            count,
+        )
+
+    def by_shard(self) -> dict[str, int]:
+        """Plans refused so far, by shard."""
+        with self._lock:
+            return dict(self._count)
 
 
 class ShardedPlanner:
@@ -80,8 +138,11 @@ class ShardedPlanner:
         clock_s: Callable[[], float] = time.time,
         fence: Callable[[], tuple[int, str]] = lambda: (0, ""),
         on_stats: Callable[[ShardStats], None] | None = None,
+        refusals: Refusals | None = None,
     ) -> None:
         cost_to_wire(cost)  # refuses a cost that cannot be sharded, now
+        self.refusals = refusals or Refusals()
+        self._fallback = ShardWorker(FALLBACK_SHARD)
         self._on_stats = on_stats
         self._config = config
         self._ids = list(vehicle_ids)
@@ -124,6 +185,7 @@ class ShardedPlanner:
     def reset(self) -> None:
         self._tick = 0
         self._backend.reset()
+        self._fallback.reset()
 
     def warm_up(self) -> None:
         """Load the kernels here too (the shards warm up their own): this process
@@ -201,24 +263,42 @@ class ShardedPlanner:
         stats = ShardStats()
         ess: list[float] = []
         state_cost = 0.0
+        good: list[tuple[ShardPlan, FloatArray]] = []
         for shard, plan in plans.items():
-            if plan.tick != tick.tick or plan.mission_id != tick.mission_id:
+            try:
+                paths_m = validated_paths_m(
+                    plan,
+                    tick,
+                    shard,
+                    horizon_steps=self._config.horizon_steps,
+                    dt_s=self._config.dt_s,
+                )
+            except RefusedPlan as exc:
+                stats.refused[shard] = str(exc)
+                self.refusals.refused(shard, tick.tick, str(exc))
                 continue
-            for planned in plan.vehicles:
-                i = row.get(planned.vehicle_id)
-                if i is None or self._assignment.of.get(planned.vehicle_id) != shard:
-                    continue  # not this shard's vehicle (a stale assignment)
+            self.refusals.accepted(shard, tick.tick)
+            good.append((plan, paths_m))
+        if stats.refused:
+            fallback = self._fallback_plan(tick, set(stats.refused), good)
+            if fallback is not None:
+                good.append(fallback)
+        for plan, paths_m in good:
+            for planned, path_m in zip(plan.vehicles, paths_m, strict=True):
+                i = row[planned.vehicle_id]  # validated: one of this tick's
                 self._command[i] = planned.command_mps
-                self._path[i] = planned.path_m
+                self._path[i] = path_m
                 answered[i] = True
-            stats.replan_ms[shard] = plan.replan_ms
-            stats.ess[shard] = plan.ess
-            stats.members[shard] = len(plan.vehicles)
-            stats.neighbour_pairs[shard] = plan.neighbour_pairs
+            stats.replan_ms[plan.shard] = plan.replan_ms
+            stats.ess[plan.shard] = plan.ess
+            stats.members[plan.shard] = len(plan.vehicles)
+            stats.neighbour_pairs[plan.shard] = plan.neighbour_pairs
             ess.append(plan.ess)
             state_cost += plan.state_cost
         assigned = set(self._assignment.of.values())
-        stats.missing = tuple(sorted(assigned - set(stats.replan_ms)))
+        stats.missing = tuple(
+            sorted(assigned - set(stats.replan_ms) - set(stats.refused))
+        )
         if stats.missing:
             _log.warning(
                 "tick %d: no plan in time from shard(s) %s: %d vehicles get no "
@@ -243,6 +323,37 @@ class ShardedPlanner:
             compute_time_s=time.perf_counter() - started,
             withheld_rows=tuple(int(i) for i in np.flatnonzero(~answered)),
         )
+
+    def _fallback_plan(
+        self,
+        tick: ShardTick,
+        refused: set[str],
+        good: Sequence[tuple[ShardPlan, FloatArray]],
+    ) -> tuple[ShardPlan, FloatArray] | None:
+        """The refused shards' vehicles planned here, against the good plans of
+        this tick; None if that failed too (they then get no setpoint)."""
+        theirs = msgspec.structs.replace(
+            tick,
+            shards=[*tick.shards, FALLBACK_SHARD],
+            vehicles=[
+                msgspec.structs.replace(v, shard=FALLBACK_SHARD)
+                if v.shard in refused
+                else v
+                for v in tick.vehicles
+            ],
+        )
+        worker = self._fallback
+        worker.expect(theirs)
+        for plan, paths_m in good:
+            worker.observe(plan, paths_m)
+        try:
+            mine = worker.plan(theirs)
+        except ValueError as exc:
+            _log.error("tick %d: the fallback shard cannot plan: %s", tick.tick, exc)
+            return None
+        if mine is None:
+            return None
+        return mine, plan_paths_m(mine)
 
 
 class LocalShards:
@@ -287,7 +398,8 @@ class LocalShards:
             self.bytes_sent += len(out)
             plans[shard] = decode(out, ShardPlan)
         for plan in plans.values():  # every shard subscribes to every plan
-            paths_m = plan_paths_m(plan) if plan.vehicles else None
+            one_horizon = len({len(v.path_m) for v in plan.vehicles}) == 1
+            paths_m = plan_paths_m(plan) if one_horizon else None
             for worker in self._workers.values():
                 worker.observe(plan, paths_m)
         return plans
@@ -314,6 +426,8 @@ class ShardedFactory:
     ) -> None:
         self.backend = backend
         self.assignment = Assignment()
+        self.refusals = Refusals()
+        """The shard plans its planners refused, by shard."""
         self.history: list[ShardStats] = []
         """With keep_history, every replan's ShardStats, oldest first (benches)."""
         self._keep_history = keep_history
@@ -344,6 +458,7 @@ class ShardedFactory:
             clock_s=self._clock_s,
             fence=self._fence,
             on_stats=self.history.append if self._keep_history else None,
+            refusals=self.refusals,
         )
 
     def __call__(

@@ -99,12 +99,14 @@ class RemoteShards:
             _log.warning("rejected a shard plan: %s", exc)
             return
         with self._cond:
-            if self._waiting == (plan.tick, plan.mission_id):
+            # a plan numbered for the tick waited for is its shard's answer, even
+            # one of another mission: the merge refuses it and plans that shard's
+            # vehicles here, rather than waiting out the deadline for them
+            if self._waiting is not None and plan.tick == self._waiting[0]:
                 self._got[plan.shard] = plan
                 self._cond.notify_all()
             else:
                 self.late_plans += 1
-        self._local.observe(plan)
 
     # -- ShardBackend ---------------------------------------------------------------
 

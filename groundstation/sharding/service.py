@@ -3,8 +3,9 @@
 The shard warms up its kernels, declares its liveliness token and plans each
 ShardTick it hears for the vehicles assigned to it, on a thread of its own: the
 newest tick wins (a tick that waited while the last one was planned is dropped,
-and counted). It follows only the highest leader fence it has seen, as the agents
-do, so a deposed ground station's ticks are not planned.
+and counted). It follows the leader fence as the agents do
+(``protocol.fence.FenceFollower``), so a deposed ground station's ticks are not
+planned, and a forged one far ahead of the clock never is.
 """
 
 import collections
@@ -17,6 +18,7 @@ from types import FrameType
 
 from groundstation.mission.planning import planner_factory_for, warm_up_planners
 from groundstation.protocol import Keys, ShardPlan, ShardTick
+from groundstation.protocol.fence import MAX_EPOCH_AHEAD_S, FenceFollower
 from groundstation.protocol.transport import ZenohEndpoints
 from groundstation.sharding.bus import PlannerShardBus
 from groundstation.sharding.worker import ShardWorker
@@ -28,29 +30,34 @@ class PlannerShard:
     """A shard's worker fed by its bus: ticks and plans queued by Zenoh's threads,
     planned on the thread that calls ``run``."""
 
-    def __init__(self, shard: str) -> None:
+    def __init__(self, shard: str, wall_clock: Callable[[], float] = time.time) -> None:
         self.worker = ShardWorker(shard)
+        self._wall_clock = wall_clock
         self._lock = threading.Lock()
         self._wake = threading.Condition(self._lock)
         self._pending: ShardTick | None = None
         self._plans: collections.deque[ShardPlan] = collections.deque(maxlen=4096)
-        self._fence = (0, "")
+        self._fences = FenceFollower(max_ahead_s=MAX_EPOCH_AHEAD_S)
         self._stop = False
         self.planned = 0
         self.dropped = 0
         """Ticks replaced by a newer one before they were planned."""
         self.refused = 0
-        """Ticks of a lower leader fence than one seen."""
+        """Ticks of a deposed leader's fence, or of one too far ahead (forged)."""
         self.failed = 0
 
     def offer_tick(self, tick: ShardTick) -> None:
         """Zenoh's thread: keep the newest tick of the current leader."""
         fence = (tick.leader_epoch, tick.leader_id)
+        now_s = self._wall_clock()
         with self._wake:
-            if fence < self._fence:
+            refusal = self._fences.refusal(fence, now_s)
+            if refusal is not None:
                 self.refused += 1
+                if self.refused == 1 or self._fences.ahead == 1:
+                    _log.warning("tick %d refused: %s", tick.tick, refusal)
                 return
-            self._fence = fence
+            self._fences.take(fence, now_s)
             if self._pending is not None:
                 self.dropped += 1
             self._pending = tick
@@ -78,6 +85,7 @@ class PlannerShard:
                 self._pending = None
                 plans = list(self._plans)
                 self._plans.clear()
+            self.worker.expect(tick)
             for plan in plans:
                 self.worker.observe(plan)
             try:

@@ -5,12 +5,20 @@ vehicles, rebuilt when they change (the warm start of each vehicle that stays is
 carried over, by id) or when the planner settings change; every other vehicle of
 the tick is a neighbour, planned against by its latest published plan
 (``NeighbourPlans``, fed with every shard's ShardPlan, this one's included).
+
+A plan heard from another shard is kept only as far as the newest tick allows:
+its mission, no later tick or stamp, rows only for the vehicles that tick assigns
+to the shard that sent it, paths of the tick's horizon. So a shard that lies
+cannot wipe the table (another mission, another horizon), grow it with ids of its
+own making, or put paths on the other shards' vehicles.
 """
 
 import dataclasses
 import time
+from dataclasses import dataclass
 from typing import Any
 
+import msgspec
 import numpy as np
 import numpy.typing as npt
 
@@ -41,6 +49,17 @@ def config_to_wire(config: PlannerConfig) -> dict[str, Any]:
     return dataclasses.asdict(config)
 
 
+@dataclass(frozen=True)
+class _Expected:
+    """What the newest tick allows of a heard plan."""
+
+    mission_id: str
+    tick: int
+    stamp_s: float
+    points: int
+    shard_of: dict[str, str]
+
+
 class ShardWorker:
     """The planner of one shard."""
 
@@ -52,22 +71,67 @@ class ShardWorker:
         self._config: PlannerConfig | None = None
         self._cost: CostParams | None = None
         self._mission_id = ""
+        self._expected: _Expected | None = None
+        self.rows_ignored = 0
+        """Rows of heard plans not kept: another mission, a later tick, a vehicle
+        not assigned to the plan's shard, a path of another horizon."""
 
     @property
     def members(self) -> tuple[str, ...]:
         return self._members
 
+    def expect(self, tick: ShardTick) -> None:
+        """The newest tick: what ``observe`` keeps of the plans heard after it
+        (``plan`` calls it; the shard's process calls it before it hands over the
+        plans it heard meanwhile)."""
+        try:
+            points = planner_config_of(tick, 0).horizon_steps + 1
+        except (TypeError, ValueError):
+            return  # plan() refuses this tick, and says why
+        self._expected = _Expected(
+            tick.mission_id,
+            tick.tick,
+            tick.stamp_s,
+            points,
+            {v.vehicle_id: v.shard for v in tick.vehicles},
+        )
+
     def observe(
         self, plan: ShardPlan, paths_m: npt.NDArray[np.float64] | None = None
     ) -> None:
-        """A shard's plan (any shard's): the neighbours' paths of later ticks
-        (paths_m: its paths as an array, when the caller has converted them)."""
+        """A shard's plan (any shard's): the neighbours' paths of later ticks, as
+        far as the newest tick allows (module docstring). paths_m: its paths as
+        an array, when the caller has converted them."""
+        expected = self._expected
+        if (
+            expected is None
+            or plan.mission_id != expected.mission_id
+            or plan.tick > expected.tick
+            or plan.stamp_s > expected.stamp_s
+        ):
+            self.rows_ignored += len(plan.vehicles)
+            return
+        keep = [
+            i
+            for i, v in enumerate(plan.vehicles)
+            if expected.shard_of.get(v.vehicle_id) == plan.shard
+            and len(v.path_m) == expected.points
+        ]
+        self.rows_ignored += len(plan.vehicles) - len(keep)
+        if not keep:
+            return
+        if len(keep) < len(plan.vehicles):
+            plan = msgspec.structs.replace(
+                plan, vehicles=[plan.vehicles[i] for i in keep]
+            )
+            paths_m = None if paths_m is None else paths_m[keep]
         self.neighbour_plans.observe(plan, paths_m)
 
     def reset(self) -> None:
         """Forget the planner and the plans (a new mission)."""
         self._planner = None
         self._members = ()
+        self._expected = None
         self.neighbour_plans = NeighbourPlans()
 
     def plan(self, tick: ShardTick) -> ShardPlan | None:
@@ -78,6 +142,7 @@ class ShardWorker:
                 shard twice.
         """
         started = time.perf_counter()
+        self.expect(tick)
         if self.shard not in tick.shards:
             return None
         if tick.mission_id != self._mission_id:

@@ -293,3 +293,117 @@ def test_two_shards_fly_the_ring_and_a_killed_shards_vehicles_fly_on(
     finally:
         watcher.close()
         api.close()
+
+
+def test_a_lying_shard_costs_no_tick_and_no_vehicle_leaves_tracking(
+    router_locator: str, processes: Processes
+) -> None:
+    """Shard b puts a bad plan every tick (``tests/integration/lying_shard.py``:
+    a short path, the other shard's vehicles, 1 024 ids, another mission, in
+    turn). The ground station refuses each and plans b's vehicles itself; shard
+    a keeps none of b's lies as a neighbour's path. The ring forms and flies, every
+    vehicle gets its setpoints at the planner's rate, none leaves tracking."""
+    processes.start_sim_swarm(router_locator, len(IDS))
+    _shard(processes, "a", router_locator)
+    processes.start(
+        "shard-b-lying", "-m", "tests.integration.lying_shard", "b", router_locator
+    )
+    port = free_port()
+    processes.start(
+        "gs",
+        "-m",
+        "groundstation",
+        "serve",
+        "--planner-shards",
+        "--connect",
+        router_locator,
+        "--port",
+        str(port),
+        "--api-token",
+        TOKEN,
+    )
+    api = httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=5.0)
+    watcher = Watcher(router_locator)
+    setpoints: dict[str, list[float]] = {v: [] for v in IDS}
+    keys = Keys()
+
+    def on_setpoint(sample: zenoh.Sample) -> None:
+        vehicle = str(sample.key_expr).split("/")[-2]
+        if vehicle in setpoints:
+            setpoints[vehicle].append(time.monotonic())
+
+    sub = watcher.session.declare_subscriber(keys.all_setpoints, on_setpoint)
+    seen: dict[str, object] = {}
+
+    def health() -> dict[str, object]:
+        seen.clear()
+        seen.update(_health(api))
+        return seen
+
+    try:
+        wait_for(
+            lambda: (
+                (h := health()).get("vehicles_alive") == len(IDS)
+                and h.get("planner_shards") == ["a", "b"]
+            ),
+            120,
+            lambda: f"the API, six live vehicles and both shards (last health: {seen})",
+            0.5,
+        )
+        r = api.post("/api/v1/missions", json={"scenario": "holding"}, headers=AUTH)
+        assert r.status_code == 201, r.text
+        wait_for(
+            lambda: (
+                (m := watcher.latest_modes()).keys() == set(IDS)
+                and all(v == FlightMode.TRACKING for v in m.values())
+            ),
+            90,
+            "every vehicle tracking",
+            0.2,
+        )
+        flying_s = time.monotonic()
+        wait_for(
+            lambda: (
+                time.monotonic() - flying_s > 1.0 + RING_SETTLED_S
+                and watcher.on_ring(time.monotonic() - RING_SETTLED_S)
+            ),
+            60,
+            "the ring formed with shard b lying",
+            0.2,
+        )
+        formed_s = time.monotonic()
+        print(f"ring formed {formed_s - flying_s:.1f} s after tracking")
+        # A window, not a condition: that no tick is lost shows only over time.
+        time.sleep(5.0)
+        until_s = time.monotonic()
+        rates = {
+            v: sum(formed_s <= t < until_s for t in ts) / (until_s - formed_s)
+            for v, ts in setpoints.items()
+        }
+        print("setpoints per second with shard b lying:", rates)
+        assert min(rates.values()) >= 12.0, rates  # the planner's 15 Hz
+        with watcher.lock:
+            left = {
+                (s.vehicle_id, s.mode)
+                for t, s in watcher.states
+                if t >= flying_s and s.mode != FlightMode.TRACKING
+            }
+            lies = sum(1 for t, p in watcher.plans if p.shard == "b" and t >= flying_s)
+            states = [(t, s) for t, s in watcher.states if t >= flying_s]
+        assert not left, f"vehicles left tracking: {left}"
+        assert lies > 50, "shard b was not lying"
+        refused = health().get("planner_shard_refusals")
+        print(f"shard b's plans seen: {lies}; refused by the ground station: {refused}")
+        assert isinstance(refused, dict), seen
+        assert set(refused) == {"b"}, seen
+        assert refused["b"] >= 0.5 * lies  # those that came before their deadline
+        least, _ = _min_separations(states, {})
+        print(f"min separation with shard b lying: {least:.2f} m")
+        assert least > 1.0
+        stats = api.get("/api/v1/planner/stats").json()
+        print("planner stats:", stats)
+        assert stats["deadline_miss_ratio"] < 0.05, stats
+    finally:
+        sub.undeclare()
+        watcher.close()
+        api.close()

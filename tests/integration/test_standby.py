@@ -3,7 +3,9 @@
 Two ``groundstation serve`` processes on one namespace (``GS_INSTANCE_ID`` gs-a,
 then gs-b) and three simulated agents in one ``vehicle_agent --swarm 3`` process.
 gs-a leads; gs-b refuses missions while it stands by. A holding mission is started
-on gs-a; while every vehicle tracks, gs-a is killed (SIGKILL). gs-b takes the
+on gs-a; gs-b refuses to arm a vehicle, and a forged setpoint with a huge
+fence epoch is refused by every agent. While every vehicle tracks, gs-a is
+killed (SIGKILL). gs-b takes the
 mission over: the test's own Zenoh session sees the first setpoint with gs-b's
 fence within the setpoints' time-to-live of gs-a's last one, no agent enters
 HOLD, and gs-b's API shows the same mission running. gs-a is started again, now
@@ -29,6 +31,7 @@ from groundstation.protocol import (
     VehicleState,
     World,
     decode,
+    encode,
 )
 from tests.conftest import Processes, free_port, wait_for
 
@@ -184,6 +187,42 @@ def test_the_standby_takes_over_a_killed_leader_with_no_vehicle_holding(
             "two running mission states and worlds from gs-a",
             0.1,
         )
+
+        # a standby commands no vehicle (KILL and land-all excepted)
+        arm = b.post(
+            "/api/v1/vehicles/uav-01/commands", json={"kind": "arm"}, headers=AUTH
+        )
+        assert arm.status_code == 409, arm.text
+        assert "standby" in arm.text
+        # one forged setpoint per vehicle with a huge epoch: refused by every
+        # agent, which keeps following gs-a
+        forged_s = time.monotonic()
+        for vehicle in IDS:
+            watcher.session.put(
+                Keys().setpoint(vehicle),
+                encode(
+                    Setpoint(
+                        seq=1,
+                        stamp_s=time.time(),
+                        vehicle_id=vehicle,
+                        mission_id=mission_id,
+                        velocity_mps=(0.0, 0.0),
+                        height_m=2.0,
+                        leader_epoch=2**53,
+                        leader_id="forger",
+                    )
+                ),
+            )
+        # A window, not a condition: that no agent follows the forger shows only
+        # by watching gs-a's setpoints being flown for a while.
+        time.sleep(WATCH_S)
+        with watcher.lock:
+            left = {
+                (v, m)
+                for t, v, m in watcher.modes
+                if t >= forged_s and m != FlightMode.TRACKING
+            }
+        assert not left, f"vehicles left tracking after the forged fence: {left}"
 
         processes.kill(leader)  # type: ignore[arg-type]
         killed_s = time.monotonic()

@@ -147,3 +147,21 @@ def test_two_instances_one_leads_and_the_other_takes_over_when_it_goes() -> None
     finally:
         a.close()
         b.close()
+
+
+def test_a_claim_far_ahead_of_the_clock_is_ignored_and_leads_nobody() -> None:
+    from groundstation.leadership import CLAIM_AHEAD_LIMIT_S
+
+    e = Election("gs-a")
+    forged = Fence(2**53, "gs-x")
+    reason = e.seen(forged, True, NOW_S)
+    assert reason is not None
+    assert "ahead of this clock" in reason
+    assert e.claims_refused == 1
+    assert e.highest_epoch == 0, "a forged epoch must not push later claims up"
+    mine = e.decide(NOW_S, may_claim=True)
+    assert mine == Fence(int(NOW_S * 1000), "gs-a")
+    # a leader whose clock is a little ahead is still followed
+    skewed = Fence(int((NOW_S + CLAIM_AHEAD_LIMIT_S - 1.0) * 1000), "gs-b")
+    assert e.seen(skewed, True, NOW_S) is None
+    assert e.decide(NOW_S, may_claim=True) == skewed

@@ -32,6 +32,7 @@ def health(service: Service) -> Health:
         instance_id=instance_id,
         leader=leader,
         planner_shards=service.planner_shards(),
+        planner_shard_refusals=service.planner_shard_refusals(),
     )
 
 

@@ -44,6 +44,9 @@ class FakeService:
     def planner_shards(self) -> list[str] | None:
         return None
 
+    def planner_shard_refusals(self) -> dict[str, int] | None:
+        return None
+
     def start(self) -> None:
         self.running = True
 

@@ -104,3 +104,21 @@ def test_a_plan_that_cannot_be_sent_is_counted_and_the_shard_plans_on():
     runner.join(5.0)
     assert not runner.is_alive()
     assert (shard.failed, shard.planned) == (2, 0)
+
+
+def test_a_forged_tick_far_ahead_of_the_clock_never_locks_the_leader_out():
+    now_s = [1.8e9]
+    shard = PlannerShard("a", wall_clock=lambda: now_s[0])
+    leader = int(now_s[0] * 1000) - 10_000
+    shard.offer_tick(tick(1, epoch=leader))
+    shard.offer_tick(tick(2, epoch=2**53, leader="gs-x"))  # forged: refused
+    assert shard.refused == 1
+    shard.offer_tick(tick(3, epoch=leader))
+    assert (shard.refused, shard.dropped) == (1, 1)
+    # forged just inside the limit: taken, the leader out for the hold only
+    shard.offer_tick(tick(4, epoch=int(now_s[0] * 1000) + 1_500, leader="gs-x"))
+    shard.offer_tick(tick(5, epoch=leader))
+    assert shard.refused == 2
+    now_s[0] += 3.5
+    shard.offer_tick(tick(6, epoch=leader))
+    assert shard.refused == 2

@@ -86,3 +86,38 @@ def test_an_unfenced_stream_is_refused_once_a_fenced_one_was_taken():
     assert gate.refusal(_sp(1), NOW) is None  # (0, "") before any leader
     assert gate.refusal(_led(2, 5, "gs-a"), NOW) is None
     assert gate.refusal(_sp(3), NOW) is not None
+
+
+def test_a_forged_epoch_far_ahead_of_the_clock_is_refused_and_counted():
+    gate = SetpointGate(max_clock_skew_s=2.0)
+    legit = int(NOW * 1000) - 60_000  # claimed a minute ago
+    assert gate.refusal(_led(1, legit, "gs-a"), NOW) is None
+    forged = _led(2, 2**53, "gs-x", NOW + 0.05)
+    reason = gate.refusal(forged, NOW + 0.05)
+    assert reason is not None
+    assert "ahead of this clock" in reason
+    assert gate.fences.ahead == 1
+    assert gate.refusal(_led(3, legit, "gs-a", NOW + 0.1), NOW + 0.1) is None
+    assert gate.fence == (legit, "gs-a")
+
+
+def test_a_forged_fence_within_the_skew_locks_the_leader_out_for_the_hold_only():
+    from groundstation.protocol.fence import FENCE_HOLD_S
+
+    gate = SetpointGate(max_clock_skew_s=2.0)
+    legit = int(NOW * 1000) - 60_000
+    assert gate.refusal(_led(1, legit, "gs-a"), NOW) is None
+    # one forged setpoint, its epoch just inside the skew limit, is taken
+    assert gate.refusal(_led(2, int(NOW * 1000) + 1_900, "gs-x"), NOW) is None
+    # the leader's stream is refused while the forged fence is held
+    t = NOW + FENCE_HOLD_S - 0.1
+    assert "deposed" in (gate.refusal(_led(3, legit, "gs-a", t), t) or "")
+    # and taken again once the forged fence was not seen for the hold
+    t = NOW + FENCE_HOLD_S + 0.1
+    assert gate.refusal(_led(4, legit, "gs-a", t), t) is None
+    assert gate.fence == (legit, "gs-a")
+    # a leader that keeps sending holds its fence: a deposed one stays out
+    for k in range(1, 40):
+        t = NOW + FENCE_HOLD_S + 0.1 + k / 15
+        assert gate.refusal(_led(4 + k, legit, "gs-a", t), t) is None
+        assert gate.refusal(_led(k, legit - 1, "gs-old", t), t) is not None
