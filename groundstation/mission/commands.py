@@ -5,7 +5,9 @@ agent never stalls the 15 Hz loop) and, when the loop reaps the finished ones, l
 every reply and records it in the vehicle registry, so that a refusal and its
 reason show in the API (``GET /api/v1/vehicles``, ``last_command``). A command that
 got no valid reply (a lost query, a restarting agent) is sent again up to its
-retries; a refusal is an answer and is not retried.
+retries; a refusal is an answer and is not retried. ``call`` does the same on the
+caller's thread and returns the outcome (an operator's command: the API answers
+with the agent's reply).
 """
 
 import concurrent.futures
@@ -72,6 +74,30 @@ class CommandDispatcher:
         with self._lock:
             self._pending.append(_InFlight(command, future, retries, 1))
 
+    def call(self, command: Command, retries: int = 0) -> Outcome:
+        """Send ``command`` and wait for its outcome (this thread), sending it
+        again up to ``retries`` times while no valid reply comes; logged and
+        recorded as ``reap`` records the others."""
+        attempts = 0
+        while True:
+            attempts += 1
+            future: concurrent.futures.Future[CommandReply] = (
+                concurrent.futures.Future()
+            )
+            try:
+                future.set_result(self._send(command, self._timeout_s))
+            except Exception as exc:  # CommandError, or a bus that is closing
+                future.set_exception(exc)
+                if attempts <= retries:
+                    _log.warning(
+                        "%s %s: no valid reply (%s): sending it again",
+                        command.vehicle_id,
+                        command.kind,
+                        exc,
+                    )
+                    continue
+            return self._handle(_InFlight(command, future, 0, attempts))
+
     @property
     def in_flight(self) -> int:
         with self._lock:
@@ -106,18 +132,20 @@ class CommandDispatcher:
                 continue
             self._handle(flight)
 
-    def _handle(self, flight: _InFlight) -> None:
+    def _handle(self, flight: _InFlight) -> Outcome:
         command, future = flight.command, flight.future
         vehicle_id, kind = command.vehicle_id, command.kind
         exc = future.exception()
         if exc is not None:
             _log.warning("%s %s: no valid reply: %s", vehicle_id, kind, exc)
             self._registry.record_failure(vehicle_id, kind, str(exc))
-            self._notify(Outcome(command, None, str(exc), flight.attempts))
-            return
+            outcome = Outcome(command, None, str(exc), flight.attempts)
+            self._notify(outcome)
+            return outcome
         reply = future.result()
         self._registry.record_reply(vehicle_id, kind, reply)
-        self._notify(Outcome(command, reply, "", flight.attempts))
+        outcome = Outcome(command, reply, "", flight.attempts)
+        self._notify(outcome)
         if reply.accepted:
             _log.info("%s accepted %s (mode %s)", vehicle_id, kind, reply.mode)
         else:
@@ -128,6 +156,7 @@ class CommandDispatcher:
                 reply.mode,
                 reply.reason or "no reason given",
             )
+        return outcome
 
     def _notify(self, outcome: Outcome) -> None:
         if self._on_outcome is None:

@@ -14,6 +14,7 @@ mission record; no lock is held while planning, so ``current()``, ``stop()`` and
 """
 
 import concurrent.futures
+import contextlib
 import logging
 import math
 import threading
@@ -125,7 +126,11 @@ class MissionBus(Protocol):
 
 
 LAND_RETRIES = 2
-"""A LAND that got no valid reply is sent this many more times."""
+"""A LAND or KILL that got no valid reply is sent this many more times."""
+
+
+def _retries(kind: CommandKind) -> int:
+    return LAND_RETRIES if kind in (CommandKind.LAND, CommandKind.KILL) else 0
 
 
 class MissionControl:
@@ -445,6 +450,53 @@ class MissionControl:
         with self._lock:
             return self._mission or self._last
 
+    # -- operators' vehicle commands (any thread) ---------------------------
+
+    def command_vehicle(
+        self, vehicle_id: str, kind: CommandKind, height_m: float | None = None
+    ) -> Outcome:
+        """An operator's command to one vehicle, on the one command path:
+        numbered by the outbox, sent by the dispatcher (a LAND or KILL with no
+        valid reply again), its reply logged and recorded. Waits for the reply.
+
+        Raises:
+            MissionError: this instance is a standby and the command is not a
+                KILL (which any instance may send: safety first).
+        """
+        if kind != CommandKind.KILL:
+            self._role.refuse()
+        return self._commands.call(
+            self._numbered(vehicle_id, kind, height_m, self._mission_id_now()),
+            retries=_retries(kind),
+        )
+
+    def land_all(self, now_s: float) -> list[Outcome]:
+        """LAND to every live vehicle at once, from any instance (safety first):
+        the leader also ends its mission. One dead agent's timeout delays no
+        other vehicle's LAND."""
+        if self._role.standby is None:
+            # no mission, or it ended meanwhile: land everyone anyway
+            with contextlib.suppress(MissionError):
+                self.stop(now_s, "emergency land-all")
+        alive = self._bus.alive_vehicles()
+        mission_id = self._mission_id_now()
+        commands = [
+            self._numbered(v, CommandKind.LAND, None, mission_id) for v in alive
+        ]
+        with concurrent.futures.ThreadPoolExecutor(
+            max_workers=max(1, min(32, len(alive))), thread_name_prefix="land-all"
+        ) as pool:
+            return list(
+                pool.map(
+                    lambda c: self._commands.call(c, retries=LAND_RETRIES), commands
+                )
+            )
+
+    def _mission_id_now(self) -> str:
+        with self._lock:
+            mission = self._mission or self._last
+        return mission.mission_id if mission is not None else ""
+
     def note_action(
         self, who: str, what: str, detail: Mapping[str, Any], outcome: str
     ) -> None:
@@ -609,16 +661,24 @@ class MissionControl:
         kind: CommandKind,
         height_m: float | None = None,
     ) -> None:
-        command = Command(
+        command = self._numbered(vehicle_id, kind, height_m, mission.mission_id)
+        self._commands.submit(command, retries=_retries(kind))
+
+    def _numbered(
+        self,
+        vehicle_id: str,
+        kind: CommandKind,
+        height_m: float | None,
+        mission_id: str,
+    ) -> Command:
+        return Command(
             seq=self._outbox.next_seq(),
             stamp_s=self._outbox.wall_clock_s(),
             vehicle_id=vehicle_id,
             kind=kind,
             height_m=height_m,
-            mission_id=mission.mission_id,
+            mission_id=mission_id,
         )
-        retries = LAND_RETRIES if kind == CommandKind.LAND else 0
-        self._commands.submit(command, retries=retries)
 
     def _broadcast(self, mission: Mission, now_s: float) -> None:
         self._outbox.broadcast(mission)

@@ -1,7 +1,5 @@
 """The vehicles: their latest states, and commands answered with the agent's ack."""
 
-import concurrent.futures
-import contextlib
 import time
 from typing import Annotated
 
@@ -9,16 +7,14 @@ from fastapi import APIRouter, HTTPException, Path
 
 from groundstation.api.deps import AUTH, Caller, Service
 from groundstation.api.views import command_out, conflict_out
-from groundstation.bus import CommandError
+from groundstation.mission.commands import Outcome
 from groundstation.mission.control import MissionError
-from groundstation.protocol import Command, CommandKind
 from groundstation.protocol.rest import (
     VEHICLE_ID_PATTERN,
     VehicleCommandOut,
     VehicleCommandRequest,
     VehicleOut,
 )
-from groundstation.service import GroundstationService
 
 router = APIRouter(prefix="/api/v1")
 
@@ -67,40 +63,33 @@ def vehicles(service: Service) -> list[VehicleOut]:
     return out
 
 
-def send_command(
-    service: GroundstationService,
-    vehicle_id: str,
-    kind: CommandKind,
-    height_m: float | None,
-) -> VehicleCommandOut:
-    """Query the agent and return its ack (or why none came), recorded."""
-    command = Command(
-        seq=0,
-        stamp_s=time.time(),
-        vehicle_id=vehicle_id,
-        kind=kind,
-        height_m=height_m,
-    )
-    try:
-        reply = service.bus.send_command(command)
-    except CommandError as exc:
-        service.bus.registry.record_failure(vehicle_id, kind, str(exc))
+def command_result(outcome: Outcome) -> VehicleCommandOut:
+    """The agent's ack of a command, or why none came."""
+    reply = outcome.reply
+    if reply is None:
         return VehicleCommandOut(
-            vehicle_id=vehicle_id, accepted=False, reason=str(exc), mode=None
+            vehicle_id=outcome.command.vehicle_id,
+            accepted=False,
+            reason=outcome.error,
+            mode=None,
         )
-    service.bus.registry.record_reply(vehicle_id, kind, reply)
     return VehicleCommandOut(
-        vehicle_id=vehicle_id,
+        vehicle_id=reply.vehicle_id,
         accepted=reply.accepted,
         reason=reply.reason,
         mode=reply.mode,
     )
 
 
+def _role(service: Service) -> str:
+    return "standby" if service.control.standby is not None else "leader"
+
+
 @router.post(
     "/vehicles/{vehicle_id}/commands",
     response_model=VehicleCommandOut,
     dependencies=AUTH,
+    responses={409: {"description": "a standby: only KILL (and land-all) are sent"}},
 )
 def vehicle_command(
     vehicle_id: Annotated[str, Path(pattern=VEHICLE_ID_PATTERN)],
@@ -108,13 +97,27 @@ def vehicle_command(
     service: Service,
     who: Caller,
 ) -> VehicleCommandOut:
+    """Send one command and answer with the agent's ack. A standby sends only
+    KILL (409 for the rest); every command goes through mission control's
+    dispatcher, numbered, retried where it is a LAND or a KILL, and recorded."""
     if vehicle_id not in service.bus.alive_vehicles():
         raise HTTPException(404, f"vehicle {vehicle_id!r} is not alive")
-    out = send_command(service, vehicle_id, body.kind, body.height_m)
+    detail = {
+        "vehicle_id": vehicle_id,
+        "kind": body.kind.value,
+        "height_m": body.height_m,
+        "role": _role(service),
+    }
+    try:
+        outcome = service.control.command_vehicle(vehicle_id, body.kind, body.height_m)
+    except MissionError as exc:
+        service.control.note_action(who, "command", detail, f"refused: {exc}")
+        raise HTTPException(409, str(exc)) from None
+    out = command_result(outcome)
     service.control.note_action(
         who,
         "command",
-        {"vehicle_id": vehicle_id, "kind": body.kind.value, "height_m": body.height_m},
+        detail,
         "accepted" if out.accepted else f"refused: {out.reason}",
     )
     return out
@@ -126,21 +129,14 @@ def vehicle_command(
     dependencies=AUTH,
 )
 def land_all(service: Service, who: Caller) -> list[VehicleCommandOut]:
-    # the mission may end between the check and the stop: land everyone anyway
-    with contextlib.suppress(MissionError):
-        service.control.stop(time.monotonic(), "emergency land-all")
-    alive = service.bus.alive_vehicles()
-    # all at once: one dead agent's timeout must not delay the others' LAND
-    with concurrent.futures.ThreadPoolExecutor(
-        max_workers=max(1, min(32, len(alive))), thread_name_prefix="land-all"
-    ) as pool:
-        out = list(
-            pool.map(lambda v: send_command(service, v, CommandKind.LAND, None), alive)
-        )
+    """LAND to every live vehicle at once, from the leader or a standby (safety
+    first: recorded with the role that sent it); the leader ends its mission."""
+    role = _role(service)
+    out = [command_result(o) for o in service.control.land_all(time.monotonic())]
     service.control.note_action(
         who,
         "land_all",
-        {"vehicles": [o.vehicle_id for o in out]},
+        {"vehicles": [o.vehicle_id for o in out], "role": role},
         f"{sum(o.accepted for o in out)}/{len(out)} accepted",
     )
     return out

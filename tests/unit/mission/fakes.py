@@ -28,6 +28,8 @@ class FakeBus:
         self.published: list[tuple[str, Message]] = []
         self.commands: list[Command] = []
         self.refuse: set[str] = set()
+        self.unanswered = 0
+        """The next this many command queries get no reply (CommandError)."""
         self.position_invalid: set[str] = set()
         self.registry = VehicleRegistry(clock=clock.now_s)
         self._lock = threading.Lock()
@@ -69,6 +71,12 @@ class FakeBus:
     def send_command(self, command: Command, timeout_s: float = 2.0) -> CommandReply:
         with self._lock:
             self.commands.append(command)
+            lost = self.unanswered > 0
+            self.unanswered -= int(lost)
+        if lost:
+            from groundstation.bus import CommandError
+
+            raise CommandError(f"no reply within {timeout_s:.1f} s")
         v = command.vehicle_id
         accepted = v not in self.refuse
         if accepted and command.kind == CommandKind.TAKEOFF:
