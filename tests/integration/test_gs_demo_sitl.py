@@ -1,7 +1,7 @@
 """``groundstation demo --backend sitl``: the ring over MAVLink, and the SITL it runs.
 
-The flight needs the agent's MAVLink backend and the SITL's ``--gcs-sysid``; each
-test skips, saying which is missing, until they exist.
+The SITL is our imitation of ArduCopter (``simulator sitl``), so nothing here is
+optional: a SITL or an agent that cannot start fails the test.
 """
 
 import json
