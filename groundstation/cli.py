@@ -44,6 +44,29 @@ def _wgs84(text: str) -> object:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+class _SecretOnCommandLine(argparse.Action):
+    """A secret given as a flag's value is refused: ``ps`` and the shell's history
+    would show it. The error names where it goes instead."""
+
+    def __init__(
+        self, option_strings: list[str], dest: str, instead: str, **_: object
+    ) -> None:
+        super().__init__(
+            option_strings,
+            dest,
+            nargs=1,
+            default=argparse.SUPPRESS,
+            help=argparse.SUPPRESS,
+        )
+        self.instead = instead
+
+    def __call__(self, parser: argparse.ArgumentParser, *_: object) -> None:
+        parser.error(
+            f"{self.option_strings[0]} would put the secret on the command line "
+            f"(ps shows it): {self.instead}"
+        )
+
+
 class _VersionAction(argparse.Action):
     """``--version``: computed when asked (argparse's own takes a fixed string)."""
 
@@ -98,16 +121,16 @@ def _parser() -> argparse.ArgumentParser:
     )
     serve.add_argument(
         "--api-token",
-        metavar="TOKEN",
-        help="bearer token (default: $GS_API_TOKEN, else --api-token-file, else "
-        "generated)",
+        action=_SecretOnCommandLine,
+        instead="set GS_API_TOKEN, or keep it in a file (--api-token-file)",
     )
     serve.add_argument(
         "--api-token-file",
         type=Path,
         metavar="FILE",
-        help="keep the token here: read it, or write a generated one (mode 0600) "
-        "that a restart reads again ($GS_API_TOKEN_FILE)",
+        help="the bearer token's file: read it, or write a generated one (mode "
+        "0600) that a restart reads again ($GS_API_TOKEN_FILE; default: "
+        "$GS_API_TOKEN, else $XDG_STATE_HOME/pi-swarm/api-token)",
     )
 
     serve.add_argument(
@@ -350,10 +373,7 @@ def _run_serve(args: argparse.Namespace) -> int:
         print(f"groundstation serve: API token: {exc}", file=sys.stderr)
         return 2
     settings = settings.model_copy(update={"api_token": token})
-    if origin.startswith("generated"):
-        print(f"API token ({origin}): {token}", flush=True)
-    else:
-        print(f"API token from {origin}", flush=True)
+    print(f"API token {origin}", flush=True)  # where it is, never the token
     print(
         f"REST API on http://{settings.api_host}:{settings.api_port} "
         "(OpenAPI at /docs); warming up the planner ...",

@@ -13,6 +13,7 @@ from typing import Literal
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from groundstation.paths import state_dir
 from groundstation.protocol.settings import ZenohSettings
 
 
@@ -24,13 +25,17 @@ class GroundstationSettings(BaseSettings, ZenohSettings):
     api_token: str | None = None
     """Bearer token of the mutating endpoints (``GS_API_TOKEN``)."""
     api_token_file: Path | None = None
-    """Where the token is kept when ``api_token`` is unset (``GS_API_TOKEN_FILE``):
-    read if it exists, else generated once and written there (mode 0600), so that a
-    restarted ground station keeps its operators' token."""
+    """Where the token is kept when ``api_token`` is unset (``GS_API_TOKEN_FILE``;
+    None: ``default_token_file()``): read if it exists, else generated once and
+    written there (mode 0600), so that a restarted ground station keeps its
+    operators' token. The token is never printed or logged."""
     api_read_requires_token: bool = False
     """``GS_API_READ_REQUIRES_TOKEN=true``: the read endpoints need the token too."""
     api_max_body_bytes: int = Field(default=64 * 1024, ge=1024, le=16 * 1024 * 1024)
     """Larger request bodies are refused with 413 before they are read."""
+    api_max_event_streams: int = Field(default=16, ge=1, le=1024)
+    """Live streams (``GET /api/v1/events``) open at once; one more is refused
+    with 503 (``GS_API_MAX_EVENT_STREAMS``): each polls in the planner's process."""
     rate_hz: float = Field(default=15.0, ge=1.0, le=100.0)
     setpoint_ttl_s: float = Field(default=0.5, gt=0.0, le=10.0)
     planner_mode: Literal["exact", "swarm"] = "exact"
@@ -55,28 +60,32 @@ class GroundstationSettings(BaseSettings, ZenohSettings):
     the other is its hot standby (groundstation/leadership.py)."""
 
     def resolved_token(self) -> tuple[str, str]:
-        """(token, where it came from): the setting, the token file, or generated
-        (and written to the token file when one is set).
+        """(token, where it came from): ``GS_API_TOKEN``, else the token file
+        (``api_token_file``, else ``default_token_file()``), read if it exists,
+        else generated and written there. Where it came from names no secret.
 
         Raises:
             OSError: the token file cannot be read or written.
             ValueError: the token file holds a token shorter than 8 characters.
         """
         if self.api_token:
-            return self.api_token, "settings"
-        path = self.api_token_file
-        if path is not None and path.exists():
+            return self.api_token, "from GS_API_TOKEN"
+        path = self.api_token_file or default_token_file()
+        if path.exists():
             token = path.read_text().strip()
             if len(token) < 8:
                 raise ValueError(f"{path}: the API token must be at least 8 characters")
-            return token, f"file {path}"
+            return token, f"from file {path}"
         token = secrets.token_urlsafe(16)
-        if path is None:
-            return token, "generated"
         path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
         partial = path.with_name(f".{path.name}.partial")
         fd = os.open(partial, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
         with os.fdopen(fd, "w") as f:
             f.write(token + "\n")
         os.replace(partial, path)
-        return token, f"generated, written to {path}"
+        return token, f"generated, written to {path} (mode 0600)"
+
+
+def default_token_file() -> Path:
+    """``$XDG_STATE_HOME/pi-swarm/api-token``, beside the recordings."""
+    return state_dir() / "api-token"

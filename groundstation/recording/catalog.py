@@ -14,6 +14,7 @@ import os
 import re
 from pathlib import Path
 
+from groundstation.paths import state_dir
 from groundstation.recording.channels import MissionMetadata
 from groundstation.recording.reader import recording_info
 from groundstation.recording.summary import MissionSummary, read_sidecar
@@ -40,15 +41,8 @@ def validate_mission_id(mission_id: str) -> str:
 
 
 def default_recordings_dir() -> Path:
-    """``$XDG_STATE_HOME/pi-swarm/missions``, or ``~/.local/state/pi-swarm/missions``
-    when the variable is unset or not an absolute path (XDG base directory spec)."""
-    state_home = os.environ.get("XDG_STATE_HOME", "")
-    base = (
-        Path(state_home)
-        if state_home and Path(state_home).is_absolute()
-        else Path.home() / ".local" / "state"
-    )
-    return base / "pi-swarm" / "missions"
+    """``$XDG_STATE_HOME/pi-swarm/missions`` (``paths.state_dir``)."""
+    return state_dir() / "missions"
 
 
 class MissionCatalog:

@@ -76,8 +76,7 @@ def start_system(
         router_locator,
         "--port",
         str(api_port),
-        "--api-token",
-        TOKEN,
+        env={"GS_API_TOKEN": TOKEN},
     )
     processes.start(
         "web",

@@ -39,8 +39,7 @@ def test_a_duplicate_vehicle_id_is_reported_and_not_flown(router_locator, proces
         router_locator,
         "--port",
         str(api_port),
-        "--api-token",
-        TOKEN,
+        env={"GS_API_TOKEN": TOKEN},
     )
     client = httpx.Client(base_url=f"http://127.0.0.1:{api_port}", timeout=5.0)
 

@@ -166,8 +166,7 @@ def test_two_shards_fly_the_ring_and_a_killed_shards_vehicles_fly_on(
         router_locator,
         "--port",
         str(port),
-        "--api-token",
-        TOKEN,
+        env={"GS_API_TOKEN": TOKEN},
     )
     api = httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=5.0)
     watcher = Watcher(router_locator)
@@ -319,8 +318,7 @@ def test_a_lying_shard_costs_no_tick_and_no_vehicle_leaves_tracking(
         router_locator,
         "--port",
         str(port),
-        "--api-token",
-        TOKEN,
+        env={"GS_API_TOKEN": TOKEN},
     )
     api = httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=5.0)
     watcher = Watcher(router_locator)

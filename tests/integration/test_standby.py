@@ -128,9 +128,7 @@ def _serve(processes: Processes, name: str, locator: str, port: int) -> object:
         locator,
         "--port",
         str(port),
-        "--api-token",
-        TOKEN,
-        env={"GS_INSTANCE_ID": name},
+        env={"GS_INSTANCE_ID": name, "GS_API_TOKEN": TOKEN},
     )
 
 

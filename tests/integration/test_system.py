@@ -124,8 +124,7 @@ def test_ring_then_planner_killed(router_locator, processes):
         router_locator,
         "--port",
         str(api_port),
-        "--api-token",
-        TOKEN,
+        env={"GS_API_TOKEN": TOKEN},
     )
     observer = Observer(router_locator)
     try:

@@ -153,13 +153,40 @@ def test_serve_honours_the_gs_variables_of_the_api(
     assert (settings.api_port, settings.api_token) == (8100, "secret")
     assert (settings.planner_mode, settings.rate_hz) == ("swarm", 20.0)
     settings = _serve_settings(
-        _parser().parse_args(
-            ["serve", "--port", "8200", "--host", "0.0.0.0", "--api-token", "t"]
-        )
+        _parser().parse_args(["serve", "--port", "8200", "--host", "0.0.0.0"])
     )
     assert (settings.api_host, settings.api_port) == ("0.0.0.0", 8200)
-    assert settings.api_token == "t"
+    assert settings.api_token == "secret"
     assert settings.planner_mode == "swarm"
+
+
+def test_a_token_on_the_command_line_is_refused_with_where_it_goes(capsys) -> None:
+    with pytest.raises(SystemExit) as exit_:
+        _parser().parse_args(["serve", "--api-token", "s3cret-token"])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert "--api-token would put the secret on the command line" in err
+    assert "GS_API_TOKEN" in err
+    assert "--api-token-file" in err
+
+
+def test_a_generated_token_is_kept_in_the_state_dir_and_never_named(
+    monkeypatch: pytest.MonkeyPatch, tmp_path
+) -> None:
+    from groundstation.settings import GroundstationSettings
+
+    monkeypatch.delenv("GS_API_TOKEN", raising=False)
+    monkeypatch.delenv("GS_API_TOKEN_FILE", raising=False)
+    monkeypatch.setenv("XDG_STATE_HOME", str(tmp_path))
+    token, origin = GroundstationSettings().resolved_token()
+    path = tmp_path / "pi-swarm" / "api-token"
+    assert path.read_text().strip() == token
+    assert path.stat().st_mode & 0o777 == 0o600
+    assert token not in origin
+    assert str(path) in origin
+    again, origin = GroundstationSettings().resolved_token()
+    assert again == token, "a restart keeps the operators' token"
+    assert origin == f"from file {path}"
 
 
 def test_the_web_flags_reach_their_settings(monkeypatch: pytest.MonkeyPatch) -> None:
