@@ -73,6 +73,7 @@ def create_app(
     app.state.api_token = token
     app.state.service = None
     app.state.idempotency = IdempotencyStore()
+    app.state.stream_slots = events.StreamSlots(settings.api_max_event_streams)
     problems.install(app)
     # the read endpoints need the token only when the settings say so (and the
     # OpenAPI document says which); the mutating ones always do

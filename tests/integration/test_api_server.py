@@ -210,3 +210,43 @@ def test_a_mission_is_listed_and_its_recording_reads_back(served, tmp_path) -> N
     ):
         assert topics.get(topic, 0) > 0, topic
     assert topics["mission/phase"] == 5
+
+
+def test_live_streams_past_the_cap_are_refused_and_a_closed_one_frees_its_slot(
+    tmp_path,
+) -> None:
+    services: list[FakeService] = []
+    settings = settings_for(tmp_path / "missions").model_copy(
+        update={"api_max_event_streams": 3}
+    )
+    app = create_app(settings, service_factory=factory(["uav-01"], services))
+    with Server(app, free_port()) as server:
+        url = f"{server.url}/api/v1/events?telemetry_hz=15"
+        with httpx.Client(timeout=10.0) as client:
+            # refused requests take no slot
+            for _ in range(5):
+                bad = client.get(f"{server.url}/api/v1/events?telemetry_hz=99")
+                assert bad.status_code == 422, bad.text
+            opened = [client.stream("GET", url) for _ in range(3)]
+            streams = [s.__enter__() for s in opened]
+            try:
+                assert all(s.status_code == 200 for s in streams)
+                refused = client.get(url)
+                assert refused.status_code == 503, refused.text
+                assert refused.headers["retry-after"] == "5"
+                assert refused.headers["content-type"].startswith(
+                    "application/problem+json"
+                )
+                assert "GS_API_MAX_EVENT_STREAMS" in refused.json()["detail"]
+                opened.pop().__exit__(None, None, None)
+                streams.pop()
+                deadline = time.monotonic() + 10.0
+                while True:  # the server sees the client go at its next poll
+                    with client.stream("GET", url) as again:
+                        if again.status_code == 200:
+                            break
+                    assert time.monotonic() < deadline, "the slot was never freed"
+                    time.sleep(0.1)
+            finally:
+                for s in opened:
+                    s.__exit__(None, None, None)
