@@ -54,6 +54,12 @@ class CommandResult:
     """Monotonic time the result arrived [s]."""
 
 
+MAX_INSTANCES = 8
+"""Instances of one vehicle id tracked within the window; a state of one more is
+counted and taken as one more switch (a vehicle that churns its instance id on
+every state is in conflict, and costs the registry no more than 8 of them)."""
+
+
 @dataclass
 class _Identity:
     first_seen_s: dict[str, float] = field(default_factory=dict)
@@ -62,6 +68,8 @@ class _Identity:
     returns_s: list[float] = field(default_factory=list)
     """Times the states switched back to an instance seen within the window."""
     conflict: IdentityConflict | None = None
+    untracked: int = 0
+    """States of an instance not tracked: MAX_INSTANCES were already."""
 
 
 class VehicleRegistry:
@@ -97,17 +105,40 @@ class VehicleRegistry:
         with self._lock:
             identity = self._identities.setdefault(state.vehicle_id, _Identity())
             previous = identity.last_seen_s.get(instance)
-            identity.first_seen_s.setdefault(instance, now)
-            identity.last_seen_s[instance] = now
-            if instance != identity.current:
-                if (
-                    identity.current
-                    and previous is not None
-                    and now - previous <= self._window_s
-                ):
-                    identity.returns_s.append(now)
-                identity.current = instance
+            if previous is None and len(identity.last_seen_s) >= MAX_INSTANCES:
+                self._expire(identity, now)
+            if previous is None and len(identity.last_seen_s) >= MAX_INSTANCES:
+                identity.untracked += 1
+                self._switched(identity, now)
+            else:
+                identity.first_seen_s.setdefault(instance, now)
+                identity.last_seen_s[instance] = now
+                if instance != identity.current:
+                    if (
+                        identity.current
+                        and previous is not None
+                        and now - previous <= self._window_s
+                    ):
+                        self._switched(identity, now)
+                    identity.current = instance
             started = self._update(state.vehicle_id, identity, now)
+        self._said(started)
+
+    def _switched(self, identity: _Identity, now_s: float) -> None:
+        """The states switched back to an instance seen within the window; only
+        the last ``returns_to_conflict`` switches matter."""
+        identity.returns_s.append(now_s)
+        del identity.returns_s[: -self._returns]
+
+    def _expire(self, identity: _Identity, now_s: float) -> None:
+        horizon = now_s - self._window_s
+        for instance, seen in list(identity.last_seen_s.items()):
+            if seen < horizon:
+                del identity.last_seen_s[instance]
+                identity.first_seen_s.pop(instance, None)
+
+    @staticmethod
+    def _said(started: IdentityConflict | None) -> None:
         if started is not None:
             _log.error(
                 "vehicle %s is claimed by %d agent processes (instances %s): "
@@ -122,10 +153,7 @@ class VehicleRegistry:
     ) -> IdentityConflict | None:
         """Expire old sightings, declare or clear the conflict; the new one, if any."""
         horizon = now_s - self._window_s
-        for instance, seen in list(identity.last_seen_s.items()):
-            if seen < horizon:
-                del identity.last_seen_s[instance]
-                identity.first_seen_s.pop(instance, None)
+        self._expire(identity, now_s)
         identity.returns_s = [t for t in identity.returns_s if t >= horizon]
         recent = sorted(identity.last_seen_s, key=identity.first_seen_s.__getitem__)
         if identity.conflict is None:

@@ -114,3 +114,20 @@ def test_last_command_keeps_the_refusal_reason() -> None:
     assert result.kind == CommandKind.LAND
     assert result.mode is None
     assert "no reply" in result.reason
+
+
+def test_an_instance_id_churned_on_every_state_is_bounded_and_a_conflict() -> None:
+    from groundstation.mission.registry import MAX_INSTANCES
+
+    registry = VehicleRegistry(window_s=3.0)
+    t = feed(registry, [f"churn-{i}" for i in range(6000)], 0.0, 0.0005)  # 2 kHz
+    identity = registry._identities["uav-01"]
+    assert len(identity.last_seen_s) <= MAX_INSTANCES
+    assert len(identity.returns_s) <= 4
+    assert identity.untracked >= 6000 - 2 * MAX_INSTANCES
+    conflict = registry.conflict("uav-01", t)
+    assert conflict is not None
+    assert 2 <= len(conflict.instance_ids) <= MAX_INSTANCES
+    # the churn stops, one honest instance is left: the conflict clears
+    t = feed(registry, ["honest"] * 200, t + 3.5, 0.02)
+    assert registry.conflict("uav-01", t) is None
