@@ -8,9 +8,9 @@
 #       PI_SWARM_API_TOKEN=$(python3 -c 'import secrets; print(secrets.token_urlsafe(32))')
 #   docker compose -f deploy/compose.yaml up --build
 #
-# Without PI_SWARM_SITE the containers read the placeholder examples of
-# deploy/zenoh (CHANGE-ME passwords: a local trial only). Each service mounts only
-# its own process's files. More agents: deploy init with more --vehicles, then
+# Without PI_SWARM_SITE compose refuses to start: it never falls back to the
+# placeholder examples of deploy/zenoh (CHANGE-ME passwords on an exposed router
+# port). Each service mounts only its own process's files. More agents: deploy init with more --vehicles, then
 # copy an agent service and change its id in three places.
 name: pi-swarm
 
@@ -33,8 +33,8 @@ services:
     command: groundstation router --zenoh-config /etc/pi-swarm/zenoh/router.json5
     ports: ["7447:7447"]
     volumes:
-      - ${PI_SWARM_SITE:-./zenoh}/router.json5:/etc/pi-swarm/zenoh/router.json5:ro
-      - ${PI_SWARM_SITE:-./zenoh}/credentials.txt:/etc/pi-swarm/zenoh/credentials.txt:ro
+      - ${PI_SWARM_SITE:?groundstation deploy init a site and export PI_SWARM_SITE}/router.json5:/etc/pi-swarm/zenoh/router.json5:ro
+      - ${PI_SWARM_SITE:?groundstation deploy init a site and export PI_SWARM_SITE}/credentials.txt:/etc/pi-swarm/zenoh/credentials.txt:ro
 
   groundstation:
     <<: *groundstation-image
@@ -47,7 +47,7 @@ services:
     depends_on: [router]
     ports: ["8000:8000"]
     volumes:
-      - ${PI_SWARM_SITE:-./zenoh}/groundstation.json5:/etc/pi-swarm/zenoh/groundstation.json5:ro
+      - ${PI_SWARM_SITE:?groundstation deploy init a site and export PI_SWARM_SITE}/groundstation.json5:/etc/pi-swarm/zenoh/groundstation.json5:ro
       - missions:/var/lib/pi-swarm/missions
 
   agent-uav-01:
@@ -56,7 +56,7 @@ services:
       vehicle-agent --id uav-01 --backend sim
       --zenoh-config /etc/pi-swarm/zenoh/agent-uav-01.json5
     volumes:
-      - ${PI_SWARM_SITE:-./zenoh}/agent-uav-01.json5:/etc/pi-swarm/zenoh/agent-uav-01.json5:ro
+      - ${PI_SWARM_SITE:?groundstation deploy init a site and export PI_SWARM_SITE}/agent-uav-01.json5:/etc/pi-swarm/zenoh/agent-uav-01.json5:ro
 
   agent-uav-02:
     <<: *agent
@@ -64,7 +64,7 @@ services:
       vehicle-agent --id uav-02 --backend sim
       --zenoh-config /etc/pi-swarm/zenoh/agent-uav-02.json5
     volumes:
-      - ${PI_SWARM_SITE:-./zenoh}/agent-uav-02.json5:/etc/pi-swarm/zenoh/agent-uav-02.json5:ro
+      - ${PI_SWARM_SITE:?groundstation deploy init a site and export PI_SWARM_SITE}/agent-uav-02.json5:/etc/pi-swarm/zenoh/agent-uav-02.json5:ro
 
   agent-uav-03:
     <<: *agent
@@ -72,7 +72,7 @@ services:
       vehicle-agent --id uav-03 --backend sim
       --zenoh-config /etc/pi-swarm/zenoh/agent-uav-03.json5
     volumes:
-      - ${PI_SWARM_SITE:-./zenoh}/agent-uav-03.json5:/etc/pi-swarm/zenoh/agent-uav-03.json5:ro
+      - ${PI_SWARM_SITE:?groundstation deploy init a site and export PI_SWARM_SITE}/agent-uav-03.json5:/etc/pi-swarm/zenoh/agent-uav-03.json5:ro
 
   web:
     build: { context: .., dockerfile: deploy/Dockerfile, args: { EXTRAS: web } }
@@ -87,7 +87,7 @@ services:
     ports: ["8080:8080"]
     restart: unless-stopped
     volumes:
-      - ${PI_SWARM_SITE:-./zenoh}/web.json5:/etc/pi-swarm/zenoh/web.json5:ro
+      - ${PI_SWARM_SITE:?groundstation deploy init a site and export PI_SWARM_SITE}/web.json5:/etc/pi-swarm/zenoh/web.json5:ro
 
 volumes:
   missions:

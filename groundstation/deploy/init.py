@@ -16,8 +16,11 @@ file                        mode   what
                                    (process ``shard-S``)
 ``credentials.txt``         0600   without ``--tls``: the router's ``user:password``
                                    dictionary (one random password per process)
-``ca.pem`` / ``ca.key``     0644 / with ``--tls``: the CA (keep ``ca.key`` offline:
-                            0600   it only signs certificates)
+``ca.pem``                  0644   with ``--tls``: the CA that signed every
+                                   certificate
+``ca.key``                  0600   with ``--tls --keep-ca-key`` only: the CA's key
+                                   (nothing reads it; keep it offline, or re-run
+                                   ``init --force`` for a new CA)
 ``router.pem/.key``         0600   with ``--tls``: the router's certificate
 ``<name>.pem/.key``         0600   with ``--tls``: each process's certificate,
                                    common name = process name
@@ -28,7 +31,8 @@ scouting off and the process's own credential: a ``usrpwd`` user named after the
 process, or with ``--tls`` its certificate for mutual TLS (the router names it by
 the certificate's common name; clients verify the router against the CA and by
 name). Paths inside the configs point into ``--install-dir``, where the processes
-read the files (default: DIR itself).
+read the files (default: DIR itself). DIR is made (or narrowed to) mode 0700: its
+files are one deployment's secrets, for the account that runs its processes.
 
 The repository's ``deploy/zenoh/`` is this command's output with
 ``--placeholders`` (fixed ``CHANGE-ME-...`` passwords, paths under
@@ -83,6 +87,8 @@ was dropped after 4.8 s, with the router's too after 2.7 s.)"""
 
 SECRET_MODE = 0o600
 PUBLIC_MODE = 0o644
+SITE_MODE = 0o700
+"""The deployment's directory: its owner alone lists and reads it."""
 
 
 class DeployError(Exception):
@@ -108,6 +114,8 @@ class DeployOptions:
     """Also a second ground station, the hot standby (``gs-standby``)."""
     shards: tuple[str, ...] = ()
     """Planner shards (``groundstation planner-shard --shard S``), by name."""
+    keep_ca_key: bool = False
+    """With ``tls``: write the CA's private key too (``ca.key``)."""
 
     def protocol(self) -> str:
         return "tls" if self.tls else "tcp"
@@ -350,6 +358,8 @@ def deployment_files(opts: DeployOptions) -> dict[str, tuple[bytes, int]]:
         raise DeployError(str(exc)) from None
     if opts.tls and opts.placeholders:
         raise DeployError("--placeholders writes no keys: leave out --tls")
+    if opts.keep_ca_key and not opts.tls:
+        raise DeployError("--keep-ca-key needs --tls: there is no CA without it")
     opts.client_endpoint()
     opts.listen_endpoint()
     files = _Files()
@@ -384,7 +394,8 @@ def _add_certificates(files: _Files, opts: DeployOptions, names: list[str]) -> N
 
     ca = CertificateAuthority()
     files.add("ca.pem", ca.key_pair.certificate_pem, PUBLIC_MODE)
-    files.add("ca.key", ca.key_pair.private_key_pem, SECRET_MODE)
+    if opts.keep_ca_key:
+        files.add("ca.key", ca.key_pair.private_key_pem, SECRET_MODE)
     hosts = tuple(dict.fromkeys((opts.router_host(), "localhost")))
     router = ca.issue("router", hosts)
     files.add("router.pem", router.certificate_pem, SECRET_MODE)
@@ -439,7 +450,9 @@ def write_deployment(opts: DeployOptions) -> list[Path]:
         raise DeployError(
             f"{directory} already holds {', '.join(existing)}: --force overwrites"
         )
-    directory.mkdir(parents=True, exist_ok=True)
+    directory.mkdir(parents=True, exist_ok=True, mode=SITE_MODE)
+    if not opts.placeholders:  # the examples in the checkout hold no secret
+        os.chmod(directory, SITE_MODE)
     written = []
     for name, (content, mode) in files.items():
         path = directory / name
@@ -519,6 +532,12 @@ def add_init_arguments(parser: argparse.ArgumentParser) -> None:
         "--shard NAME; process shard-NAME): it puts only its own plan and token and "
         "hears the ticks and the shards' plans",
     )
+    parser.add_argument(
+        "--keep-ca-key",
+        action="store_true",
+        help="with --tls, also write the CA's private key (ca.key, 0600), to sign "
+        "more certificates later; without it the key is never written",
+    )
     parser.add_argument("--force", action="store_true", help="overwrite existing files")
 
 
@@ -537,6 +556,7 @@ def run_init(args: argparse.Namespace) -> int:
         force=args.force,
         standby=args.standby,
         shards=tuple(s.strip() for s in args.shards.split(",") if s.strip()),
+        keep_ca_key=args.keep_ca_key,
     )
     try:
         written = write_deployment(opts)

@@ -217,9 +217,11 @@ def test_the_generated_files_are_what_deploy_init_promises(net: Deployment) -> N
         "--zenoh-config",
         str(net.directory.resolve() / "planner-shard-a.json5"),
     ]
+    assert net.directory.stat().st_mode & 0o777 == 0o700
     if net.tls:
         assert not (net.directory / "credentials.txt").exists()
-        for name in ("ca.key", "router.key", "gs.key", "uav-01.key", "shard-a.key"):
+        assert not (net.directory / "ca.key").exists(), "no CA key unless asked"
+        for name in ("router.key", "gs.key", "uav-01.key", "shard-a.key"):
             assert (net.directory / name).stat().st_mode & 0o777 == 0o600
     else:
         credentials = net.directory / "credentials.txt"

@@ -32,6 +32,9 @@ pytestmark = pytest.mark.integration
 DEPLOY = REPO / "deploy"
 ZENOH_DIR = DEPLOY / "zenoh"
 EXAMPLE_VEHICLES = "uav-01,uav-02,uav-03"
+SITE = "${PI_SWARM_SITE:?groundstation deploy init a site and export PI_SWARM_SITE}"
+"""Every compose mount's source starts so: no PI_SWARM_SITE, no start (never the
+placeholder examples)."""
 BIN = Path(sys.executable).parent
 
 
@@ -93,6 +96,21 @@ def test_deploy_init_refuses_the_checkout_and_existing_files(tmp_path: Path) -> 
     assert "--force" in again.stderr
     forced = _deploy_init(str(tmp_path), "--vehicles", "uav-01", "--force")
     assert forced.returncode == 0
+
+
+def test_the_ca_key_is_written_only_when_asked(tmp_path: Path) -> None:
+    plain = tmp_path / "plain"
+    assert _deploy_init(str(plain), "--vehicles", "uav-01", "--tls").returncode == 0
+    assert (plain / "ca.pem").is_file()
+    assert not (plain / "ca.key").exists()
+    assert plain.stat().st_mode & 0o777 == 0o700
+    kept = tmp_path / "kept"
+    result = _deploy_init(str(kept), "--vehicles", "uav-01", "--tls", "--keep-ca-key")
+    assert result.returncode == 0, result.stderr
+    assert (kept / "ca.key").stat().st_mode & 0o777 == 0o600
+    refused = _deploy_init(str(tmp_path / "x"), "--vehicles", "uav-01", "--keep-ca-key")
+    assert refused.returncode == 2
+    assert "--keep-ca-key needs --tls" in refused.stderr
 
 
 def test_gitignore_covers_a_deployments_secrets() -> None:
@@ -172,7 +190,8 @@ def test_compose_services_run_the_programs_with_their_own_config_only() -> None:
             allowed.add("/var/lib/pi-swarm/missions")
         assert mounted == allowed, name
         source = volumes[str(config)]
-        example = source.replace("${PI_SWARM_SITE:-./zenoh}", str(ZENOH_DIR))
+        assert source.startswith(SITE), f"{name}: {source} is not under the site"
+        example = source.replace(SITE, str(ZENOH_DIR))
         assert Path(example).is_file(), f"{name}: {source} is no example file"
         build = service["build"]
         assert build["context"] == ".."
@@ -203,14 +222,23 @@ def test_compose_file_is_valid() -> None:
     )
     if not plugin:
         skip_without("docker-compose", "the docker compose plugin is not installed")
-    result = subprocess.run(
-        [str(docker), "compose", "-f", str(DEPLOY / "compose.yaml"), "config", "-q"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-        env={**os.environ, "PI_SWARM_API_TOKEN": "compose-config-check-token"},
-    )
+    env = {**os.environ, "PI_SWARM_API_TOKEN": "compose-config-check-token"}
+    env.pop("PI_SWARM_SITE", None)
+
+    def config(**extra: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run(
+            [str(docker), "compose", "-f", str(DEPLOY / "compose.yaml"), "config"],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            check=False,
+            env={**env, **extra},
+        )
+
+    refused = config()
+    assert refused.returncode != 0, "compose started without a site"
+    assert "PI_SWARM_SITE" in refused.stderr
+    result = config(PI_SWARM_SITE=str(DEPLOY / "zenoh"))
     assert result.returncode == 0, result.stderr
 
 
