@@ -7,7 +7,8 @@ each vehicle (``uav-07``, ...) and each planner shard (``shard-a``, ...):
 file                        mode   what
 ==========================  =====  ==================================================
 ``router.json5``            0644   the router: listen endpoint, authentication, the
-                                   access control of ``acl`` (deny by default)
+                                   access control of ``acl`` (deny by default), the
+                                   per-vehicle rate and size limits of ``limits``
 ``groundstation.json5``     0600   client config of ``groundstation serve``
 ``web.json5``               0600   client config of ``python -m web``
 ``agent-<id>.json5``        0600   client config of ``vehicle-agent --id <id>``
@@ -60,6 +61,7 @@ from groundstation.deploy.acl import (
     check_vehicle_ids,
     shard_process,
 )
+from groundstation.deploy.limits import router_limits
 from groundstation.protocol import DEFAULT_NAMESPACE, Keys
 
 DEFAULT_ROUTER_ENDPOINT = "tcp/router:7447"
@@ -256,6 +258,7 @@ def _router_config(opts: DeployOptions, attribute: SubjectAttribute) -> dict[str
             opts.standby,
             opts.shards,
         ),
+        **router_limits(Keys(opts.namespace), opts.vehicle_ids),
     }
 
 

@@ -28,6 +28,7 @@ from typing import Any
 import pytest
 import zenoh
 
+from groundstation.deploy.limits import MAX_STATE_HZ, MAX_VEHICLE_MESSAGE_BYTES
 from tests.conftest import Processes, free_port, wait_for
 
 pytestmark = pytest.mark.integration
@@ -310,6 +311,7 @@ def test_a_vehicle_puts_only_its_own_state_and_no_setpoint(net: Deployment) -> N
     }
     for key in denied:
         uav1.put(key, b"from-uav-01")
+    time.sleep(1.0 / MAX_STATE_HZ)  # the router thins a vehicle's states
     uav1.put(state1, b"from-uav-01")
     uav1.put(f"{ROOT}/vehicle/uav-01/event", b"from-uav-01")
     assert _wait(lambda: b"from-uav-01" in at_gs.payloads(state1))
@@ -320,6 +322,59 @@ def test_a_vehicle_puts_only_its_own_state_and_no_setpoint(net: Deployment) -> N
     for key, inbox in denied.items():
         assert b"from-uav-01" not in inbox.payloads(key), key
     del subscribers
+
+
+def test_a_flooding_vehicle_is_thinned_and_costs_the_others_nothing(
+    net: Deployment,
+) -> None:
+    """uav-01 puts states at 2 kHz, each with a new instance id, and some far too
+    large; uav-02 puts its states at 25 Hz. The router lets uav-01's through at
+    MAX_STATE_HZ at most, drops every oversized one, and passes all of uav-02's."""
+    gs = net.open("gs")
+    flooder, honest = net.open("uav-01"), net.open("uav-02")
+    at_gs = Inbox()
+    sub = gs.declare_subscriber(f"{ROOT}/vehicle/*/state", at_gs)
+    state1, state2 = f"{ROOT}/vehicle/uav-01/state", f"{ROOT}/vehicle/uav-02/state"
+    _until(lambda: flooder.put(state1, b"ready"), lambda: bool(at_gs.payloads(state1)))
+    _until(lambda: honest.put(state2, b"ready"), lambda: bool(at_gs.payloads(state2)))
+    time.sleep(0.2)
+    before1, before2 = len(at_gs.payloads(state1)), len(at_gs.payloads(state2))
+    stop = threading.Event()
+    honest_sent = [0]
+
+    def honest_states() -> None:
+        while not stop.wait(1.0 / 25.0):
+            honest.put(state2, b"honest %d" % honest_sent[0])
+            honest_sent[0] += 1
+
+    thread = threading.Thread(target=honest_states)
+    thread.start()
+    big = b"x" * (MAX_VEHICLE_MESSAGE_BYTES + 1)
+    flooded, started = 0, time.monotonic()
+    try:
+        while time.monotonic() - started < 3.0:
+            flooder.put(state1, b'{"instance_id": "churn-%d"}' % flooded)
+            if flooded % 100 == 0:
+                flooder.put(state1, big)
+            flooded += 1
+            time.sleep(0.0005)
+    finally:
+        stop.set()
+        thread.join(5.0)
+    took_s = time.monotonic() - started
+    time.sleep(0.5)
+    got1 = at_gs.payloads(state1)[before1:]
+    got2 = at_gs.payloads(state2)[before2:]
+    print(
+        f"uav-01 put {flooded} states in {took_s:.1f} s ({flooded / took_s:.0f}/s), "
+        f"{len(got1)} arrived; uav-02 put {honest_sent[0]}, {len(got2)} arrived"
+    )
+    assert flooded / took_s > 500, "the flood was no flood"
+    assert len(got1) <= MAX_STATE_HZ * took_s * 1.1 + 2
+    assert len(got1) >= 0.5 * MAX_STATE_HZ * took_s, "thinned, not cut off"
+    assert big not in got1, "an oversized state passed the router"
+    assert len(got2) == honest_sent[0], "the honest vehicle lost states"
+    del sub
 
 
 def test_declared_publishers_reach_later_subscribers(net: Deployment) -> None:
