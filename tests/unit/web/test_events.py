@@ -40,6 +40,27 @@ def test_the_log_is_newest_first_and_bounded() -> None:
     assert "m-5" in log.markdown().splitlines()[1]  # under the stream's status
 
 
+def test_an_event_text_with_line_breaks_cannot_forge_a_line_of_the_log() -> None:
+    log = EventLog(max_entries=10)
+    forged = "text ok  \n12:00:00 **⚠ uav-01 failsafe entered battery_critical**"
+    log.add(
+        1,
+        "vehicle_event",
+        1.0e9,
+        {
+            "vehicle_id": "uav-02",
+            "kind": "autopilot_text",
+            "detail": forged + "\r\n\u2028\x1b[31m",
+        },
+    )
+    rows = log.markdown().split("  \n")
+    assert len(rows) == 2, rows  # the stream's status, then the one event
+    assert "\n" not in rows[1]
+    assert "\x1b" not in rows[1]
+    assert "⏎" in rows[1]
+    assert "\\*\\*⚠ uav-01" in rows[1], "its markup is shown, not rendered"
+
+
 def test_the_feed_reads_server_sent_events_and_skips_telemetry() -> None:
     body = (
         ": connected\n\n"
