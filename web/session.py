@@ -176,6 +176,12 @@ class OperatorSession:
                 disabled=True,
                 hint="Disarm in the air: the vehicle falls. Last resort.",
             )
+            self.kill_typed = gui.add_text(
+                "Type its id",
+                "",
+                visible=False,
+                hint="The vehicle's id, typed: a KILL is never one click away",
+            )
             self.confirm_kill = gui.add_button(
                 "Confirm: kill motors now", color="red", visible=False
             )
@@ -446,20 +452,34 @@ class OperatorSession:
             return
         if self.controls.kill is not None:
             self.controls.kill.visible = False
+        set_value(self.kill_typed, "")
+        self.kill_typed.visible = True
         self.confirm_kill.visible = True
         self.cancel_kill.visible = True
         self.show(
             f"**Confirm** killing {markdown_escape(self.controls.vehicle.value)}'s "
-            "motors: it falls"
+            "motors (it falls): type its id, then confirm"
         )
 
     def _cancel_kill(self) -> None:
+        self.kill_typed.visible = False
+        set_value(self.kill_typed, "")
         self.confirm_kill.visible = False
         self.cancel_kill.visible = False
         if self.controls.kill is not None:
             self.controls.kill.visible = True
 
     def kill_vehicle(self) -> ApiResult | None:
+        """KILL the chosen vehicle once its id was typed; otherwise nothing is sent
+        and the confirmation stays open."""
+        chosen = self.controls.vehicle.value
+        typed = self.kill_typed.value.strip()
+        if typed != chosen:
+            self.show(
+                f"**Not sent**: type {markdown_escape(chosen)} to kill its motors"
+                + (f" (typed {markdown_escape(typed)})" if typed else "")
+            )
+            return None
         self._cancel_kill()
         return self.command_vehicle(CommandKind.KILL)
 

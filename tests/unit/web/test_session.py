@@ -187,11 +187,18 @@ def test_emergency_and_kill_ask_first(server: viser.ViserServer) -> None:
     session.controls.vehicle.value = "uav-02"
     session._ask_kill()
     assert session.confirm_kill.visible
+    assert session.kill_typed.visible
+    assert session.kill_vehicle() is None, "not typed: nothing sent"
+    session.kill_typed.value = "uav-01"  # the wrong vehicle
+    assert session.kill_vehicle() is None
     assert not any(p.endswith("/commands") for p in api.paths())
+    assert session.confirm_kill.visible, "the confirmation stays open"
+    session.kill_typed.value = "uav-02"
     session.kill_vehicle()
     assert api.paths()[-1] == "/api/v1/vehicles/uav-02/commands"
     assert json.loads(api.requests[-1].content) == {"kind": "kill"}
     assert not session.confirm_kill.visible
+    assert not session.kill_typed.visible
 
 
 def test_a_revoked_token_logs_the_session_out(server: viser.ViserServer) -> None:
