@@ -49,6 +49,13 @@ def parse_args(argv: Sequence[str] | None = None) -> WebSettings:
         const=True,
         help="show the swarm only after login (default: read-only viewing for all)",
     )
+    parser.add_argument(
+        "--session-ttl",
+        dest="session_ttl_s",
+        type=float,
+        metavar="S",
+        help="how long an operator's login lasts, in seconds (default 28800: 8 h)",
+    )
     add_zenoh_arguments(parser)
     parser.add_argument(
         "--render-rate",
@@ -105,6 +112,7 @@ def run(settings: WebSettings, stop: threading.Event) -> None:
             api_client,
             view_requires_login=settings.view_requires_login,
             events=events,
+            session_ttl_s=settings.session_ttl_s,
         )
         bus.open()
         loops = [

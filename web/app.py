@@ -26,7 +26,7 @@ from web.events import EventLog
 from web.fleet_view import FleetSnapshot, FleetView
 from web.panels import Panels, PlotHistory
 from web.scene import FleetScene
-from web.session import OperatorSession, ScenarioCatalog
+from web.session import SESSION_TTL_S, OperatorSession, ScenarioCatalog
 
 _log = logging.getLogger(__name__)
 
@@ -66,6 +66,7 @@ class OperatorUi:
     history: PlotHistory
     view_requires_login: bool
     shared: Viewer | None
+    session_ttl_s: float = SESSION_TTL_S
     sessions: dict[int, OperatorSession] = field(default_factory=dict)
     viewers: dict[int, Viewer] = field(default_factory=dict)
     initial_pose: CameraPose | None = None
@@ -80,6 +81,7 @@ class OperatorUi:
             self.catalog,
             on_login=self._logged_in,
             on_logout=self._logged_out,
+            session_ttl_s=self.session_ttl_s,
         )
         if self.view_requires_login:
             session.show("_This page shows the swarm after login._")
@@ -143,6 +145,7 @@ def build_ui(
     api_client: ApiClient,
     view_requires_login: bool = False,
     events: EventLog | None = None,
+    session_ttl_s: float = SESSION_TTL_S,
 ) -> OperatorUi:
     """Lay out the operator page on ``server``.
 
@@ -152,6 +155,7 @@ def build_ui(
         api_client: the API, without a credential: each session brings its own.
         view_requires_login: show the swarm only to browsers that logged in.
         events: the event log the panels show (an ``EventFeed`` fills it).
+        session_ttl_s: how long an operator's login lasts [s].
 
     Returns:
         The UI, whose ``refresh`` the render loop calls.
@@ -174,6 +178,7 @@ def build_ui(
         history=history,
         view_requires_login=view_requires_login,
         shared=shared,
+        session_ttl_s=session_ttl_s,
     )
     server.on_client_connect(ui.connect)
     server.on_client_disconnect(ui.disconnect)

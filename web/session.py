@@ -10,10 +10,17 @@ and an action asked for anyway is refused in the status line.
 
 Callbacks run on Viser's thread pool and call the API through ``ApiClient``,
 which never raises; whatever goes wrong lands in the session's status line.
+
+A login lasts ``SESSION_TTL_S`` at most, then the operator logs in again. Failed
+logins are throttled: after ``FREE_ATTEMPTS`` wrong tokens in a session, each next
+attempt waits twice as long as the last (``LOGIN_BACKOFF_S`` doubling, at most
+``MAX_LOGIN_WAIT_S``) before the API is asked, so a token cannot be guessed from
+the page at any useful rate.
 """
 
 import logging
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -44,6 +51,14 @@ ACTIVE_PHASES = frozenset(
 )
 """A mission in these phases takes live parameter changes."""
 NO_FOLLOW = "(none)"
+SESSION_TTL_S = 8 * 3600.0
+"""A login lasts this long at most; then the operator logs in again [s]."""
+FREE_ATTEMPTS = 3
+"""Wrong tokens a session may try before its attempts are throttled."""
+LOGIN_BACKOFF_S = 2.0
+"""The first throttled attempt waits this long, each next one twice as long [s]."""
+MAX_LOGIN_WAIT_S = 300.0
+"""The longest a throttled attempt waits [s]."""
 VEHICLE_ACTIONS: tuple[tuple[str, CommandKind], ...] = (
     ("Land", CommandKind.LAND),
     ("Return to launch", CommandKind.RTL),
@@ -119,8 +134,15 @@ class OperatorSession:
         catalog: ScenarioCatalog,
         on_login: Callable[["OperatorSession"], None] | None = None,
         on_logout: Callable[["OperatorSession"], None] | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        session_ttl_s: float = SESSION_TTL_S,
     ) -> None:
         self.client = client
+        self._clock = clock
+        self._session_ttl_s = session_ttl_s
+        self._logged_in_at_s = 0.0
+        self._failed_logins = 0
+        self._next_login_s = -float("inf")
         self._api = api
         self._fleet = fleet_view
         self._catalog = catalog
@@ -253,15 +275,27 @@ class OperatorSession:
 
     def log_in(self) -> ApiResult:
         token = self.token.value.strip()
+        now = self._clock()
         if not token:
             result = ApiResult(False, "enter the operator token first")
+        elif now < self._next_login_s:
+            wait_s = self._next_login_s - now
+            result = ApiResult(
+                False,
+                f"{self._failed_logins} wrong tokens: try again in {wait_s:.0f} s",
+            )
         else:
             result = self._api.check_token(token)
+            if not result.ok:
+                self._failed(now)
         if not result.ok:
             self.login_status.content = (
                 f"**Not logged in**: {markdown_escape(result.message)}"
             )
             return result
+        self._failed_logins = 0
+        self._next_login_s = -float("inf")
+        self._logged_in_at_s = now
         with self._lock:
             self._token = token
         set_value(self.token, "")
@@ -278,6 +312,30 @@ class OperatorSession:
         if self._on_login is not None:
             self._on_login(self)
         return result
+
+    def _failed(self, now_s: float) -> None:
+        """One more wrong token: throttle the next attempt past the free ones."""
+        self._failed_logins += 1
+        throttled = self._failed_logins - FREE_ATTEMPTS
+        if throttled > 0:
+            wait_s = min(MAX_LOGIN_WAIT_S, LOGIN_BACKOFF_S * 2.0 ** (throttled - 1))
+            self._next_login_s = now_s + wait_s
+            _log.warning(
+                "a session tried %d wrong operator tokens: its next attempt waits "
+                "%.0f s",
+                self._failed_logins,
+                wait_s,
+            )
+
+    def expire(self) -> bool:
+        """Log out a login older than its time to live; True if it did."""
+        if not self.logged_in:
+            return False
+        if self._clock() - self._logged_in_at_s < self._session_ttl_s:
+            return False
+        hours = self._session_ttl_s / 3600.0
+        self.log_out(f"the session expired after {hours:g} h: log in again")
+        return True
 
     def log_out(self, reason: str = "") -> None:
         with self._lock:
@@ -487,6 +545,7 @@ class OperatorSession:
 
     def refresh(self, snapshot: FleetSnapshot) -> None:
         """Vehicle choices, scenarios and the camera, from a fresh snapshot."""
+        self.expire()
         self._apply_catalog()
         if not self._shown_mission:
             self._show_mission(snapshot)

@@ -26,6 +26,9 @@ class WebSettings(BaseSettings, ZenohSettings):
     """Show the swarm only to browsers whose operator logged in; by default anyone
     who can open the page watches read-only. The UI holds no API token: each
     browser's operator enters theirs."""
+    session_ttl_s: float = Field(default=8 * 3600.0, ge=60.0, le=7 * 24 * 3600.0)
+    """An operator's login lasts this long, then they log in again
+    (``WEB_SESSION_TTL_S``) [s]."""
     nice: int = Field(default=10, ge=0, le=19)
     """How much the UI server lowers its own CPU priority at start (``nice``), so
     that on a host it shares with the ground station the page waits for the

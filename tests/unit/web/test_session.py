@@ -234,3 +234,42 @@ def test_a_browser_that_arrives_sees_the_flying_missions_scenario(
     assert session.controls.scenario.value == "drunken"
     assert session._form is not None
     assert session._form.values()["target_weight"] == 2.0
+
+
+def test_wrong_tokens_are_throttled_and_a_login_expires(
+    server: viser.ViserServer,
+) -> None:
+    from web.session import FREE_ATTEMPTS, LOGIN_BACKOFF_S
+
+    session, api = session_on(server)
+    now = [1000.0]
+    session._clock = lambda: now[0]
+    asked = lambda: api.paths().count("/api/v1/auth")  # noqa: E731
+    for n in range(FREE_ATTEMPTS + 1):
+        session.token.value = "wrong-token-123"
+        assert not session.log_in().ok
+        assert asked() == n + 1
+    # throttled: the API is not even asked until the wait is over
+    session.token.value = TOKEN
+    refused = session.log_in()
+    assert not refused.ok
+    assert "try again in" in refused.message
+    assert asked() == FREE_ATTEMPTS + 1
+    now[0] += LOGIN_BACKOFF_S
+    session.token.value = "still-wrong-123"
+    assert not session.log_in().ok  # asked, wrong: the next wait doubles
+    assert asked() == FREE_ATTEMPTS + 2
+    now[0] += LOGIN_BACKOFF_S  # not yet: it waits 2 * LOGIN_BACKOFF_S now
+    session.token.value = TOKEN
+    assert not session.log_in().ok
+    now[0] += LOGIN_BACKOFF_S
+    assert session.log_in().ok
+    assert session.logged_in
+    # the login lasts its time to live, then the operator logs in again
+    session._session_ttl_s = 60.0
+    now[0] += 59.0
+    assert not session.expire()
+    now[0] += 2.0
+    session.refresh(session._fleet.snapshot())
+    assert not session.logged_in
+    assert "expired" in session.login_status.content
