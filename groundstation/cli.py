@@ -125,6 +125,21 @@ def _parser() -> argparse.ArgumentParser:
         instead="set GS_API_TOKEN, or keep it in a file (--api-token-file)",
     )
     serve.add_argument(
+        "--api-tls-cert",
+        dest="api_tls_cert_file",
+        type=Path,
+        metavar="PEM",
+        help="serve the API over HTTPS with this certificate, with --api-tls-key "
+        "($GS_API_TLS_CERT_FILE; deploy init --tls writes api.pem)",
+    )
+    serve.add_argument(
+        "--api-tls-key",
+        dest="api_tls_key_file",
+        type=Path,
+        metavar="PEM",
+        help="the certificate's private key ($GS_API_TLS_KEY_FILE; api.key)",
+    )
+    serve.add_argument(
         "--api-token-file",
         type=Path,
         metavar="FILE",
@@ -374,9 +389,13 @@ def _run_serve(args: argparse.Namespace) -> int:
         return 2
     settings = settings.model_copy(update={"api_token": token})
     print(f"API token {origin}", flush=True)  # where it is, never the token
+    for path in (settings.api_tls_cert_file, settings.api_tls_key_file):
+        if path is not None and not path.is_file():
+            print(f"groundstation serve: no such file: {path}", file=sys.stderr)
+            return 2
     print(
-        f"REST API on http://{settings.api_host}:{settings.api_port} "
-        "(OpenAPI at /docs); warming up the planner ...",
+        f"REST API on {settings.api_scheme()}://{settings.api_host}:"
+        f"{settings.api_port} (OpenAPI at /docs); warming up the planner ...",
         flush=True,
     )
     # uvicorn handles SIGINT and SIGTERM: the app's lifespan then lands any
@@ -386,6 +405,8 @@ def _run_serve(args: argparse.Namespace) -> int:
         host=settings.api_host,
         port=settings.api_port,
         log_level="warning",
+        ssl_certfile=settings.api_tls_cert_file,
+        ssl_keyfile=settings.api_tls_key_file,
     )
     return 0
 

@@ -10,7 +10,7 @@ import secrets
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from groundstation.paths import state_dir
@@ -33,6 +33,11 @@ class GroundstationSettings(BaseSettings, ZenohSettings):
     """``GS_API_READ_REQUIRES_TOKEN=true``: the read endpoints need the token too."""
     api_max_body_bytes: int = Field(default=64 * 1024, ge=1024, le=16 * 1024 * 1024)
     """Larger request bodies are refused with 413 before they are read."""
+    api_tls_cert_file: Path | None = None
+    """``GS_API_TLS_CERT_FILE``: serve the API over HTTPS with this certificate
+    (PEM, its chain after it), with ``api_tls_key_file``; None: plain HTTP."""
+    api_tls_key_file: Path | None = None
+    """``GS_API_TLS_KEY_FILE``: the private key of ``api_tls_cert_file`` (PEM)."""
     api_max_event_streams: int = Field(default=16, ge=1, le=1024)
     """Live streams (``GET /api/v1/events``) open at once; one more is refused
     with 503 (``GS_API_MAX_EVENT_STREAMS``): each polls in the planner's process."""
@@ -58,6 +63,19 @@ class GroundstationSettings(BaseSettings, ZenohSettings):
     """This instance's name in the leader election (``GS_INSTANCE_ID``); None: a
     random ``gs-<hex>`` at each start. Two instances on one namespace: one leads,
     the other is its hot standby (groundstation/leadership.py)."""
+
+    @model_validator(mode="after")
+    def _tls_pair(self) -> "GroundstationSettings":
+        if (self.api_tls_cert_file is None) != (self.api_tls_key_file is None):
+            raise ValueError(
+                "GS_API_TLS_CERT_FILE and GS_API_TLS_KEY_FILE go together: set "
+                "both for HTTPS, or neither"
+            )
+        return self
+
+    def api_scheme(self) -> str:
+        """``https`` when the API is served over TLS, else ``http``."""
+        return "http" if self.api_tls_cert_file is None else "https"
 
     def resolved_token(self) -> tuple[str, str]:
         """(token, where it came from): ``GS_API_TOKEN``, else the token file

@@ -12,6 +12,7 @@ import os
 import signal
 import threading
 from collections.abc import Sequence
+from pathlib import Path
 from types import FrameType
 
 from pydantic import ValidationError
@@ -41,6 +42,14 @@ def parse_args(argv: Sequence[str] | None = None) -> WebSettings:
         dest="api_url",
         metavar="URL",
         help="ground station REST API root (default http://127.0.0.1:8000)",
+    )
+    parser.add_argument(
+        "--api-ca",
+        dest="api_ca_file",
+        type=Path,
+        metavar="PEM",
+        help="for an https API, the CA its certificate is checked against "
+        "(a deployment's ca.pem; default: the system's)",
     )
     parser.add_argument(
         "--view-requires-login",
@@ -100,7 +109,7 @@ def run(settings: WebSettings, stop: threading.Event) -> None:
         trail_length=settings.trail_length, trail_period_s=settings.trail_period_s
     )
     bus = WebBus(settings.endpoints(), keys, fleet_view)
-    api_client = ApiClient(settings.api_url)
+    api_client = ApiClient(settings.api_url, ca_file=settings.api_ca_file)
     events = EventLog()
     server = viser.ViserServer(
         host=settings.host, port=settings.port, label=f"{keys.root} ground station"
@@ -123,7 +132,7 @@ def run(settings: WebSettings, stop: threading.Event) -> None:
                 vehicle_timeout_s=settings.vehicle_timeout_s,
             ),
             ScenarioLoader(ui, stop),
-            EventFeed(settings.api_url, events, stop),
+            EventFeed(settings.api_url, events, stop, ca_file=settings.api_ca_file),
         ]
         for loop in loops:
             loop.start()

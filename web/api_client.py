@@ -17,8 +17,10 @@ The transport is injectable (``httpx.MockTransport`` in the unit tests).
 """
 
 import logging
+import ssl
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import httpx
@@ -49,6 +51,13 @@ class ApiResult:
     body: Any = field(default=None, compare=False)
 
 
+def tls_verify(ca_file: Path | None) -> ssl.SSLContext | bool:
+    """What httpx verifies an ``https`` API's certificate against."""
+    if ca_file is None:
+        return True
+    return ssl.create_default_context(cafile=str(ca_file))
+
+
 class ApiClient:
     """Missions, emergency, vehicle commands and scenarios at ``{base_url}/api/v1``.
 
@@ -56,6 +65,8 @@ class ApiClient:
         base_url: the API root, e.g. ``http://127.0.0.1:8000``.
         timeout_s: per request; short, because an operator is waiting on it.
         transport: an httpx transport, for tests.
+        ca_file: for an ``https`` API, the CA that signed its certificate (a
+            deployment's ``ca.pem``); None: the system's trusted CAs.
     """
 
     def __init__(
@@ -63,6 +74,7 @@ class ApiClient:
         base_url: str,
         timeout_s: float = 5.0,
         transport: httpx.BaseTransport | None = None,
+        ca_file: Path | None = None,
     ) -> None:
         self.base_url = base_url.rstrip("/")
         self._client = httpx.Client(
@@ -70,6 +82,7 @@ class ApiClient:
             headers={"Accept": "application/json"},
             timeout=timeout_s,
             transport=transport,
+            verify=tls_verify(ca_file),
         )
 
     def close(self) -> None:

@@ -14,10 +14,12 @@ import threading
 import time
 from collections import deque
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import httpx
 
+from web.api_client import tls_verify
 from web.text import markdown_escape
 
 _log = logging.getLogger(__name__)
@@ -121,8 +123,10 @@ class EventFeed(threading.Thread):
         stop: threading.Event,
         retry_s: float = 2.0,
         transport: httpx.BaseTransport | None = None,
+        ca_file: Path | None = None,
     ) -> None:
         super().__init__(name="web-events", daemon=True)
+        self._ca_file = ca_file
         self._url = api_url.rstrip("/") + "/api/v1/events"
         self._log = log
         self._stop_event = stop
@@ -131,7 +135,9 @@ class EventFeed(threading.Thread):
 
     def run(self) -> None:
         with httpx.Client(
-            timeout=httpx.Timeout(5.0, read=None), transport=self._transport
+            timeout=httpx.Timeout(5.0, read=None),
+            transport=self._transport,
+            verify=tls_verify(self._ca_file),
         ) as client:
             while not self._stop_event.is_set():
                 try:

@@ -5,6 +5,8 @@ fields (``WEB_NAMESPACE``, ``WEB_MODE``, ``WEB_CONNECT``, ``WEB_LISTEN``,
 ``WEB_ZENOH_CONFIG``, ``WEB_MULTICAST_SCOUTING``) come from ``ZenohSettings``.
 """
 
+from pathlib import Path
+
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
@@ -22,6 +24,9 @@ class WebSettings(BaseSettings, ZenohSettings):
     """HTTP/WebSocket port of the page."""
     api_url: str = "http://127.0.0.1:8000"
     """Root of the ground station's REST API."""
+    api_ca_file: Path | None = None
+    """For an ``https`` API: the CA its certificate is checked against
+    (``WEB_API_CA_FILE``; a deployment's ``ca.pem``); None: the system's."""
     view_requires_login: bool = False
     """Show the swarm only to browsers whose operator logged in; by default anyone
     who can open the page watches read-only. The UI holds no API token: each

@@ -25,6 +25,9 @@ file                        mode   what
 ``router.pem/.key``         0600   with ``--tls``: the router's certificate
 ``<name>.pem/.key``         0600   with ``--tls``: each process's certificate,
                                    common name = process name
+``api.pem/.key``            0600   with ``--tls``: the REST API's server certificate
+                                   (``serve --api-tls-cert/--api-tls-key``) for
+                                   ``--api-host`` (default: the router's host)
 ==========================  =====  ==================================================
 
 Every client config is ``mode: "client"`` with the router's endpoint, multicast
@@ -118,6 +121,9 @@ class DeployOptions:
     """Planner shards (``groundstation planner-shard --shard S``), by name."""
     keep_ca_key: bool = False
     """With ``tls``: write the CA's private key too (``ca.key``)."""
+    api_hosts: tuple[str, ...] = ()
+    """With ``tls``: the names of the REST API's certificate; empty: the router's
+    host (and localhost)."""
 
     def protocol(self) -> str:
         return "tls" if self.tls else "tcp"
@@ -403,6 +409,10 @@ def _add_certificates(files: _Files, opts: DeployOptions, names: list[str]) -> N
     router = ca.issue("router", hosts)
     files.add("router.pem", router.certificate_pem, SECRET_MODE)
     files.add("router.key", router.private_key_pem, SECRET_MODE)
+    api_hosts = tuple(dict.fromkeys((*(opts.api_hosts or hosts), "localhost")))
+    api = ca.issue("api", api_hosts)
+    files.add("api.pem", api.certificate_pem, SECRET_MODE)
+    files.add("api.key", api.private_key_pem, SECRET_MODE)
     for name in names:
         pair = ca.issue(name)
         files.add(f"{name}.pem", pair.certificate_pem, SECRET_MODE)
@@ -536,6 +546,14 @@ def add_init_arguments(parser: argparse.ArgumentParser) -> None:
         "hears the ticks and the shards' plans",
     )
     parser.add_argument(
+        "--api-host",
+        action="append",
+        default=[],
+        metavar="HOST",
+        help="with --tls, a name or address of the ground station's REST API for "
+        "its certificate (api.pem), repeatable (default: the router's host)",
+    )
+    parser.add_argument(
         "--keep-ca-key",
         action="store_true",
         help="with --tls, also write the CA's private key (ca.key, 0600), to sign "
@@ -560,6 +578,7 @@ def run_init(args: argparse.Namespace) -> int:
         standby=args.standby,
         shards=tuple(s.strip() for s in args.shards.split(",") if s.strip()),
         keep_ca_key=args.keep_ca_key,
+        api_hosts=tuple(args.api_host),
     )
     try:
         written = write_deployment(opts)

@@ -222,7 +222,7 @@ def test_the_generated_files_are_what_deploy_init_promises(net: Deployment) -> N
     if net.tls:
         assert not (net.directory / "credentials.txt").exists()
         assert not (net.directory / "ca.key").exists(), "no CA key unless asked"
-        for name in ("router.key", "gs.key", "uav-01.key", "shard-a.key"):
+        for name in ("router.key", "api.key", "gs.key", "uav-01.key", "shard-a.key"):
             assert (net.directory / name).stat().st_mode & 0o777 == 0o600
     else:
         credentials = net.directory / "credentials.txt"
@@ -728,7 +728,8 @@ def test_groundstation_and_agent_meet_through_the_generated_configs(
     _start_router(processes, site, port)
     api_port = free_port()
     token = "deploy-test-token-0123456789abcdef"
-    processes.start(
+    https = auth == "tls"
+    gs = processes.start(
         "groundstation",
         "-m",
         "groundstation",
@@ -737,6 +738,16 @@ def test_groundstation_and_agent_meet_through_the_generated_configs(
         str(site / "groundstation.json5"),
         "--port",
         str(api_port),
+        *(
+            [
+                "--api-tls-cert",
+                str(site / "api.pem"),
+                "--api-tls-key",
+                str(site / "api.key"),
+            ]
+            if https
+            else []
+        ),
         env={"GS_API_TOKEN": token},
     )
     processes.start(
@@ -752,10 +763,14 @@ def test_groundstation_and_agent_meet_through_the_generated_configs(
     )
     import httpx
 
+    from web.api_client import ApiClient, tls_verify
+
+    scheme = "https" if https else "http"
     client = httpx.Client(
-        base_url=f"http://127.0.0.1:{api_port}",
+        base_url=f"{scheme}://127.0.0.1:{api_port}",
         headers={"Authorization": f"Bearer {token}"},
         timeout=5.0,
+        verify=tls_verify(site / "ca.pem" if https else None),
     )
 
     def uav01_alive() -> bool:
@@ -772,3 +787,17 @@ def test_groundstation_and_agent_meet_through_the_generated_configs(
         )
 
     wait_for(uav01_alive, 80, "uav-01 alive with fresh states in GET /api/v1/vehicles")
+    # no secret in the ground station's log or on its command line
+    assert token not in processes.log("groundstation")
+    cmdline = Path(f"/proc/{gs.pid}/cmdline").read_bytes().decode()
+    assert token not in cmdline
+    if not https:
+        return
+    # the API over HTTPS only: the UI's client trusts the deployment's CA; plain
+    # HTTP, or HTTPS against the system's CAs, gets nowhere
+    with ApiClient(f"https://127.0.0.1:{api_port}", ca_file=site / "ca.pem") as ui:
+        assert ui.check_token(token).ok
+    with pytest.raises(httpx.HTTPError):
+        httpx.get(f"http://127.0.0.1:{api_port}/api/v1/health", timeout=5.0)
+    with pytest.raises(httpx.ConnectError, match="CERTIFICATE_VERIFY_FAILED"):
+        httpx.get(f"https://127.0.0.1:{api_port}/api/v1/health", timeout=5.0)

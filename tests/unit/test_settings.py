@@ -229,3 +229,17 @@ def test_the_router_without_a_file_listens_on_the_loopback_default() -> None:
     config = zenoh_config(_router_endpoints(_parser().parse_args(["router"])))
     assert _get(config, "mode") == "router"
     assert _get(config, "listen/endpoints") == ["tcp/127.0.0.1:7447"]
+
+
+def test_the_api_certificate_and_key_go_together(tmp_path) -> None:
+    from pydantic import ValidationError
+
+    from groundstation.settings import GroundstationSettings
+
+    with pytest.raises(ValidationError, match="go together"):
+        GroundstationSettings(api_tls_cert_file=tmp_path / "api.pem")
+    both = GroundstationSettings(
+        api_tls_cert_file=tmp_path / "api.pem", api_tls_key_file=tmp_path / "api.key"
+    )
+    assert both.api_scheme() == "https"
+    assert GroundstationSettings().api_scheme() == "http"
