@@ -15,28 +15,30 @@ file                        mode   what
 ``planner-shard-S.json5``   0600   with ``--shards``: client config of
                                    ``groundstation planner-shard --shard S``
                                    (process ``shard-S``)
-``credentials.txt``         0600   without ``--tls``: the router's ``user:password``
-                                   dictionary (one random password per process)
-``ca.pem``                  0644   with ``--tls``: the CA that signed every
-                                   certificate
-``ca.key``                  0600   with ``--tls --keep-ca-key`` only: the CA's key
+``ca.pem``                  0644   the CA that signed every certificate
+``router.pem/.key``         0600   the router's certificate
+``<name>.pem/.key``         0600   each process's certificate, common name =
+                                   process name
+``api.pem/.key``            0600   the REST API's server certificate (``serve
+                                   --api-tls-cert/--api-tls-key``) for
+                                   ``--api-host`` (default: the router's host)
+``ca.key``                  0600   with ``--keep-ca-key`` only: the CA's key
                                    (nothing reads it; keep it offline, or re-run
                                    ``init --force`` for a new CA)
-``router.pem/.key``         0600   with ``--tls``: the router's certificate
-``<name>.pem/.key``         0600   with ``--tls``: each process's certificate,
-                                   common name = process name
-``api.pem/.key``            0600   with ``--tls``: the REST API's server certificate
-                                   (``serve --api-tls-cert/--api-tls-key``) for
-                                   ``--api-host`` (default: the router's host)
+``credentials.txt``         0600   instead of the certificates, with
+                                   ``--insecure-usrpwd`` (passwords over plain
+                                   TCP): the router's ``user:password``
+                                   dictionary, one random password per process
 ==========================  =====  ==================================================
 
 Every client config is ``mode: "client"`` with the router's endpoint, multicast
-scouting off and the process's own credential: a ``usrpwd`` user named after the
-process, or with ``--tls`` its certificate for mutual TLS (the router names it by
-the certificate's common name; clients verify the router against the CA and by
-name). Paths inside the configs point into ``--install-dir``, where the processes
-read the files (default: DIR itself). DIR is made (or narrowed to) mode 0700: its
-files are one deployment's secrets, for the account that runs its processes.
+scouting off and the process's own credential: its certificate for mutual TLS
+(the router names it by the certificate's common name; clients verify the router
+against the CA and by name), or with ``--insecure-usrpwd`` a ``usrpwd`` user
+named after the process. Paths inside the configs point into ``--install-dir``,
+where the processes read the files (default: DIR itself). DIR is made (or
+narrowed to) mode 0700: its files are one deployment's secrets, for the account
+that runs its processes.
 
 The repository's ``deploy/zenoh/`` is this command's output with
 ``--placeholders`` (fixed ``CHANGE-ME-...`` passwords, paths under
@@ -368,7 +370,9 @@ def deployment_files(opts: DeployOptions) -> dict[str, tuple[bytes, int]]:
     if opts.tls and opts.placeholders:
         raise DeployError("--placeholders writes no keys: leave out --tls")
     if opts.keep_ca_key and not opts.tls:
-        raise DeployError("--keep-ca-key needs --tls: there is no CA without it")
+        raise DeployError(
+            "--keep-ca-key needs TLS: --insecure-usrpwd makes no CA to keep"
+        )
     opts.client_endpoint()
     opts.listen_endpoint()
     files = _Files()
@@ -490,11 +494,22 @@ def add_init_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="ID,ID,...",
         help="the vehicle ids, comma-separated (uav-01,uav-02,...)",
     )
-    parser.add_argument(
+    auth = parser.add_mutually_exclusive_group()
+    auth.add_argument(
         "--tls",
+        dest="tls",
         action="store_true",
-        help="TLS with a new CA: the router listens on tls/, every process has a "
-        "certificate (mutual TLS, subjects by common name) instead of a password",
+        default=None,
+        help="the default: TLS with a new CA, the router on tls/, every process "
+        "with a certificate (mutual TLS, subjects by common name), the REST API's "
+        "certificate too",
+    )
+    auth.add_argument(
+        "--insecure-usrpwd",
+        dest="tls",
+        action="store_false",
+        help="passwords over plain TCP instead of TLS: anyone on the network reads "
+        "every message (a lab network only)",
     )
     parser.add_argument(
         "--namespace",
@@ -571,7 +586,7 @@ def run_init(args: argparse.Namespace) -> int:
         namespace=args.namespace,
         router_endpoint=args.router_endpoint,
         listen=args.listen,
-        tls=args.tls,
+        tls=(not args.placeholders) if args.tls is None else args.tls,
         placeholders=args.placeholders,
         install_dir=args.install_dir,
         force=args.force,

@@ -165,7 +165,9 @@ def deployment(
     tls = request.param == "tls"
     base = tmp_path_factory.mktemp(f"deploy-{request.param}")
     port = free_port()
-    directory = deploy_init(base / "site", port, *(["--tls"] if tls else []))
+    directory = deploy_init(
+        base / "site", port, *([] if tls else ["--insecure-usrpwd"])
+    )
     processes = Processes(base)
     try:
         _start_router(processes, directory, port)
@@ -724,7 +726,9 @@ def test_groundstation_and_agent_meet_through_the_generated_configs(
     tmp_path: Path, processes: Processes, auth: str
 ) -> None:
     port = free_port()
-    site = deploy_init(tmp_path / "site", port, *(["--tls"] if auth == "tls" else []))
+    site = deploy_init(
+        tmp_path / "site", port, *([] if auth == "tls" else ["--insecure-usrpwd"])
+    )
     _start_router(processes, site, port)
     api_port = free_port()
     token = "deploy-test-token-0123456789abcdef"

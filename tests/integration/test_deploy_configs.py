@@ -108,9 +108,35 @@ def test_the_ca_key_is_written_only_when_asked(tmp_path: Path) -> None:
     result = _deploy_init(str(kept), "--vehicles", "uav-01", "--tls", "--keep-ca-key")
     assert result.returncode == 0, result.stderr
     assert (kept / "ca.key").stat().st_mode & 0o777 == 0o600
-    refused = _deploy_init(str(tmp_path / "x"), "--vehicles", "uav-01", "--keep-ca-key")
+    refused = _deploy_init(
+        str(tmp_path / "x"),
+        "--vehicles",
+        "uav-01",
+        "--insecure-usrpwd",
+        "--keep-ca-key",
+    )
     assert refused.returncode == 2
-    assert "--keep-ca-key needs --tls" in refused.stderr
+    assert "--keep-ca-key needs TLS" in refused.stderr
+
+
+def test_tls_is_the_default_and_passwords_are_asked_for(tmp_path: Path) -> None:
+    tls = tmp_path / "tls"
+    assert _deploy_init(str(tls), "--vehicles", "uav-01").returncode == 0
+    router = zenoh.Config.from_file(str(tls / "router.json5"))
+    assert json.loads(router.get_json("listen/endpoints"))[0].startswith("tls/")
+    assert not (tls / "credentials.txt").exists()
+    assert {"router.pem", "api.pem", "gs.pem", "uav-01.pem"} <= {
+        p.name for p in tls.iterdir()
+    }
+    plain = tmp_path / "plain"
+    result = _deploy_init(str(plain), "--vehicles", "uav-01", "--insecure-usrpwd")
+    assert result.returncode == 0, result.stderr
+    assert (plain / "credentials.txt").is_file()
+    assert not list(plain.glob("*.pem"))
+    both = _deploy_init(
+        str(tmp_path / "both"), "--vehicles", "uav-01", "--tls", "--insecure-usrpwd"
+    )
+    assert both.returncode == 2
 
 
 def test_gitignore_covers_a_deployments_secrets() -> None:
@@ -163,7 +189,33 @@ def _parse_command(argv: list[str]) -> Any:
     return parse_args(argv[3:])
 
 
-def test_compose_services_run_the_programs_with_their_own_config_only() -> None:
+_COMPOSE_SITE = ("--install-dir", "/etc/pi-swarm/zenoh", "--api-host", "groundstation")
+"""How compose.yaml's header says to write its site."""
+
+
+def _own_files(name: str) -> set[str]:
+    """What the service's process may read of a TLS site: its config, its
+    certificate and key, the CA's certificate."""
+    process = {"router": "router", "groundstation": "gs", "web": "web"}.get(
+        name, name.removeprefix("agent-")
+    )
+    config = {
+        "router": "router.json5",
+        "groundstation": "groundstation.json5",
+        "web": "web.json5",
+    }.get(name, f"{name}.json5")
+    own = {config, f"{process}.pem", f"{process}.key", "ca.pem"}
+    if name == "groundstation":
+        own |= {"api.pem", "api.key"}
+    return {f"/etc/pi-swarm/zenoh/{f}" for f in own}
+
+
+def test_compose_services_run_the_programs_with_their_own_config_only(
+    tmp_path: Path,
+) -> None:
+    site = tmp_path / "site"
+    written = _deploy_init(str(site), "--vehicles", EXAMPLE_VEHICLES, *_COMPOSE_SITE)
+    assert written.returncode == 0, written.stderr
     services = _compose()["services"]
     assert set(services) == {
         "router",
@@ -178,30 +230,44 @@ def test_compose_services_run_the_programs_with_their_own_config_only() -> None:
         args = _parse_command(argv)
         config = Path(str(args.zenoh_config))
         volumes = dict(_volume(v)[::-1] for v in service["volumes"])
-        mounted = set(volumes)
-        allowed = {str(config)}
+        allowed = _own_files(name)
+        assert str(config) in allowed, name
         if name == "router":
             assert argv[:2] == ["groundstation", "router"]
-            allowed.add("/etc/pi-swarm/zenoh/credentials.txt")
         else:
             assert "--mode" not in argv, name  # the config's client mode applies
             assert "--connect" not in argv, name  # the config's router endpoint
         if name == "groundstation":
             allowed.add("/var/lib/pi-swarm/missions")
-        assert mounted == allowed, name
-        source = volumes[str(config)]
-        assert source.startswith(SITE), f"{name}: {source} is not under the site"
-        example = source.replace(SITE, str(ZENOH_DIR))
-        assert Path(example).is_file(), f"{name}: {source} is no example file"
+        assert set(volumes) == allowed, name
+        for target, source in volumes.items():
+            if not target.startswith("/etc/pi-swarm/zenoh/"):
+                continue
+            assert source.startswith(SITE), f"{name}: {source} is not under the site"
+            assert (site / source.removeprefix(SITE + "/")).is_file(), source
+            # the config names the files where the service mounts them
+            if target.endswith((".pem", ".key")):
+                assert target in (site / Path(str(config)).name).read_text() or (
+                    target.endswith(("api.pem", "api.key"))
+                ), f"{name}: {target} is not what its config reads"
         build = service["build"]
         assert build["context"] == ".."
         assert build["dockerfile"] == "deploy/Dockerfile"
     web = _parse_command(shlex.split(services["web"]["command"]))
     assert web.host == "0.0.0.0"
-    assert web.api_url == "http://groundstation:8000"
+    assert web.api_url == "https://groundstation:8000"
+    assert str(web.api_ca_file) == "/etc/pi-swarm/zenoh/ca.pem"
     assert "environment" not in services["web"], "the UI holds no token"
     serve = _parse_command(shlex.split(services["groundstation"]["command"]))
     assert serve.api_host == "0.0.0.0"
+    env = services["groundstation"]["environment"]
+    assert env["GS_API_TLS_CERT_FILE"] == "/etc/pi-swarm/zenoh/api.pem"
+    assert env["GS_API_TLS_KEY_FILE"] == "/etc/pi-swarm/zenoh/api.key"
+    from cryptography import x509
+
+    api = x509.load_pem_x509_certificate((site / "api.pem").read_bytes())
+    names = api.extensions.get_extension_for_class(x509.SubjectAlternativeName)
+    assert "groundstation" in names.value.get_values_for_type(x509.DNSName)
 
 
 def test_the_image_installs_this_checkout_not_pypi() -> None:
@@ -238,7 +304,7 @@ def test_compose_file_is_valid() -> None:
     refused = config()
     assert refused.returncode != 0, "compose started without a site"
     assert "PI_SWARM_SITE" in refused.stderr
-    result = config(PI_SWARM_SITE=str(DEPLOY / "zenoh"))
+    result = config(PI_SWARM_SITE="/nonexistent/site")  # compose checks no file
     assert result.returncode == 0, result.stderr
 
 

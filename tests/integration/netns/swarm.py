@@ -142,7 +142,7 @@ class Swarm:
                 PYTHON, "-m", "groundstation", "deploy", "init", str(self.site),
                 "--vehicles", ",".join((*IDS, *spare)),
                 "--router-endpoint", self.locator, "--listen", self.locator,
-                "--standby",
+                "--standby", "--insecure-usrpwd",
                 *(["--shards", ",".join(shards)] if shards else []),
             ],
             check=True,
