@@ -10,7 +10,7 @@ import secrets
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from groundstation.paths import state_dir
@@ -63,6 +63,11 @@ class GroundstationSettings(BaseSettings, ZenohSettings):
     """This instance's name in the leader election (``GS_INSTANCE_ID``); None: a
     random ``gs-<hex>`` at each start. Two instances on one namespace: one leads,
     the other is its hot standby (groundstation/leadership.py)."""
+
+    @field_validator("api_tls_cert_file", "api_tls_key_file", mode="before")
+    @classmethod
+    def _empty_is_unset(cls, value: object) -> object:
+        return None if value == "" else value
 
     @model_validator(mode="after")
     def _tls_pair(self) -> "GroundstationSettings":

@@ -399,7 +399,14 @@ def test_the_units_exec_start_lines_bring_up_a_swarm(
             )
     import httpx
 
-    client = httpx.Client(base_url=f"http://127.0.0.1:{api_port}", timeout=5.0)
+    from web.api_client import tls_verify
+
+    # the unit serves the API over HTTPS, with the site's certificate
+    client = httpx.Client(
+        base_url=f"https://127.0.0.1:{api_port}",
+        timeout=5.0,
+        verify=tls_verify(site / "ca.pem"),
+    )
 
     def uav01_alive() -> bool:
         for unit, proc in started.items():

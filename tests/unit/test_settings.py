@@ -243,3 +243,13 @@ def test_the_api_certificate_and_key_go_together(tmp_path) -> None:
     )
     assert both.api_scheme() == "https"
     assert GroundstationSettings().api_scheme() == "http"
+
+
+def test_an_empty_certificate_variable_means_plain_http(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from groundstation.settings import GroundstationSettings
+
+    monkeypatch.setenv("GS_API_TLS_CERT_FILE", "")
+    monkeypatch.setenv("GS_API_TLS_KEY_FILE", "")
+    assert GroundstationSettings().api_scheme() == "http"
