@@ -8,7 +8,7 @@ file                        mode   what
 ==========================  =====  ==================================================
 ``router.json5``            0644   the router: listen endpoint, authentication, the
                                    access control of ``acl`` (deny by default), the
-                                   per-vehicle rate and size limits of ``limits``
+                                   per-vehicle message size limits of ``limits``
 ``groundstation.json5``     0600   client config of ``groundstation serve``
 ``web.json5``               0600   client config of ``python -m web``
 ``agent-<id>.json5``        0600   client config of ``vehicle-agent --id <id>``

@@ -1,15 +1,20 @@
 """The router's ingress limits per vehicle: what one vehicle's credential can cost
 the others, whatever its agent sends.
 
-- **Rate.** A vehicle's states are let through at most ``MAX_STATE_HZ`` a second
-  (Zenoh's ``downsampling``, one rule per vehicle: a rule's rate is shared by all
-  the keys it matches, so a wildcard would let one flooding vehicle starve the
-  rest). The agents put states at 25 Hz (``--state-rate-hz``); a state that comes
-  sooner after the last one let through is dropped, as a newer one supersedes it
-  anyway. Events and command replies are not thinned: each one counts.
-- **Size.** Every message a vehicle puts or replies on its keys is at most
-  ``MAX_VEHICLE_MESSAGE_BYTES`` (Zenoh's ``low_pass_filter``); the largest valid
-  state or event is far smaller (docs/architecture.md, "Codec and validation").
+Every message a vehicle puts or replies on its keys (state, event, command reply)
+is at most ``MAX_VEHICLE_MESSAGE_BYTES`` (Zenoh's ``low_pass_filter``); the largest
+valid state or event is far smaller (docs/architecture.md, "Codec and
+validation"), so a bigger one is dropped at the router.
+
+The rate of a vehicle's states is not thinned here, on purpose. Zenoh's
+``downsampling`` keeps the first message of each interval and drops the rest, and
+a lossy link delivers a vehicle's states in bursts (TCP's retransmissions): the
+router would forward the burst's oldest state and drop the newest, leaving the
+planner a state as old as the retransmission for a whole state period (with 20 %
+packet loss, the ring of ``tests/integration/netns/test_faults.py`` then lost its
+shape). A vehicle that floods is bounded in the ground station instead: its
+registry tracks at most ``mission.registry.MAX_INSTANCES`` instance ids a vehicle,
+and the bus keeps only each vehicle's newest state.
 """
 
 from collections.abc import Sequence
@@ -17,24 +22,13 @@ from typing import Any
 
 from groundstation.protocol import Keys
 
-MAX_STATE_HZ = 50.0
-"""A vehicle's states let through the router, at most, per second [Hz]."""
 MAX_VEHICLE_MESSAGE_BYTES = 16 * 1024
 """The largest state, event or command reply a vehicle may put [bytes]."""
 
 
 def router_limits(keys: Keys, vehicle_ids: Sequence[str]) -> dict[str, Any]:
-    """The router config's ``downsampling`` and ``low_pass_filter`` sections."""
+    """The router config's ``low_pass_filter`` section."""
     return {
-        "downsampling": [
-            {
-                "id": f"{vehicle}-state-rate",
-                "flows": ["ingress"],
-                "messages": ["put"],
-                "rules": [{"key_expr": keys.state(vehicle), "freq": MAX_STATE_HZ}],
-            }
-            for vehicle in vehicle_ids
-        ],
         "low_pass_filter": [
             {
                 "id": "vehicle-message-size",

@@ -28,7 +28,7 @@ from typing import Any
 import pytest
 import zenoh
 
-from groundstation.deploy.limits import MAX_STATE_HZ, MAX_VEHICLE_MESSAGE_BYTES
+from groundstation.deploy.limits import MAX_VEHICLE_MESSAGE_BYTES
 from tests.conftest import Processes, free_port, wait_for
 
 pytestmark = pytest.mark.integration
@@ -313,7 +313,6 @@ def test_a_vehicle_puts_only_its_own_state_and_no_setpoint(net: Deployment) -> N
     }
     for key in denied:
         uav1.put(key, b"from-uav-01")
-    time.sleep(1.0 / MAX_STATE_HZ)  # the router thins a vehicle's states
     uav1.put(state1, b"from-uav-01")
     uav1.put(f"{ROOT}/vehicle/uav-01/event", b"from-uav-01")
     assert _wait(lambda: b"from-uav-01" in at_gs.payloads(state1))
@@ -326,12 +325,12 @@ def test_a_vehicle_puts_only_its_own_state_and_no_setpoint(net: Deployment) -> N
     del subscribers
 
 
-def test_a_flooding_vehicle_is_thinned_and_costs_the_others_nothing(
+def test_a_flooding_vehicle_costs_the_others_nothing_and_no_oversized_state_passes(
     net: Deployment,
 ) -> None:
-    """uav-01 puts states at 2 kHz, each with a new instance id, and some far too
-    large; uav-02 puts its states at 25 Hz. The router lets uav-01's through at
-    MAX_STATE_HZ at most, drops every oversized one, and passes all of uav-02's."""
+    """uav-01 puts states at about 2 kHz, each with a new instance id, and every
+    hundredth far too large; uav-02 puts its states at 25 Hz. The router drops
+    every oversized one, and passes all of uav-02's."""
     gs = net.open("gs")
     flooder, honest = net.open("uav-01"), net.open("uav-02")
     at_gs = Inbox()
@@ -352,12 +351,13 @@ def test_a_flooding_vehicle_is_thinned_and_costs_the_others_nothing(
     thread = threading.Thread(target=honest_states)
     thread.start()
     big = b"x" * (MAX_VEHICLE_MESSAGE_BYTES + 1)
-    flooded, started = 0, time.monotonic()
+    flooded, oversized, started = 0, 0, time.monotonic()
     try:
         while time.monotonic() - started < 3.0:
             flooder.put(state1, b'{"instance_id": "churn-%d"}' % flooded)
             if flooded % 100 == 0:
                 flooder.put(state1, big)
+                oversized += 1
             flooded += 1
             time.sleep(0.0005)
     finally:
@@ -368,12 +368,12 @@ def test_a_flooding_vehicle_is_thinned_and_costs_the_others_nothing(
     got1 = at_gs.payloads(state1)[before1:]
     got2 = at_gs.payloads(state2)[before2:]
     print(
-        f"uav-01 put {flooded} states in {took_s:.1f} s ({flooded / took_s:.0f}/s), "
-        f"{len(got1)} arrived; uav-02 put {honest_sent[0]}, {len(got2)} arrived"
+        f"uav-01 put {flooded} states in {took_s:.1f} s ({flooded / took_s:.0f}/s) "
+        f"and {oversized} oversized, {len(got1)} arrived; uav-02 put "
+        f"{honest_sent[0]}, {len(got2)} arrived"
     )
     assert flooded / took_s > 500, "the flood was no flood"
-    assert len(got1) <= MAX_STATE_HZ * took_s * 1.1 + 2
-    assert len(got1) >= 0.5 * MAX_STATE_HZ * took_s, "thinned, not cut off"
+    assert oversized > 0
     assert big not in got1, "an oversized state passed the router"
     assert len(got2) == honest_sent[0], "the honest vehicle lost states"
     del sub

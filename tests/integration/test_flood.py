@@ -3,9 +3,9 @@ router (TLS, as ``deploy init`` writes it by default).
 
 Two agents fly the holding pattern, the ground station serves its API over HTTPS.
 Then a process holding uav-02's credential puts states at about 2 kHz, each with a
-new instance id. The router thins them to ``MAX_STATE_HZ``; the ground station's
-registry, bounded per vehicle, calls uav-02 claimed by several processes; uav-01
-flies on, tracking, and the planner keeps its deadlines.
+new instance id. The ground station's registry, bounded per vehicle, calls uav-02
+claimed by several processes; uav-01 flies on, tracking, and the planner keeps its
+deadlines.
 """
 
 import threading
