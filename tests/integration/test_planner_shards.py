@@ -149,12 +149,8 @@ def _health(api: httpx.Client) -> dict[str, object]:
     return r.json() if r.status_code == 200 else {}  # type: ignore[no-any-return]
 
 
-def test_two_shards_fly_the_ring_and_a_killed_shards_vehicles_fly_on(
-    router_locator: str, processes: Processes
-) -> None:
-    processes.start_sim_swarm(router_locator, len(IDS))
-    shard_a = _shard(processes, "a", router_locator)
-    shard_b = _shard(processes, "b", router_locator)
+def _serve_sharded(processes: Processes, locator: str) -> httpx.Client:
+    """``groundstation serve --planner-shards``; a client of its API."""
     port = free_port()
     processes.start(
         "gs",
@@ -163,13 +159,17 @@ def test_two_shards_fly_the_ring_and_a_killed_shards_vehicles_fly_on(
         "serve",
         "--planner-shards",
         "--connect",
-        router_locator,
+        locator,
         "--port",
         str(port),
         env={"GS_API_TOKEN": TOKEN},
     )
-    api = httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=5.0)
-    watcher = Watcher(router_locator)
+    return httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=5.0)
+
+
+def _fly_when_both_shards_are_up(api: httpx.Client, watcher: Watcher) -> None:
+    """Wait for the six vehicles and shards a and b, start the holding mission,
+    wait until every vehicle tracks."""
     seen: dict[str, object] = {}
 
     def health() -> dict[str, object]:
@@ -177,27 +177,38 @@ def test_two_shards_fly_the_ring_and_a_killed_shards_vehicles_fly_on(
         seen.update(_health(api))
         return seen
 
+    wait_for(
+        lambda: (
+            (h := health()).get("vehicles_alive") == len(IDS)
+            and h.get("planner_shards") == ["a", "b"]
+        ),
+        120,
+        lambda: f"the API, six live vehicles and both shards (last health: {seen})",
+        0.5,
+    )
+    r = api.post("/api/v1/missions", json={"scenario": "holding"}, headers=AUTH)
+    assert r.status_code == 201, r.text
+    wait_for(
+        lambda: (
+            (m := watcher.latest_modes()).keys() == set(IDS)
+            and all(v == FlightMode.TRACKING for v in m.values())
+        ),
+        90,
+        "every vehicle tracking",
+        0.2,
+    )
+
+
+def test_two_shards_fly_the_ring_and_a_killed_shards_vehicles_fly_on(
+    router_locator: str, processes: Processes
+) -> None:
+    processes.start_sim_swarm(router_locator, len(IDS))
+    shard_a = _shard(processes, "a", router_locator)
+    shard_b = _shard(processes, "b", router_locator)
+    api = _serve_sharded(processes, router_locator)
+    watcher = Watcher(router_locator)
     try:
-        wait_for(
-            lambda: (
-                (h := health()).get("vehicles_alive") == len(IDS)
-                and h.get("planner_shards") == ["a", "b"]
-            ),
-            120,
-            lambda: f"the API, six live vehicles and both shards (last health: {seen})",
-            0.5,
-        )
-        r = api.post("/api/v1/missions", json={"scenario": "holding"}, headers=AUTH)
-        assert r.status_code == 201, r.text
-        wait_for(
-            lambda: (
-                (m := watcher.latest_modes()).keys() == set(IDS)
-                and all(v == FlightMode.TRACKING for v in m.values())
-            ),
-            90,
-            "every vehicle tracking",
-            0.2,
-        )
+        _fly_when_both_shards_are_up(api, watcher)
         flying_s = time.monotonic()
 
         def border_planned() -> bool:
@@ -307,20 +318,7 @@ def test_a_lying_shard_costs_no_tick_and_no_vehicle_leaves_tracking(
     processes.start(
         "shard-b-lying", "-m", "tests.integration.lying_shard", "b", router_locator
     )
-    port = free_port()
-    processes.start(
-        "gs",
-        "-m",
-        "groundstation",
-        "serve",
-        "--planner-shards",
-        "--connect",
-        router_locator,
-        "--port",
-        str(port),
-        env={"GS_API_TOKEN": TOKEN},
-    )
-    api = httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=5.0)
+    api = _serve_sharded(processes, router_locator)
     watcher = Watcher(router_locator)
     setpoints: dict[str, list[float]] = {v: [] for v in IDS}
     keys = Keys()
@@ -331,34 +329,8 @@ def test_a_lying_shard_costs_no_tick_and_no_vehicle_leaves_tracking(
             setpoints[vehicle].append(time.monotonic())
 
     sub = watcher.session.declare_subscriber(keys.all_setpoints, on_setpoint)
-    seen: dict[str, object] = {}
-
-    def health() -> dict[str, object]:
-        seen.clear()
-        seen.update(_health(api))
-        return seen
-
     try:
-        wait_for(
-            lambda: (
-                (h := health()).get("vehicles_alive") == len(IDS)
-                and h.get("planner_shards") == ["a", "b"]
-            ),
-            120,
-            lambda: f"the API, six live vehicles and both shards (last health: {seen})",
-            0.5,
-        )
-        r = api.post("/api/v1/missions", json={"scenario": "holding"}, headers=AUTH)
-        assert r.status_code == 201, r.text
-        wait_for(
-            lambda: (
-                (m := watcher.latest_modes()).keys() == set(IDS)
-                and all(v == FlightMode.TRACKING for v in m.values())
-            ),
-            90,
-            "every vehicle tracking",
-            0.2,
-        )
+        _fly_when_both_shards_are_up(api, watcher)
         flying_s = time.monotonic()
         wait_for(
             lambda: (
@@ -390,10 +362,10 @@ def test_a_lying_shard_costs_no_tick_and_no_vehicle_leaves_tracking(
             states = [(t, s) for t, s in watcher.states if t >= flying_s]
         assert not left, f"vehicles left tracking: {left}"
         assert lies > 50, "shard b was not lying"
-        refused = health().get("planner_shard_refusals")
+        refused = _health(api).get("planner_shard_refusals")
         print(f"shard b's plans seen: {lies}; refused by the ground station: {refused}")
-        assert isinstance(refused, dict), seen
-        assert set(refused) == {"b"}, seen
+        assert isinstance(refused, dict), refused
+        assert set(refused) == {"b"}, refused
         assert refused["b"] >= 0.5 * lies  # those that came before their deadline
         least, _ = _min_separations(states, {})
         print(f"min separation with shard b lying: {least:.2f} m")
